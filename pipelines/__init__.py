@@ -1,0 +1,1 @@
+"""Orchestration: the project's single Dagster ``Definitions``."""

@@ -1,0 +1,25 @@
+"""The one ``Definitions`` object: assets, checks, jobs and resources."""
+from __future__ import annotations
+
+from dagster import AssetSelection, Definitions, define_asset_job, load_assets_from_modules
+
+from assets.embeddings import definitions as embeddings_defs
+from assets.ingest import definitions as ingest_defs
+from assets.knowledge_base import definitions as kb_defs
+from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
+
+all_assets = load_assets_from_modules([ingest_defs, kb_defs, embeddings_defs])
+
+main_job = define_asset_job(
+    "main_job", selection=AssetSelection.groups("ingest", "knowledge_base", "embeddings"),
+    description="Everything the runtime needs, built from the data directory.")
+
+resources = {
+    "data": DataSources(),
+    "store": ArtifactStore(),
+    "kb": KnowledgeBaseDB(),
+    "text_encoder": TextEncoderResource(),
+    "tracker": MlflowTracker(),
+}
+
+defs = Definitions(assets=all_assets, asset_checks=kb_defs.kb_checks, jobs=[main_job], resources=resources)

@@ -1,0 +1,1 @@
+"""Nutri-ATLAS runtime: everything the agent needs at serving time. Never imports Dagster."""

@@ -1,0 +1,75 @@
+"""The ``nutri-atlas`` command line."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from runtime.config import MissingInputError
+
+
+def _foods_search(args: argparse.Namespace) -> int:
+    from runtime.foods import FoodSearch
+
+    hits = FoodSearch().search(args.query, k=args.k)
+    if args.json:
+        print(json.dumps([h.to_dict() for h in hits], indent=2))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"Foods matching {args.query!r} (per 100 g)")
+    for col in ("score", "food", "source", "kcal", "protein g", "fat g", "carb g", "portions"):
+        table.add_column(col)
+    for h in hits:
+        f = h.food
+        por = "; ".join(f"{p.amount:g} {p.measure} = {p.gram_weight:g} g" for p in f.portions[:4])
+        table.add_row(f"{h.score:.3f}", f"{f.name}\n[dim]{f.food_id}[/dim]", f.source, f"{f.energy_kcal:g}",
+                      f"{f.protein_g:g}", f"{f.fat_g:g}", f"{f.carb_g:g}", por)
+    Console().print(table)
+    return 0
+
+
+def _data_fetch(args: argparse.Namespace) -> int:
+    from assets.ingest.fetch import fetch_all, load_manifest
+    from runtime.config import data_dir
+
+    manifest = load_manifest(args.manifest)
+    target = args.data_dir or data_dir()
+    for line in fetch_all(manifest, target, base_url=args.base_url, only=args.only):
+        print(line)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    foods = sub.add_parser("foods", help="look up foods in the knowledge base").add_subparsers(dest="action", required=True)
+    s = foods.add_parser("search", help="best matching foods with nutrients per 100 g and portions")
+    s.add_argument("query")
+    s.add_argument("-k", type=int, default=5, help="how many foods (default 5)")
+    s.add_argument("--json", action="store_true", help="print JSON")
+    s.set_defaults(func=_foods_search)
+
+    data = sub.add_parser("data", help="data sets").add_subparsers(dest="action", required=True)
+    f = data.add_parser("fetch", help="download the official USDA archives, verify and unpack them")
+    f.add_argument("--data-dir", default=None, help="target data directory (default NUTRI_ATLAS_DATA_DIR)")
+    f.add_argument("--manifest", default=None, help="JSON manifest of archives (default: the built-in USDA list)")
+    f.add_argument("--base-url", default=None, help="replace each archive URL's host and folder (mirrors, tests)")
+    f.add_argument("--only", action="append", default=None, help="fetch only this archive name (repeatable)")
+    f.set_defaults(func=_data_fetch)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (MissingInputError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
