@@ -35,7 +35,7 @@ class MlflowTracker(ConfigurableResource):
         """Open an MLflow run tagged with the Dagster run id and asset key; yields the ``mlflow`` module."""
         mlflow = self._setup()
         key = context.asset_key.to_user_string() if getattr(context, "has_assets_def", True) else ""
-        tags = {"dagster.run_id": context.run_id, "dagster.asset_key": key}
+        tags = {"dagster.run_id": context.run.run_id, "dagster.asset_key": key}
         with mlflow.start_run(run_name=run_name or key, tags=tags):
             yield mlflow
 

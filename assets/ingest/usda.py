@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import gzip
 import io
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -256,6 +257,24 @@ def parse_foundation(folder: Path) -> SourceRecords:
                                 "raw_food_rows": int(len(_read_fdc_csv(folder, "food.csv", rel)))})
 
 
+_LEADING_QTY = re.compile(r"^\s*(\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?)\s+(.*)$")
+
+
+def split_leading_quantity(desc: str) -> tuple[float, str]:
+    """Split an FNDDS portion description into (amount, measure): "1 cup, mashed" -> (1.0, "cup, mashed").
+
+    Descriptions without a leading number ("Quantity not specified") keep amount 1.
+    """
+    m = _LEADING_QTY.match(desc)
+    if not m:
+        return 1.0, desc.strip()
+    qty = 0.0
+    for part in m.group(1).split():
+        num, _, den = part.partition("/")
+        qty += float(num) / float(den) if den else float(num)
+    return qty, m.group(2).strip()
+
+
 FNDDS_TABLES = {
     "foods_and_beverages": "Foods_and_Beverages",
     "nutrient_values": "FNDDS_Nutrient_Values",
@@ -272,8 +291,10 @@ def read_fndds_table(release_dir: Path, table: str) -> pd.DataFrame:
     for cand in (release_dir / f"{table}.csv", release_dir / f"{table}.csv.gz"):
         if cand.exists():
             return pd.read_csv(cand, dtype={"Food code": str}, keep_default_na=False, na_values=[""])
-    xlsx = sorted(release_dir.glob(f"*{FNDDS_TABLES[table]}*.xlsx")) + \
-        sorted((release_dir.parent / "raw_xlsx").glob(f"{release_dir.name.replace('fndds_', '').replace('_', '-')}/*{FNDDS_TABLES[table]}*.xlsx"))
+    year_dir = release_dir.parent / "raw_xlsx" / release_dir.name.replace("fndds_", "").replace("_", "-")
+    want = FNDDS_TABLES[table].lower()
+    xlsx = [p for d in (release_dir, year_dir) if d.is_dir() for p in sorted(d.glob("*.xlsx"))
+            if want in p.name.replace(" ", "_").lower()]
     if xlsx:
         df = pd.read_excel(xlsx[0], header=1, dtype={"Food code": str})
         df.columns = [" ".join(str(c).split()) for c in df.columns]
@@ -298,7 +319,7 @@ def parse_fndds(release_dir: Path, nutrient_columns: Path, release: str) -> Sour
         "name": foods["Main food description"].astype(str),
         "category": foods["WWEIA Category description"].fillna("").astype(str),
         "sr_ndb": pd.NA, "fdc_id": pd.NA, "fndds_code": code,
-        "aliases": foods.get("Additional food description", pd.Series("", index=foods.index)).fillna("").astype(str),
+        "aliases": foods.get("Additional food description", pd.Series("", index=foods.index)).astype(object).fillna("").astype(str),
     }).astype({"fdc_id": "Int64"})
     missing = [c for c in ncols.column_name if c not in values.columns]
     if missing:
@@ -311,9 +332,10 @@ def parse_fndds(release_dir: Path, nutrient_columns: Path, release: str) -> Sour
                               "amount": pd.to_numeric(long.amount, errors="coerce")}).dropna()
     # 2017-18 has brand subcodes; keep the generic portion set (Subcode 0/empty) and brand rows alike,
     # since each is a real household measure of the food.
+    amounts, measures = zip(*(split_leading_quantity(d) for d in portions["Portion description"].astype(str)))
     por = pd.DataFrame({"record_id": f"{src}:" + portions["Food code"].astype(str),
                         "seq": pd.to_numeric(portions["Seq num"], errors="coerce").astype("Int64"),
-                        "amount": 1.0, "measure": portions["Portion description"].astype(str),
+                        "amount": list(amounts), "measure": list(measures),
                         "gram_weight": pd.to_numeric(portions["Portion weight (g)"], errors="coerce")})
     por = por[por.gram_weight > 0]
     return SourceRecords(src, records, nutrients, por,

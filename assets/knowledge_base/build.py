@@ -52,8 +52,8 @@ def write_tables(con: duckdb.DuckDBPyConnection, result: DedupResult, nutrient_d
         con.execute(f"create table {name} as select * from _df")
         con.unregister("_df")
     con.execute("create table build_info (key varchar primary key, value varchar)")
-    con.executemany("insert into build_info values (?, ?)",
-                    [(k, json.dumps(v, default=str)) for k, v in info.items()])
+    for k, v in info.items():
+        con.execute("insert into build_info values (?, ?)", [k, json.dumps(v, default=str)])
     con.execute("create index foods_ndb on foods(sr_ndb)")
     con.execute("create index fn_food on food_nutrients(food_id)")
     con.execute("create index fp_food on food_portions(food_id)")

@@ -59,7 +59,7 @@ class DedupResult:
 
 
 def nutrient_similarity(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Profile similarity of rows of ``a`` and ``b`` (energy, protein, fat, carb per 100 g), in (-inf, 1]."""
+    """Profile similarity of rows of ``a`` and ``b`` (energy, protein, fat, carb per 100 g), in [0, 1] for non-negative amounts."""
     a, b = np.atleast_2d(a), np.atleast_2d(b)
     rel = np.abs(a - b) / np.maximum(np.maximum(a, b), FLOORS)
     return 1.0 - rel.max(axis=1)
