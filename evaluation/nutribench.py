@@ -1,0 +1,105 @@
+"""NutriBench harness and metrics: any estimator over any CSV with NutriBench's columns.
+
+Metric conventions follow the official NutriBench code for carbohydrate (see
+``../shared/data/nutribench/PROVENANCE.md``): a prediction is correct when ``|pred − gt| < tolerance``
+(strict), an abstention or an invalid answer is the prediction −1 and stays in every average, MAE is over
+all rows, and the answer rate is the share of rows whose prediction is not −1. The same convention is used
+for protein and fat (7.5 g) and energy (50 kcal); the stricter third-party bands (protein 2 g, fat 2.5 g)
+are reported beside them.
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+import pandas as pd
+
+REQUIRED = ["meal_description", "carb", "fat", "energy", "protein", "country", "serving_type"]
+TARGETS = {"carb": "carb_g", "protein": "protein_g", "fat": "fat_g", "energy": "energy_kcal"}
+TOLERANCES = {"carb": 7.5, "protein": 7.5, "fat": 7.5, "energy": 50.0}
+STRICT_BANDS = {"protein": 2.0, "fat": 2.5}
+ABSTAIN = -1.0
+
+Estimator = Callable[[list[str]], list[dict | None]]
+
+
+def load_nutribench(path: Path, limit: int | None = None) -> pd.DataFrame:
+    """Read a NutriBench CSV (plain or gzipped); names missing columns."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"NutriBench file {path} not found; pass --data with a CSV in NutriBench's columns.")
+    df = pd.read_csv(path)
+    missing = [c for c in REQUIRED if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path} lacks NutriBench columns {missing}; expected {REQUIRED}.")
+    return df.head(limit) if limit else df
+
+
+def file_checksum(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def accuracy_metrics(pred: np.ndarray, gt: np.ndarray, tol: float) -> dict[str, float]:
+    """Acc (strict ``<``, −1 kept), MAE over all rows, answer rate."""
+    pred = np.asarray(pred, dtype=float)
+    gt = np.asarray(gt, dtype=float)
+    if len(pred) == 0:
+        return {"acc": float("nan"), "mae": float("nan"), "answer_rate": float("nan"), "n": 0}
+    err = np.abs(pred - gt)
+    return {"acc": float(np.mean(err < tol)), "mae": float(np.mean(err)),
+            "answer_rate": float(np.mean(pred != ABSTAIN)), "n": int(len(pred))}
+
+
+def score(df: pd.DataFrame) -> dict[str, float]:
+    """Flat metric dict over ``df`` (which holds gt columns and ``pred_<nutrient>`` columns), with splits."""
+    out: dict[str, float] = {}
+    groups = {"all": df, "metric": df[df.serving_type == "metric"], "natural": df[df.serving_type == "natural"],
+              "usa": df[df.country == "USA"], "non_usa": df[df.country != "USA"]}
+    for gname, g in groups.items():
+        for nut, tol in TOLERANCES.items():
+            m = accuracy_metrics(g[f"pred_{nut}"].to_numpy(), g[nut].to_numpy(), tol)
+            prefix = f"{gname}/{nut}"
+            out[f"{prefix}_acc"] = m["acc"]
+            out[f"{prefix}_mae"] = m["mae"]
+            out[f"{prefix}_answer_rate"] = m["answer_rate"]
+        for nut, tol in STRICT_BANDS.items():
+            out[f"{gname}/{nut}_acc_strict_{tol:g}"] = accuracy_metrics(
+                g[f"pred_{nut}"].to_numpy(), g[nut].to_numpy(), tol)["acc"]
+        out[f"{gname}/rows"] = float(len(g))
+    return out
+
+
+def run_benchmark(df: pd.DataFrame, estimator: Estimator, batch_size: int = 64,
+                  progress: bool = True) -> tuple[pd.DataFrame, dict[str, float]]:
+    """Run ``estimator`` over ``df`` in batches; returns per-row predictions and the metric dict.
+
+    The estimator returns, per meal, a dict with ``carb_g, protein_g, fat_g, energy_kcal`` (and optionally
+    ``items``) or ``None`` for an abstention / invalid answer, which is scored as −1.
+    """
+    from tqdm.auto import tqdm
+
+    preds: list[dict | None] = []
+    texts = df.meal_description.astype(str).tolist()
+    t0 = time.perf_counter()
+    for start in tqdm(range(0, len(texts), batch_size), desc="nutribench", disable=not progress,
+                      unit_scale=batch_size, unit="meal"):
+        preds.extend(estimator(texts[start:start + batch_size]))
+    wall = time.perf_counter() - t0
+    out = df.copy()
+    for nut, key in TARGETS.items():
+        out[f"pred_{nut}"] = [float(p[key]) if p is not None and p.get(key) is not None else ABSTAIN for p in preds]
+    out["items"] = [p.get("items", "") if p is not None else "" for p in preds]
+    metrics = score(out)
+    metrics["wall_s"] = wall
+    metrics["meals_per_s"] = len(texts) / wall if wall > 0 else float("nan")
+    return out, metrics
+
+
+def worst_meals(pred: pd.DataFrame, n: int = 20, nutrient: str = "carb") -> pd.DataFrame:
+    """The ``n`` rows with the largest absolute error on ``nutrient``."""
+    err = (pred[f"pred_{nutrient}"] - pred[nutrient]).abs()
+    cols = ["meal_description", nutrient, f"pred_{nutrient}", "items"]
+    return pred.assign(abs_err=err).sort_values("abs_err", ascending=False).head(n)[cols + ["abs_err"]]

@@ -1,0 +1,220 @@
+"""Parse a meal description into food mentions with amounts.
+
+Handles metric amounts ("95 grams of roti canai", "a 71g orange", "a 60-gram drumstick"), household
+measures ("a cup of milk", "two slices of toast", "a medium banana", "a 16.9 fl oz bottle of cola",
+"half a sandwich"), plain counts ("2 eggs") and unquantified mentions ("with ketchup"), which carry no amount
+and get a typical portion downstream.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+UNICODE_FRACTIONS = {"½": 0.5, "⅓": 1 / 3, "⅔": 2 / 3, "¼": 0.25, "¾": 0.75, "⅛": 0.125, "⅕": 0.2}
+NUMBER_WORDS = {"a": 1, "an": 1, "one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7,
+                "eight": 8, "nine": 9, "ten": 10, "twelve": 12, "half a": 0.5, "half an": 0.5, "half": 0.5,
+                "a half": 0.5, "a couple of": 2, "a couple": 2, "a few": 3, "several": 3, "a quarter of": 0.25,
+                "a dozen": 12, "a single": 1, "some": None}
+# unit -> (kind, grams or millilitres per unit, canonical name)
+UNITS = {
+    "g": ("mass", 1.0, "g"), "gram": ("mass", 1.0, "g"), "grams": ("mass", 1.0, "g"), "gr": ("mass", 1.0, "g"),
+    "kg": ("mass", 1000.0, "kg"), "kilogram": ("mass", 1000.0, "kg"), "kilograms": ("mass", 1000.0, "kg"),
+    "mg": ("mass", 0.001, "mg"),
+    "oz": ("mass", 28.3495, "oz"), "ounce": ("mass", 28.3495, "oz"), "ounces": ("mass", 28.3495, "oz"),
+    "lb": ("mass", 453.592, "lb"), "lbs": ("mass", 453.592, "lb"), "pound": ("mass", 453.592, "lb"),
+    "pounds": ("mass", 453.592, "lb"),
+    "ml": ("volume", 1.0, "ml"), "milliliter": ("volume", 1.0, "ml"), "milliliters": ("volume", 1.0, "ml"),
+    "millilitre": ("volume", 1.0, "ml"), "millilitres": ("volume", 1.0, "ml"),
+    "l": ("volume", 1000.0, "l"), "liter": ("volume", 1000.0, "l"), "liters": ("volume", 1000.0, "l"),
+    "litre": ("volume", 1000.0, "l"), "litres": ("volume", 1000.0, "l"),
+    "fl oz": ("volume", 29.5735, "fl oz"), "fluid ounce": ("volume", 29.5735, "fl oz"),
+    "fluid ounces": ("volume", 29.5735, "fl oz"), "fl. oz": ("volume", 29.5735, "fl oz"),
+    "cup": ("volume", 236.588, "cup"), "cups": ("volume", 236.588, "cup"),
+    "tablespoon": ("volume", 14.7868, "tbsp"), "tablespoons": ("volume", 14.7868, "tbsp"),
+    "tbsp": ("volume", 14.7868, "tbsp"), "tbs": ("volume", 14.7868, "tbsp"),
+    "teaspoon": ("volume", 4.92892, "tsp"), "teaspoons": ("volume", 4.92892, "tsp"), "tsp": ("volume", 4.92892, "tsp"),
+    "pint": ("volume", 473.176, "pint"), "pints": ("volume", 473.176, "pint"),
+    "quart": ("volume", 946.353, "quart"), "quarts": ("volume", 946.353, "quart"),
+}
+# count and container units: converted through the food's own portions
+COUNT_UNITS = ["slice", "slices", "piece", "pieces", "can", "cans", "bottle", "bottles", "glass", "glasses",
+               "bowl", "bowls", "mug", "mugs", "packet", "packets", "package", "packages", "bar", "bars",
+               "serving", "servings", "scoop", "scoops", "handful", "handfuls", "stick", "sticks", "link", "links",
+               "patty", "patties", "fillet", "fillets", "wedge", "wedges", "strip", "strips", "box", "boxes",
+               "container", "containers", "carton", "cartons", "jar", "jars", "plate", "plates", "shot", "shots",
+               "pat", "pats", "sprig", "sprigs", "clove", "cloves", "leaf", "leaves", "square", "squares",
+               "pouch", "pouches", "order", "orders", "spoonful", "spoonfuls", "dollop", "drizzle", "pinch",
+               "dash", "splash", "sprinkle", "cube", "cubes", "bag", "bags", "tub", "carafe", "pitcher", "drumstick"]
+SIZES = ["extra small", "extra large", "small", "medium", "large", "regular", "jumbo", "mini", "big", "thin",
+         "thick", "individual", "snack-size", "fun size", "king size", "standard"]
+
+_NUM = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?|[½⅓⅔¼¾⅛⅕]|\d+\s*[½⅓⅔¼¾⅛⅕])"
+_WORDNUM = "|".join(sorted((re.escape(w) for w in NUMBER_WORDS), key=len, reverse=True))
+_UNIT = "|".join(sorted((re.escape(u) for u in list(UNITS) + COUNT_UNITS), key=len, reverse=True))
+_SIZE = "|".join(sorted((re.escape(s) for s in SIZES), key=len, reverse=True))
+QUANTITY_RE = re.compile(
+    rf"(?<![\w.%])(?:(?P<num>{_NUM})(?![\d.])(?!\s*(?:%|percent|inch|inches|in\b|\"|year|years|minutes|x\b|-inch))"
+    rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?<!\bon )(?<!\blike )"
+    rf"(?<!\bthan )(?<!\babout )(?P<word>{_WORDNUM})\b)"
+    rf"(?:\s+(?P<inner>{_NUM})\s*-?\s*(?P<innerunit>{_UNIT})\b)?"
+    rf"\s*-?\s*(?:(?P<size>{_SIZE})\s+)?(?:(?P<unit>{_UNIT})\b\.?)?(?:\s+of\b)?",
+    re.IGNORECASE)
+MEAL_CONTEXT = re.compile(
+    r"\b(?:(?:for|as|at|during|with)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+|this\s+)?(?:quick\s+|light\s+|late\s+|early\s+|mid-morning\s+|afternoon\s+|evening\s+|morning\s+|school\s+)?"
+    r"(?:breakfast|brunch|lunch|dinner|supper|snack|dessert|meal|afternoon snack|evening snack|midday meal|lunchtime|dinnertime)"
+    r"(?:\s+(?:today|tonight|this morning|this afternoon|this evening))?)\b"
+    r"|\b(?:a|an|my|today's|this)\s+(?:\w+\s+)?(?:breakfast|brunch|lunch|dinner|supper|snack|meal)"
+    r"\s+(?:consisting of|that includes|that included|which includes|including|of|with|made up of)\b"
+    r"|\b(?:breakfast|brunch|lunch|dinner|supper|snack)\s*(?:today|tonight)?\s*(?:is|was|includes|included|consists of)\b",
+    re.IGNORECASE)
+LEAD_IN = re.compile(
+    r"^\s*(?:and|also|then|plus|along with|paired with|together with|alongside|with|as well as|i|i'm|i’m|i am|i've|i’ve|"
+    r"i have|i had|i ate|i drank|i'll|i will|having|eating|drinking|enjoying|got|had|ate|drank|have|am|"
+    r"some|of|a side of|side of|on the side|to drink|to eat|for|it|there|is|are|was|'m|’m|'ve|’ve|just|"
+    r"today|tonight|this morning|grabbed|grabbing|snacking on|munching on|sipping on|sipping|treating myself to|"
+    r"went for|going for|consuming|consumed|including|includes|featuring|that|which|plate of|bowl of|cup of|"
+    r"glass of|serving of|portion of)\b[\s,]*", re.IGNORECASE)
+TRAIL = re.compile(r"(?:[\s,;:.!]+|\b(?:and|with|plus|along|also|a|an|the|of|some|on the side|i|to drink|too|as well|"
+                   r"had|have|having|drinking|eating|drank|ate|enjoying|from|that's about|that is about|about|my)\s*)+$",
+                   re.IGNORECASE)
+SPLIT = re.compile(r"[,;!?]|\.(?!\d)|\band\s+(?:had|have|drank|ate|drinking|eating|having|enjoying|i)\b|\band\b(?=\s+(?:a|an|some|\d|one|two|three|half))|\bwith\b(?=\s+(?:a|an|some|\d|one|two|three|half)\b)"
+                   r"|\balong with\b|\bpaired with\b|\bplus\b|\bas well as\b|\bI also\b|\btogether with\b|\balongside\b",
+                   re.IGNORECASE)
+
+
+_MASS = r"\d+(?:\.\d+)?\s*-?\s*(?:g|grams?|gr|kg|oz|ounces?|ml|milliliters?|millilitres?|fl oz|lbs?|pounds?)\b"
+# "a burrito that weighs 285g" / "milk (244 g)" -> "285g of burrito" / "244 g of milk"
+POSTFIX_WEIGHT = re.compile(
+    rf"(?:\b(?:a|an|one|the|my|some)\s+)?(?P<food>[^,.;:()]+?)\s*(?:,\s*)?(?:\(\s*(?:about\s+|around\s+|roughly\s+)?"
+    rf"(?P<q1>{_MASS})\s*\)|\b(?:that|which)?\s*(?:weighs|weighing|weighed|weighs in at|weighing in at|totaling|"
+    rf"totalling|amounting to)\s+(?:about\s+|around\s+|roughly\s+|approximately\s+)?(?P<q2>{_MASS}))",
+    re.IGNORECASE)
+
+
+def _move_postfix_weights(t: str) -> str:
+    return POSTFIX_WEIGHT.sub(lambda m: f" {m.group('q1') or m.group('q2')} of {m.group('food').strip()}", t)
+
+
+@dataclass
+class Mention:
+    """One food mention: the food phrase and its amount as written."""
+
+    phrase: str
+    quantity: float | None      # None: unquantified ("some rice", "with ketchup")
+    unit: str | None            # canonical unit name (g, oz, cup, tbsp, slice, …) or None for a plain count
+    unit_kind: str              # "mass", "volume", "count" or "none"
+    size: str | None = None     # small / medium / large …
+    grams_as_written: float | None = None   # set when the text gives the mass directly
+    text: str = ""              # the span it came from
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _to_float(s: str) -> float:
+    s = s.strip()
+    total = 0.0
+    for uc, val in UNICODE_FRACTIONS.items():
+        if uc in s:
+            total += val
+            s = s.replace(uc, "").strip()
+    for part in s.split():
+        num, _, den = part.partition("/")
+        total += float(num) / float(den) if den else float(num)
+    return total
+
+
+def _clean_phrase(p: str) -> str:
+    p = p.strip(" ,;:.!?\"'“”")
+    prev = None
+    while prev != p:
+        prev = p
+        p = LEAD_IN.sub("", p).strip()
+        p = TRAIL.sub("", p).strip()
+    p = re.sub(r"^(?:of|the)\s+", "", p, flags=re.IGNORECASE)
+    return p.strip(" ,;:.!?\"'“”")
+
+
+def _quantity(m: re.Match) -> tuple[float | None, str | None, str, str | None, float | None]:
+    unit_raw = (m.group("unit") or "").lower().rstrip(".")
+    size = (m.group("size") or "").lower() or None
+    if m.group("num"):
+        q = _to_float(m.group("num"))
+        if m.group("num2"):
+            q = (q + _to_float(m.group("num2"))) / 2
+    else:
+        q = NUMBER_WORDS[m.group("word").lower()]
+    grams = None
+    if m.group("inner"):                       # "a 16.9 fl oz bottle", "1 (16 ounce) package"
+        inner_unit = m.group("innerunit").lower()
+        if inner_unit in UNITS:
+            kind, factor, name = UNITS[inner_unit]
+            amount = (q or 1) * _to_float(m.group("inner")) * factor
+            if kind == "mass":
+                return q, name, "mass", size, amount
+            return (q or 1) * _to_float(m.group("inner")), name, "volume", size, None
+    if unit_raw in UNITS:
+        kind, factor, name = UNITS[unit_raw]
+        if kind == "mass" and q is not None:
+            grams = q * factor
+        return q, name, kind, size, grams
+    if unit_raw:
+        return q, unit_raw.rstrip("s") if unit_raw not in ("glasses", "boxes", "patties", "leaves", "pouches") else unit_raw, "count", size, None
+    return q, None, ("count" if q is not None else "none"), size, None
+
+
+def parse_meal(text: str) -> list[Mention]:
+    """Split ``text`` into food mentions; raises ``ValueError`` on empty input."""
+    if not text or not text.strip():
+        raise ValueError("Empty meal description.")
+    t = text.replace("’", "'").replace("–", "-")
+    t = MEAL_CONTEXT.sub(" , ", t)
+    mentions: list[Mention] = []
+    for seg in SPLIT.split(t):
+        seg = _move_postfix_weights(seg).strip()
+        if not seg:
+            continue
+        found = [m for m in QUANTITY_RE.finditer(seg) if m.group(0).strip()]
+        # keep quantities that are followed by food words; chain "a glass of 248 g of milk" to the last one
+        spans = []
+        for i, m in enumerate(found):
+            end = found[i + 1].start() if i + 1 < len(found) else len(seg)
+            phrase = _clean_phrase(seg[m.end():end])
+            if m.group("word") and not (m.group("unit") or m.group("size") or m.group("inner")) and not phrase:
+                continue
+            spans.append((m, phrase, end))
+        if not spans:
+            phrase = _clean_phrase(seg)
+            if phrase and re.search(r"[a-zA-Z]{3,}", phrase):
+                mentions.append(Mention(phrase, None, None, "none", text=seg))
+            continue
+        pending: list[re.Match] = []
+        for m, phrase, end in spans:
+            if not phrase:
+                pending.append(m)
+                continue
+            q, unit, kind, size, grams = _quantity(m)
+            # "a glass of 248 g of milk": the measured amount wins, the container word is dropped
+            if pending and kind != "mass":
+                pq, punit, pkind, psize, pgrams = _quantity(pending[-1])
+                if pkind == "mass":
+                    q, unit, kind, size, grams = pq, punit, pkind, psize or size, pgrams
+            pending.clear()
+            mentions.append(Mention(phrase, q, unit, kind, size, grams, text=seg[m.start():end].strip()))
+        if pending and mentions:
+            # a trailing amount with no food after it ("milk, 240 ml") belongs to the previous mention
+            last = mentions[-1]
+            q, unit, kind, size, grams = _quantity(pending[-1])
+            if last.quantity is None:
+                last.quantity, last.unit, last.unit_kind, last.size, last.grams_as_written = q, unit, kind, size, grams
+    mentions = [m for m in mentions if m.phrase]
+    # "1014 g of bottled, unsweetened water": a one-word phrase with an amount, then an amount-less phrase
+    merged: list[Mention] = []
+    for m in mentions:
+        prev = merged[-1] if merged else None
+        if prev is not None and m.quantity is None and prev.quantity is not None and len(prev.phrase.split()) == 1 \
+                and prev.phrase.lower().endswith(("ed", "en", "ful", "less", "y", "ish")):
+            prev.phrase = f"{prev.phrase} {m.phrase}"
+            continue
+        merged.append(m)
+    return merged

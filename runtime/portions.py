@@ -1,0 +1,107 @@
+"""Convert a mention's amount to grams through the matched food's own household portions.
+
+Order of preference (each result records its method):
+
+1. mass written in the text ("95 g", "3 oz"): used as is;
+2. a portion of the food whose measure names the same unit (and size, if one was said): "1 cup" = 244 g;
+   volume units also convert between each other through any volume portion (1 cup = 16 tbsp = 8 fl oz);
+3. for counts ("a medium apple", "2 eggs"): a portion with the size word, else the food's first count-like
+   portion ("1 sandwich", "1 large");
+4. unquantified mentions: FNDDS's "Quantity not specified" portion (its typical amount eaten), else a
+   count-like portion, else the first portion;
+5. fallbacks without a usable portion: volumes at 1 g/ml; containers at typical US sizes (can 355 ml,
+   bottle 500 ml, glass/mug 240 ml, bowl 1.5 cups); anything else 100 g (``DEFAULT_GRAMS``).
+"""
+from __future__ import annotations
+
+import re
+
+from runtime.kb import Portion
+from runtime.meal_parser import UNITS, Mention
+
+DEFAULT_GRAMS = 100.0
+ML_PER = {name: factor for _, (kind, factor, name) in UNITS.items() if kind == "volume"}
+CONTAINER_ML = {"can": 355.0, "bottle": 500.0, "glass": 240.0, "glasses": 240.0, "mug": 240.0, "bowl": 355.0,
+                "carton": 240.0, "box": 200.0, "shot": 44.0, "pitcher": 1000.0, "carafe": 750.0}
+UNIT_WORDS = {"cup": ["cup"], "tbsp": ["tbsp", "tablespoon"], "tsp": ["tsp", "teaspoon"], "fl oz": ["fl oz"],
+              "ml": ["ml"], "l": ["liter", "litre"], "pint": ["pint"], "quart": ["quart"]}
+_VOLUME_IN_MEASURE = [(u, w) for u, ws in UNIT_WORDS.items() for w in ws]
+_WEIGHT_MEASURE = re.compile(r"^(?:oz|ounce|lb|pound|g|gram|grams|kg)\b", re.IGNORECASE)
+
+
+def _word_in(word: str, text: str) -> bool:
+    return re.search(rf"\b{re.escape(word)}(?:e?s)?\b", text, re.IGNORECASE) is not None
+
+
+def _per_unit(p: Portion) -> float:
+    return p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0)
+
+
+def _volume_portion(portions: list[Portion]) -> tuple[Portion, str] | None:
+    for p in portions:
+        for unit, word in _VOLUME_IN_MEASURE:
+            if re.match(rf"^(?:\d+\s*)?{re.escape(word)}s?\b", p.measure, re.IGNORECASE) and "fl oz" not in p.measure.lower() or \
+               (unit == "fl oz" and p.measure.lower().startswith("fl oz")):
+                return p, unit
+    return None
+
+
+def _countlike(portions: list[Portion]) -> list[Portion]:
+    out = []
+    for p in portions:
+        m = p.measure.lower()
+        if "quantity not specified" in m or _WEIGHT_MEASURE.match(m) or _volume_portion([p]):
+            continue
+        out.append(p)
+    return out
+
+
+def grams_for(m: Mention, portions: list[Portion]) -> tuple[float, str]:
+    """Grams eaten for mention ``m`` given the matched food's portions, with the method used."""
+    q = m.quantity if m.quantity is not None else 1.0
+    if m.grams_as_written is not None:
+        return m.grams_as_written, "mass as written"
+    size = m.size
+    if m.unit_kind == "volume":
+        ml = q * ML_PER[m.unit]
+        for p in portions:
+            if any(_word_in(w, p.measure) for w in UNIT_WORDS.get(m.unit, [m.unit])) and \
+                    (m.unit == "fl oz" or "fl oz" not in p.measure.lower()):
+                return q * _per_unit(p), f"portion '{p.amount:g} {p.measure}'"
+        vp = _volume_portion(portions)
+        if vp:
+            p, unit = vp
+            return ml / ML_PER[unit] * _per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
+        return ml, "volume at 1 g/ml (no volume portion)"
+    if m.unit_kind == "count" and m.unit:
+        cands = [p for p in portions if _word_in(m.unit, p.measure)]
+        if size:
+            sized = [p for p in cands if size in p.measure.lower()]
+            cands = sized or cands
+        if cands:
+            return q * _per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
+        if m.unit in CONTAINER_ML:
+            vp = _volume_portion(portions)
+            if vp:
+                p, unit = vp
+                return q * CONTAINER_ML[m.unit] / ML_PER[unit] * _per_unit(p), \
+                    f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml via '{p.measure}'"
+            return q * CONTAINER_ML[m.unit], f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at 1 g/ml"
+    if m.unit_kind in ("count", "none") or (m.unit_kind == "count" and m.unit):
+        count = _countlike(portions)
+        if size:
+            sized = [p for p in portions if size in p.measure.lower()]
+            if sized:
+                return q * _per_unit(sized[0]), f"portion '{sized[0].amount:g} {sized[0].measure}'"
+        if m.unit_kind == "none" or m.quantity is None:
+            qns = [p for p in portions if "quantity not specified" in p.measure.lower()]
+            if qns:
+                return _per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
+        if count:
+            return q * _per_unit(count[0]), f"portion '{count[0].amount:g} {count[0].measure}'"
+        qns = [p for p in portions if "quantity not specified" in p.measure.lower()]
+        if qns:
+            return q * _per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
+        if portions:
+            return q * _per_unit(portions[0]), f"first portion '{portions[0].amount:g} {portions[0].measure}'"
+    return q * DEFAULT_GRAMS, f"default {DEFAULT_GRAMS:g} g (no portion)"
