@@ -103,3 +103,37 @@ def worst_meals(pred: pd.DataFrame, n: int = 20, nutrient: str = "carb") -> pd.D
     err = (pred[f"pred_{nutrient}"] - pred[nutrient]).abs()
     cols = ["meal_description", nutrient, f"pred_{nutrient}", "items"]
     return pred.assign(abs_err=err).sort_values("abs_err", ascending=False).head(n)[cols + ["abs_err"]]
+
+
+def write_report(pred: pd.DataFrame, metrics: dict[str, float], config: dict, data_path: Path,
+                 reports_dir: Path, estimator: str, kb: str) -> dict[str, Path]:
+    """Write ``nutribench_<estimator>_<kb>.json`` (metrics, config, data checksum), the per-row predictions
+    (CSV) and the 20 worst meals (Markdown) under ``reports_dir``; every file atomically."""
+    from runtime.artifacts import atomic_path, write_json
+
+    reports_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"nutribench_{estimator}_{kb}"
+    paths = {"report": reports_dir / f"{stem}.json", "predictions": reports_dir / f"{stem}_predictions.csv",
+             "worst": reports_dir / f"{stem}_worst20.md"}
+    worst = worst_meals(pred)
+    write_json(paths["report"], {"metrics": metrics, "config": config, "data_path": str(data_path),
+                                 "data_sha256": file_checksum(data_path), "rows": int(len(pred)),
+                                 "wall_s": metrics.get("wall_s"), "meals_per_s": metrics.get("meals_per_s"),
+                                 "worst_20_carb": worst.to_dict(orient="records")})
+    with atomic_path(paths["predictions"]) as tmp:
+        pred.to_csv(tmp, index=False)
+    with atomic_path(paths["worst"]) as tmp:
+        tmp.write_text(worst.to_markdown(index=False))
+    return paths
+
+
+def summary_table(metrics: dict[str, float]) -> str:
+    """Accuracy by split as a Markdown table (carb/protein/fat at their tolerances, energy at 50 kcal)."""
+    rows = ["| split | rows | carb | protein | fat | energy | protein ±2 g | fat ±2.5 g |", "|---|---|---|---|---|---|---|---|"]
+    for g in ("all", "metric", "natural", "usa", "non_usa"):
+        if metrics.get(f"{g}/rows", 0) == 0:
+            continue
+        rows.append(f"| {g} | {int(metrics[f'{g}/rows'])} | " + " | ".join(
+            f"{100 * metrics[f'{g}/{n}_acc']:.1f} %" for n in ("carb", "protein", "fat", "energy"))
+            + f" | {100 * metrics[f'{g}/protein_acc_strict_2']:.1f} % | {100 * metrics[f'{g}/fat_acc_strict_2.5']:.1f} % |")
+    return "\n".join(rows)

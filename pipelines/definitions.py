@@ -1,18 +1,28 @@
 """The one ``Definitions`` object: assets, checks, jobs and resources."""
 from __future__ import annotations
 
-from dagster import AssetSelection, Definitions, define_asset_job, load_assets_from_modules
+from dagster import AssetSelection, Definitions, ScheduleDefinition, define_asset_job, load_assets_from_modules
+
+from assets.benchmarks import definitions as bench_defs
 
 from assets.embeddings import definitions as embeddings_defs
 from assets.ingest import definitions as ingest_defs
 from assets.knowledge_base import definitions as kb_defs
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
 
-all_assets = load_assets_from_modules([ingest_defs, kb_defs, embeddings_defs])
+all_assets = load_assets_from_modules([ingest_defs, kb_defs, embeddings_defs, bench_defs])
+build_assets = load_assets_from_modules([ingest_defs, kb_defs, embeddings_defs])
 
 main_job = define_asset_job(
     "main_job", selection=AssetSelection.groups("ingest", "knowledge_base", "embeddings"),
     description="Everything the runtime needs, built from the data directory.")
+
+benchmarks_job = define_asset_job(
+    "benchmarks_job", selection=AssetSelection.groups("benchmarks"),
+    description="Full-protocol benchmarks on the materialized artifacts; scheduled for re-benchmarking.")
+
+benchmarks_schedule = ScheduleDefinition(job=benchmarks_job, cron_schedule="0 3 * * 0",
+                                         description="Weekly re-benchmark, Sunday 03:00.")
 
 resources = {
     "data": DataSources(),
@@ -22,4 +32,5 @@ resources = {
     "tracker": MlflowTracker(),
 }
 
-defs = Definitions(assets=all_assets, asset_checks=kb_defs.kb_checks, jobs=[main_job], resources=resources)
+defs = Definitions(assets=all_assets, asset_checks=kb_defs.kb_checks, jobs=[main_job, benchmarks_job],
+                   schedules=[benchmarks_schedule], resources=resources)

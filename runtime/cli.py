@@ -41,6 +41,28 @@ def _data_fetch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_nutribench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.nutribench import load_nutribench, run_benchmark, summary_table, write_report
+    from runtime.config import HomeLayout, data_dir
+    from runtime.estimators import DeterministicEstimator
+    from runtime.grounding import Grounder
+
+    data = Path(args.data) if args.data else data_dir() / "nutribench" / "nutribench_v2_dev.csv.gz"
+    df = load_nutribench(data, args.limit)
+    if args.estimator != "deterministic":
+        raise ValueError("Only the deterministic estimator is available in this build; the LLM estimator is not "
+                         "implemented yet.")
+    grounder = Grounder(kb_setting=args.kb)
+    pred, metrics = run_benchmark(df, DeterministicEstimator(grounder))
+    config = {"estimator": args.estimator, "kb": args.kb, "retrieval": grounder.mode, "limit": args.limit}
+    paths = write_report(pred, metrics, config, data, HomeLayout.default().reports, args.estimator, args.kb)
+    print(summary_table(metrics))
+    print(f"{metrics['meals_per_s']:.1f} meals/s; retrieval {grounder.mode}; report {paths['report']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -59,6 +81,14 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--base-url", default=None, help="replace each archive URL's host and folder (mirrors, tests)")
     f.add_argument("--only", action="append", default=None, help="fetch only this archive name (repeatable)")
     f.set_defaults(func=_data_fetch)
+    bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
+    nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
+    nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
+    nb.add_argument("--estimator", choices=["deterministic", "llm"], default="deterministic")
+    nb.add_argument("--kb", choices=["paper", "full"], default="full",
+                    help="paper: SR Legacy + Foundation only; full: adds FNDDS")
+    nb.add_argument("--limit", type=int, default=None, help="first N rows only")
+    nb.set_defaults(func=_bench_nutribench)
     return p
 
 

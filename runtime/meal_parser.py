@@ -53,7 +53,7 @@ _WORDNUM = "|".join(sorted((re.escape(w) for w in NUMBER_WORDS), key=len, revers
 _UNIT = "|".join(sorted((re.escape(u) for u in list(UNITS) + COUNT_UNITS), key=len, reverse=True))
 _SIZE = "|".join(sorted((re.escape(s) for s in SIZES), key=len, reverse=True))
 QUANTITY_RE = re.compile(
-    rf"(?<![\w.%])(?:(?P<num>{_NUM})(?![\d.])(?!\s*(?:%|percent|inch|inches|in\b|\"|year|years|minutes|x\b|-inch))"
+    rf"(?<![\w.%])(?:(?P<num>{_NUM})(?![\d.])(?!\s*-?\s*(?:%|percent|inch|inches|in\b|\"|year|years|minutes|x\b|calories?|kcal|cal\b|proof|th\b|st\b|nd\b|rd\b|day|days|hours?))"
     rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?<!\bon )(?<!\blike )"
     rf"(?<!\bthan )(?<!\babout )(?P<word>{_WORDNUM})\b)"
     rf"(?:\s+(?P<inner>{_NUM})\s*-?\s*(?P<innerunit>{_UNIT})\b)?"
@@ -93,6 +93,12 @@ POSTFIX_WEIGHT = re.compile(
 
 def _move_postfix_weights(t: str) -> str:
     return POSTFIX_WEIGHT.sub(lambda m: f" {m.group('q1') or m.group('q2')} of {m.group('food').strip()}", t)
+
+
+# descriptor phrases that the splitter can cut loose from their food ("pizza with a thin crust")
+NOT_FOODS = {"crust", "thin crust", "thick crust", "regular crust", "skin", "the skin", "its skin", "skin eaten",
+             "the skin eaten", "topping", "toppings", "side", "drink", "meal", "food", "dish", "serving", "portion",
+             "water added", "no added salt", "without added salt", "salt added", "extra meat"}
 
 
 @dataclass
@@ -207,7 +213,7 @@ def parse_meal(text: str) -> list[Mention]:
             q, unit, kind, size, grams = _quantity(pending[-1])
             if last.quantity is None:
                 last.quantity, last.unit, last.unit_kind, last.size, last.grams_as_written = q, unit, kind, size, grams
-    mentions = [m for m in mentions if m.phrase]
+    mentions = [m for m in mentions if m.phrase and m.phrase.lower() not in NOT_FOODS]
     # "1014 g of bottled, unsweetened water": a one-word phrase with an amount, then an amount-less phrase
     merged: list[Mention] = []
     for m in mentions:

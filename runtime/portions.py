@@ -46,14 +46,22 @@ def _volume_portion(portions: list[Portion]) -> tuple[Portion, str] | None:
     return None
 
 
+WHOLE_ITEM = re.compile(r"\b(?:cake|pie|loaf|package|pkg|container|recipe|batch|whole|entire|pizza|tray|box|"
+                        r"jar|bottle|can|carton|tub|bag|yield|quiche|casserole)\b", re.IGNORECASE)
+UNIT_ALIASES = {"slice": ["slice", "piece"], "piece": ["piece", "slice"], "bar": ["bar", "piece"],
+                "patty": ["patty", "burger"], "fillet": ["fillet", "piece"], "link": ["link", "sausage"],
+                "strip": ["strip", "slice"], "wedge": ["wedge", "slice", "piece"], "square": ["square", "piece"]}
+
+
 def _countlike(portions: list[Portion]) -> list[Portion]:
+    """Single-item portions ("1 sandwich", "1 medium"), whole-dish and container measures last."""
     out = []
     for p in portions:
         m = p.measure.lower()
         if "quantity not specified" in m or _WEIGHT_MEASURE.match(m) or _volume_portion([p]):
             continue
         out.append(p)
-    return out
+    return sorted(out, key=lambda p: bool(WHOLE_ITEM.search(p.measure)))
 
 
 def grams_for(m: Mention, portions: list[Portion]) -> tuple[float, str]:
@@ -74,7 +82,11 @@ def grams_for(m: Mention, portions: list[Portion]) -> tuple[float, str]:
             return ml / ML_PER[unit] * _per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
         return ml, "volume at 1 g/ml (no volume portion)"
     if m.unit_kind == "count" and m.unit:
-        cands = [p for p in portions if _word_in(m.unit, p.measure)]
+        cands = []
+        for word in UNIT_ALIASES.get(m.unit, [m.unit]):
+            cands = [p for p in portions if _word_in(word, p.measure)]
+            if cands:
+                break
         if size:
             sized = [p for p in cands if size in p.measure.lower()]
             cands = sized or cands

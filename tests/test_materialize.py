@@ -8,7 +8,7 @@ import duckdb
 import pytest
 from dagster import materialize
 
-from pipelines.definitions import all_assets, defs
+from pipelines.definitions import build_assets as all_assets
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
 from runtime.config import REPO_ROOT
 

@@ -1,0 +1,93 @@
+"""Meal parser on hand-written descriptions of each kind, and portion conversion."""
+from __future__ import annotations
+
+import pytest
+
+from runtime.kb import Portion
+from runtime.meal_parser import parse_meal
+from runtime.portions import DEFAULT_GRAMS, grams_for
+
+
+def one(text):
+    ms = parse_meal(text)
+    assert len(ms) == 1, [m.phrase for m in ms]
+    return ms[0]
+
+
+def test_grams_metric():
+    ms = parse_meal("For breakfast, I had 95 grams of roti canai with 20 grams of sugar")
+    assert [(m.phrase, m.grams_as_written) for m in ms] == [("roti canai", 95.0), ("sugar", 20.0)]
+
+
+def test_embedded_and_postfix_weights():
+    assert one("I ate a 71g orange").grams_as_written == 71.0
+    assert one("a 60-gram sautéed chicken drumstick").phrase == "sautéed chicken drumstick"
+    m = one("I'm eating a meatless burrito that weighs 285g")
+    assert (m.phrase, m.grams_as_written) == ("meatless burrito", 285.0)
+    m = one("some low-fat milk (244.0g)")
+    assert (m.phrase, m.grams_as_written) == ("low-fat milk", 244.0)
+    assert one("3 oz of salmon").grams_as_written == pytest.approx(85.05, abs=0.01)
+
+
+def test_household_measures():
+    m = one("a cup of whole milk")
+    assert (m.phrase, m.quantity, m.unit, m.unit_kind) == ("whole milk", 1, "cup", "volume")
+    m = one("two slices of whole wheat toast")
+    assert (m.phrase, m.quantity, m.unit) == ("whole wheat toast", 2, "slice")
+    m = one("a medium banana")
+    assert (m.phrase, m.quantity, m.size, m.unit) == ("banana", 1, "medium", None)
+    m = one("I'm having a 16.9 fl oz bottle of cola for a snack.")
+    assert (m.phrase, m.quantity, m.unit) == ("cola", 16.9, "fl oz")
+    m = one("a can of cola")
+    assert (m.phrase, m.unit, m.unit_kind) == ("cola", "can", "count")
+    m = one("half a turkey sandwich")
+    assert (m.phrase, m.quantity) == ("turkey sandwich", 0.5)
+    m = one("1 1/2 cups of rice")
+    assert (m.quantity, m.unit) == (1.5, "cup")
+    m = one("½ cup of oatmeal")
+    assert m.quantity == 0.5
+
+
+def test_counts_and_unquantified():
+    ms = parse_meal("I had 2 eggs and some toast")
+    assert [(m.phrase, m.quantity) for m in ms] == [("eggs", 2.0), ("toast", None)]
+    ms = parse_meal("For lunch, I'm having a peanut butter and jelly sandwich, along with a cup of strawberry milk.")
+    assert ms[0].phrase == "peanut butter and jelly sandwich" and ms[1].phrase == "strawberry milk"
+
+
+def test_numbers_that_are_not_amounts():
+    m = one("a Quaker Chewy 90 Calorie Granola Bar (24.0g)")
+    assert m.grams_as_written == 24.0 and "90 Calorie" in m.phrase
+    assert one("a container of 100% apple juice").phrase == "100% apple juice"
+
+
+def test_empty_description_is_an_error():
+    with pytest.raises(ValueError):
+        parse_meal("  ")
+
+
+PORTIONS = [Portion("cup", 1, 244, "sr28"), Portion("medium (7\" long)", 1, 118, "sr28"),
+            Portion("Quantity not specified", 1, 150, "fndds"), Portion("slice", 1, 28, "fndds"),
+            Portion("cake (9\" dia)", 1, 1100, "fndds")]
+
+
+@pytest.mark.parametrize("text,grams,method", [
+    ("120 g of rice", 120, "mass as written"),
+    ("a cup of milk", 244, "portion"),
+    ("two tablespoons of milk", 2 * 244 / 16, "via portion"),
+    ("a medium banana", 118, "portion"),
+    ("two slices of bread", 56, "portion"),
+    ("some rice", 150, "typical portion"),
+])
+def test_grams_through_portions(text, grams, method):
+    g, how = grams_for(one(text), PORTIONS)
+    assert g == pytest.approx(grams, rel=1e-3) and how.startswith(method)
+
+
+def test_grams_fallbacks():
+    assert grams_for(one("a cup of broth"), [])[0] == pytest.approx(236.588)
+    assert grams_for(one("a can of soda"), [])[0] == 355
+    g, how = grams_for(one("a widget"), [])
+    assert g == DEFAULT_GRAMS and "default" in how
+    # whole-dish portions are the last resort for a count
+    assert grams_for(one("a cake slice thing"), [Portion("cake (9\" dia)", 1, 1100, "f"), Portion("piece", 1, 80, "f")])[0] == 80
