@@ -137,3 +137,38 @@ def summary_table(metrics: dict[str, float]) -> str:
             f"{100 * metrics[f'{g}/{n}_acc']:.1f} %" for n in ("carb", "protein", "fat", "energy"))
             + f" | {100 * metrics[f'{g}/protein_acc_strict_2']:.1f} % | {100 * metrics[f'{g}/fat_acc_strict_2.5']:.1f} % |")
     return "\n".join(rows)
+
+
+def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = "full", limit: int | None = None,
+                   llm: str = "tiny", layout=None, progress: bool = True) -> tuple[pd.DataFrame, dict, dict, dict]:
+    """Build the estimator, run it over ``data_path`` and write the reports.
+
+    Returns (predictions, metrics, config, report paths). Shared by the CLI and the benchmark assets.
+    """
+    from runtime.config import HomeLayout
+    from runtime.estimators import DeterministicEstimator, LLMEstimator
+    from runtime.grounding import Grounder
+
+    layout = layout or HomeLayout.default()
+    df = load_nutribench(data_path, limit)
+    grounder = Grounder(layout=layout, kb_setting=kb)
+    if estimator == "deterministic":
+        est = DeterministicEstimator(grounder)
+    elif estimator == "llm":
+        from runtime.llm import make_client
+
+        est = LLMEstimator(grounder, make_client(llm))
+    else:
+        raise ValueError(f"Unknown estimator {estimator!r}; use 'deterministic' or 'llm'.")
+    pred, metrics = run_benchmark(df, est, batch_size=64 if estimator == "deterministic" else 8, progress=progress)
+    config = {"estimator": estimator, "kb": kb, "retrieval": grounder.mode, "limit": limit,
+              "llm": getattr(est, "client", None) and est.client.name, "alpha": grounder.alpha}
+    if estimator == "llm":
+        metrics.update(est.call_stats())
+    paths = write_report(pred, metrics, config, Path(data_path), layout.reports, estimator, kb)
+    if estimator == "llm":
+        from runtime.artifacts import write_json
+
+        paths["calls"] = layout.reports / f"nutribench_{estimator}_{kb}_calls.json"
+        write_json(paths["calls"], est.calls)
+    return pred, metrics, config, paths

@@ -44,22 +44,18 @@ def _data_fetch(args: argparse.Namespace) -> int:
 def _bench_nutribench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from evaluation.nutribench import load_nutribench, run_benchmark, summary_table, write_report
-    from runtime.config import HomeLayout, data_dir
-    from runtime.estimators import DeterministicEstimator
-    from runtime.grounding import Grounder
+    from evaluation.nutribench import run_nutribench, summary_table
+    from runtime.config import data_dir
 
     data = Path(args.data) if args.data else data_dir() / "nutribench" / "nutribench_v2_dev.csv.gz"
-    df = load_nutribench(data, args.limit)
-    if args.estimator != "deterministic":
-        raise ValueError("Only the deterministic estimator is available in this build; the LLM estimator is not "
-                         "implemented yet.")
-    grounder = Grounder(kb_setting=args.kb)
-    pred, metrics = run_benchmark(df, DeterministicEstimator(grounder))
-    config = {"estimator": args.estimator, "kb": args.kb, "retrieval": grounder.mode, "limit": args.limit}
-    paths = write_report(pred, metrics, config, data, HomeLayout.default().reports, args.estimator, args.kb)
+    _, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm)
     print(summary_table(metrics))
-    print(f"{metrics['meals_per_s']:.1f} meals/s; retrieval {grounder.mode}; report {paths['report']}")
+    extra = ""
+    if args.estimator == "llm":
+        extra = (f"; LLM {config['llm']}: valid {100 * metrics['llm_valid_share']:.1f} %, p50 "
+                 f"{metrics['llm_latency_p50_s']:.2f} s, p95 {metrics['llm_latency_p95_s']:.2f} s, "
+                 f"{metrics['llm_tokens_per_s']:.1f} tokens/s")
+    print(f"{metrics['meals_per_s']:.1f} meals/s; retrieval {config['retrieval']}{extra}; report {paths['report']}")
     return 0
 
 
@@ -88,6 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--kb", choices=["paper", "full"], default="full",
                     help="paper: SR Legacy + Foundation only; full: adds FNDDS")
     nb.add_argument("--limit", type=int, default=None, help="first N rows only")
+    nb.add_argument("--llm", default="tiny", help="for --estimator llm: 'tiny', a .gguf path, or an "
+                    "OpenAI-compatible base URL (http://host:port/v1#model)")
     nb.set_defaults(func=_bench_nutribench)
     return p
 

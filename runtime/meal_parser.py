@@ -101,6 +101,14 @@ NOT_FOODS = {"crust", "thin crust", "thick crust", "regular crust", "skin", "the
              "water added", "no added salt", "without added salt", "salt added", "extra meat"}
 
 
+DESCRIPTORS = {"raw", "cooked", "boiled", "fresh", "fried", "baked", "roasted", "grilled", "steamed", "plain",
+               "unsweetened", "sweetened", "salted", "unsalted", "dried", "frozen", "canned", "ripe", "whole",
+               "sliced", "chopped", "diced", "mashed", "drained", "peeled", "skinless", "boneless", "lean",
+               "low-fat", "nonfat", "fat-free", "reduced-fat", "homemade", "store-bought", "prepared", "heated",
+               "toasted", "broiled", "sauteed", "sautéed", "stewed", "smoked", "organic", "bottled", "hot", "cold",
+               "iced", "warm", "large", "small", "medium", "regular", "shredded", "grated", "ground", "minced"}
+
+
 @dataclass
 class Mention:
     """One food mention: the food phrase and its amount as written."""
@@ -218,6 +226,10 @@ def parse_meal(text: str) -> list[Mention]:
     merged: list[Mention] = []
     for m in mentions:
         prev = merged[-1] if merged else None
+        # "200 g of bananas, raw": a trailing descriptor belongs to the previous food
+        if prev is not None and m.quantity is None and all(w in DESCRIPTORS for w in m.phrase.lower().split()):
+            prev.phrase = f"{prev.phrase}, {m.phrase}"
+            continue
         if prev is not None and m.quantity is None and prev.quantity is not None and len(prev.phrase.split()) == 1 \
                 and prev.phrase.lower().endswith(("ed", "en", "ful", "less", "y", "ish")):
             prev.phrase = f"{prev.phrase} {m.phrase}"

@@ -144,3 +144,31 @@ def write_mini_data_dir(root: Path) -> Path:
 @pytest.fixture()
 def mini_data(tmp_path) -> Path:
     return write_mini_data_dir(tmp_path / "data")
+
+
+@pytest.fixture(scope="session")
+def mini_home(tmp_path_factory, encoder):
+    """A project home materialized once from the miniature data (knowledge base + food text index)."""
+    from dagster import materialize
+
+    from assets.knowledge_base.definitions import kb_checks
+    from pipelines.definitions import build_assets
+    from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
+
+    root = tmp_path_factory.mktemp("mini")
+    data = write_mini_data_dir(root / "data")
+    home = root / "home"
+    old = os.environ.get("NUTRI_ATLAS_HOME")
+    os.environ["NUTRI_ATLAS_HOME"] = str(home)
+    try:
+        res = materialize([*build_assets, *kb_checks], resources={
+            "data": DataSources(data_dir=str(data)), "store": ArtifactStore(home=str(home)),
+            "kb": KnowledgeBaseDB(path=str(home / "kb.duckdb")), "text_encoder": TextEncoderResource(),
+            "tracker": MlflowTracker(tracking_uri=f"sqlite:///{home / 'mlflow.db'}")})
+    finally:
+        if old is None:
+            os.environ.pop("NUTRI_ATLAS_HOME", None)
+        else:
+            os.environ["NUTRI_ATLAS_HOME"] = old
+    assert res.success
+    return home
