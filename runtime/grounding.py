@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import re
+
 import numpy as np
 
 from runtime.artifacts import EmbeddingIndex
@@ -25,6 +27,47 @@ GAT_INDEX_NAME = "gat_food_embeddings"
 NUTRIENTS = {"energy_kcal": 1008, "protein_g": 1003, "fat_g": 1004, "carb_g": 1005, "sugars_g": 2000,
              "fiber_g": 1079, "sodium_mg": 1093, "sat_fat_g": 1258}
 KB_SETTINGS = {"full": None, "paper": ("sr28", "foundation")}   # "paper": SR Legacy + Foundation only
+
+
+# Food-state consistency between a mention and a candidate name (a re-ranking term over the hybrid top-k):
+# a candidate in a preserved or dry state the mention does not name ("fresh peach" vs "Peach, dried"), or a raw
+# or dry candidate for a mention that says it was cooked, is pushed down by STATE_PENALTY.
+DRY_STATES = {"dried", "dry", "powder", "powdered", "dehydrated", "candied", "mix", "unprepared", "concentrate",
+              "concentrated", "flour", "freeze-dried", "uncooked", "instant"}
+COOKED = {"cooked", "boiled", "fried", "baked", "roasted", "grilled", "steamed", "stewed", "sauteed", "sautéed",
+          "broiled", "braised", "poached", "toasted", "prepared", "reconstituted", "porridge", "scrambled"}
+RAWISH = {"raw", "uncooked", "unprepared", "dry"}
+STATE_PENALTY = 0.08
+LEXICAL_WEIGHT = 0.10
+_STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
+         "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
+_WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
+
+
+def state_penalty(phrase: str, name: str) -> float:
+    """How inconsistent the food state of candidate ``name`` is with the mention ``phrase`` (0, 1 or 2 units)."""
+    pw = set(_WORD.findall(phrase.lower()))
+    nw = set(_WORD.findall(name.lower()))
+    units = 0.0
+    if (nw & DRY_STATES) - pw and not (pw & DRY_STATES):
+        units += 1.0
+    if pw & COOKED and nw & RAWISH and not pw & RAWISH:
+        units += 1.0
+    return units
+
+
+def _stem(w: str) -> str:
+    return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
+        w[:-1] if w.endswith("s") and not w.endswith("ss") else w
+
+
+def lexical_overlap(phrase: str, name: str) -> float:
+    """Share of the mention's content words found in the candidate name (plural-insensitive)."""
+    pw = {_stem(w) for w in _WORD.findall(phrase.lower()) if w not in _STOP}
+    if not pw:
+        return 0.0
+    nw = {_stem(w) for w in _WORD.findall(name.lower())}
+    return len(pw & nw) / len(pw)
 
 
 @dataclass
@@ -135,6 +178,14 @@ class Grounder:
         rows = idx if self.pool is None else self.pool[idx]
         return rows, scores
 
+    def rerank_states(self, phrases: list[str], rows: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Re-score the hybrid top-k: plus ``LEXICAL_WEIGHT`` × word overlap, minus ``STATE_PENALTY`` per food-state
+        conflict; re-sort each row."""
+        adj = scores + np.array([[LEXICAL_WEIGHT * lexical_overlap(p, self.names[i]) - STATE_PENALTY *
+                                  state_penalty(p, self.names[i]) for i in r] for p, r in zip(phrases, rows)])
+        order = np.argsort(-adj, axis=1, kind="stable")
+        return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
+
     def candidates_for(self, rows: np.ndarray, scores: np.ndarray, min_score: float = 0.60) -> list[Candidate]:
         out = []
         for i, s in zip(rows, scores):
@@ -152,6 +203,7 @@ class Grounder:
             return [[] for _ in mentions_per_meal]
         q = self.encoder.encode([m.phrase for m in flat], query=True)
         rows, scores = self.rank(q, k)
+        rows, scores = self.rerank_states([m.phrase for m in flat], rows, scores)
         items = []
         for j, m in enumerate(flat):
             best = int(rows[j, 0])
