@@ -218,6 +218,21 @@ class Grounder:
             pos += len(ms)
         return out
 
+    def match_phrases(self, phrases: list[str], k: int = 10, batch: int = 4096,
+                      progress: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Best food row and its (re-ranked) score for each phrase; batched for large inputs."""
+        from tqdm.auto import tqdm
+
+        best = np.zeros(len(phrases), dtype=np.int64)
+        score = np.zeros(len(phrases), dtype=np.float32)
+        for start in tqdm(range(0, len(phrases), batch), desc="grounding", disable=not progress):
+            chunk = phrases[start:start + batch]
+            q = self.encoder.encode(chunk, query=True)
+            rows, scores = self.rerank_states(chunk, *self.rank(q, k))
+            best[start:start + len(chunk)] = rows[:, 0]
+            score[start:start + len(chunk)] = scores[:, 0]
+        return best, score
+
     def ground_text(self, text: str) -> list[GroundedItem]:
         """Parse and ground one description."""
         return self.ground([parse_meal(text)])[0]

@@ -16,3 +16,25 @@ def food_text_index(context: AssetExecutionContext, kb: KnowledgeBaseDB, store: 
     index.save(folder)
     return MaterializeResult(metadata={"dagster/row_count": index.manifest["rows"], "dim": index.manifest["dim"],
                                        "model": index.manifest["model"], "path": str(folder)})
+
+
+@asset(group_name="embeddings", code_version="1", deps=["recipe_knowledge"],
+       description="L2-normalized text embeddings of every recipe (title + grounded ingredient names).")
+def recipe_text_index(context: AssetExecutionContext, store: ArtifactStore,
+                      text_encoder: TextEncoderResource) -> MaterializeResult:
+    import duckdb
+
+    from assets.recipes.definitions import RECIPE_DB
+    from runtime.artifacts import EmbeddingIndex
+
+    with duckdb.connect(str(store.layout.root / RECIPE_DB), read_only=True) as con:
+        rows = con.execute("""select r.recipe_id, r.title || ': ' || coalesce(string_agg(distinct l.food, ', '), '')
+            from recipes r left join recipe_ingredient_lines l on l.recipe_id = r.recipe_id and l.grounded
+            group by r.recipe_id, r.title order by r.recipe_id""").fetchall()
+    encoder = text_encoder.get()
+    vecs = encoder.encode([r[1] for r in rows], progress=True)
+    index = EmbeddingIndex.build([r[0] for r in rows], vecs, model=encoder.model_name, text="title + ingredients")
+    folder = store.layout.index_dir("recipe_text_index")
+    index.save(folder)
+    return MaterializeResult(metadata={"dagster/row_count": index.manifest["rows"], "dim": index.manifest["dim"],
+                                       "path": str(folder)})
