@@ -59,6 +59,41 @@ def _bench_nutribench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _recipes_show(args: argparse.Namespace) -> int:
+    from runtime.recipes import RecipeStore
+
+    try:
+        r = RecipeStore().show(args.recipe_id)
+    except KeyError as exc:
+        print(f"error: {exc.args[0]}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(r, indent=2, default=str))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    n = r["nutrition"]
+    con.print(f"[bold]{r['title']}[/bold]  ({r['recipe_id']}, {r['source']})")
+    t = Table(title="Ingredient lines")
+    for col in ("line", "kind", "qty", "unit", "food", "prep", "grounded food", "conf", "grams", "how"):
+        t.add_column(col)
+    for ln in r["lines"]:
+        q = "" if ln["quantity"] is None or ln["quantity"] != ln["quantity"] else f"{ln['quantity']:g}"
+        g = "" if ln["grams"] is None or ln["grams"] != ln["grams"] else f"{ln['grams']:.0f}"
+        conf = "" if ln["confidence"] is None or ln["confidence"] != ln["confidence"] else f"{ln['confidence']:.2f}"
+        food = (ln["food_name"] or "") + ("" if ln["grounded"] or not ln["food_name"] else " [red](below threshold)[/red]")
+        t.add_row(ln["raw"], ln["kind"], q, ln["unit"] or "", ln["food"] or "", ln["prep"] or "", food, conf, g,
+                  ln["grams_method"] or "")
+    con.print(t)
+    con.print(f"Servings: {n['servings']} ({n['servings_method']}); grounded mass {100 * n['grounded_mass_share']:.0f} %")
+    con.print("Per serving: " + ", ".join(f"{k.removesuffix('_per_serving')} {n[k]:.1f}" for k in n if k.endswith("_per_serving")))
+    con.print("Tags: " + ", ".join(f"{x['type']}={x['tag']} ({x['origin']})" for x in r["tags"]))
+    con.print("Allergens: " + ", ".join(f"{k}: {v}" for k, v in r["allergens"].items()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -77,6 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--base-url", default=None, help="replace each archive URL's host and folder (mirrors, tests)")
     f.add_argument("--only", action="append", default=None, help="fetch only this archive name (repeatable)")
     f.set_defaults(func=_data_fetch)
+    rec = sub.add_parser("recipes", help="the recipe knowledge").add_subparsers(dest="action", required=True)
+    rs = rec.add_parser("show", help="a recipe's parsed lines, grounded foods, grams, nutrition and labels")
+    rs.add_argument("recipe_id")
+    rs.add_argument("--json", action="store_true")
+    rs.set_defaults(func=_recipes_show)
+
     bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
     nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
     nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")

@@ -16,6 +16,17 @@ def _items_summary(items: list[GroundedItem]) -> str:
                      for it in items)
 
 
+def ground_meals(grounder: Grounder, texts: list[str]) -> list[list[GroundedItem]]:
+    """Parse and ground a batch of meal descriptions (an empty description grounds to no items)."""
+    mentions = []
+    for t in texts:
+        try:
+            mentions.append(parse_meal(t))
+        except ValueError:
+            mentions.append([])
+    return grounder.ground(mentions)
+
+
 class DeterministicEstimator:
     """Grams × per-100 g values of the best-ranked food, summed over the parsed mentions."""
 
@@ -25,13 +36,7 @@ class DeterministicEstimator:
         self.grounder = grounder
 
     def __call__(self, texts: list[str]) -> list[dict | None]:
-        mentions = []
-        for t in texts:
-            try:
-                mentions.append(parse_meal(t))
-            except ValueError:
-                mentions.append([])
-        grounded = self.grounder.ground(mentions)
+        grounded = ground_meals(self.grounder, texts)
         out: list[dict | None] = []
         for items in grounded:
             if not items:
@@ -96,13 +101,7 @@ class LLMEstimator:
         self.calls: list[dict] = []
 
     def __call__(self, texts: list[str]) -> list[dict | None]:
-        mentions = []
-        for t in texts:
-            try:
-                mentions.append(parse_meal(t))
-            except ValueError:
-                mentions.append([])
-        grounded = self.grounder.ground(mentions)
+        grounded = ground_meals(self.grounder, texts)
         out: list[dict | None] = []
         for text, items in zip(texts, grounded):
             call = self.client.chat(meal_prompt(text, items), schema=ANSWER_SCHEMA, max_tokens=self.max_tokens,

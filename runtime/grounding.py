@@ -134,16 +134,18 @@ class Grounder:
     def _load_kb(self, kb: KnowledgeBase) -> None:
         self.ids = self.index.ids
         pos = {fid: i for i, fid in enumerate(self.ids)}
-        meta = kb.con.execute("select food_id, name, source, sr_ndb, fdc_id, fndds_code from foods").fetchall()
+        meta = kb.con.execute("select food_id, name, source, sr_ndb, fdc_id, fndds_code, category from foods").fetchall()
         n = len(self.ids)
         self.names = [""] * n
+        self.categories = [""] * n
         self.sources = np.empty(n, dtype=object)
         self.source_ids: list[dict] = [{}] * n
-        for fid, name, src, ndb, fdc, code in meta:
+        for fid, name, src, ndb, fdc, code, cat in meta:
             i = pos.get(fid)
             if i is None:
                 continue
             self.names[i] = name
+            self.categories[i] = cat or ""
             self.sources[i] = src
             self.source_ids[i] = {"sr_ndb": ndb, "fdc_id": fdc, "fndds_code": code}
         self.nutrient_keys = list(NUTRIENTS)
@@ -207,7 +209,7 @@ class Grounder:
         items = []
         for j, m in enumerate(flat):
             best = int(rows[j, 0])
-            grams, method = grams_for(m, self.portions.get(best, []))
+            grams, method = grams_for(m, self.portions.get(best, []), self.categories[best], self.names[best])
             nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(self.nutrient_keys, self.per100[best])}
             items.append(GroundedItem(m, self.ids[best], self.names[best], str(self.sources[best]),
                                       self.source_ids[best], grams, method, float(scores[j, 0]), nutrients,

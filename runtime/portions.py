@@ -9,7 +9,8 @@ Order of preference (each result records its method):
    portion ("1 sandwich", "1 large");
 4. unquantified mentions: FNDDS's "Quantity not specified" portion (its typical amount eaten), else a
    count-like portion, else the first portion;
-5. fallbacks without a usable portion: volumes at 1 g/ml; containers at typical US sizes (can 355 ml,
+5. fallbacks without a usable portion: volumes at a density by food category (``category_density``,
+   e.g. oils 0.92, flours and baked goods 0.5, leafy vegetables 0.25 g/ml; 1 g/ml otherwise); containers at typical US sizes (can 355 ml,
    bottle 500 ml, glass/mug 240 ml, bowl 1.5 cups); anything else 100 g (``DEFAULT_GRAMS``).
 """
 from __future__ import annotations
@@ -27,6 +28,29 @@ UNIT_WORDS = {"cup": ["cup"], "tbsp": ["tbsp", "tablespoon"], "tsp": ["tsp", "te
               "ml": ["ml"], "l": ["liter", "litre"], "pint": ["pint"], "quart": ["quart"]}
 _VOLUME_IN_MEASURE = [(u, w) for u, ws in UNIT_WORDS.items() for w in ws]
 _WEIGHT_MEASURE = re.compile(r"^(?:oz|ounce|lb|pound|g|gram|grams|kg)\b", re.IGNORECASE)
+
+
+# Approximate bulk densities (g/ml) by food category, for volume amounts of a food with no volume portion.
+# Rounded from USDA household weights of typical members (e.g. 1 cup all-purpose flour = 125 g -> 0.53 g/ml;
+# 1 cup vegetable oil = 218 g -> 0.92; 1 cup chopped raw spinach/kale ~ 30-67 g -> 0.25; 1 cup sugar = 200 g).
+CATEGORY_DENSITY = [
+    (r"fats and oils|\boil\b", 0.92), (r"spices and herbs", 0.5), (r"cereal grains|pasta|rice|grain", 0.75),
+    (r"baked products|bread|flour|crackers|cookies|cake", 0.5), (r"nut and seed|nuts|seeds", 0.6),
+    (r"sweets|sugar|candy|syrup|honey", 0.85), (r"leafy|lettuce|greens|spinach|kale|herbs", 0.25),
+    (r"vegetables", 0.6), (r"fruits", 0.65), (r"dairy|milk|yogurt|cream", 1.03), (r"cheese", 0.45),
+    (r"beverages|juice|water|coffee|tea|soft drink|beer|wine|liquor", 1.0), (r"soups|sauces|gravies|broth", 1.05),
+    (r"legumes|beans", 0.75), (r"breakfast cereals|cereal", 0.3),
+]
+_DENSITY_RE = [(re.compile(p, re.IGNORECASE), d) for p, d in CATEGORY_DENSITY]
+
+
+def category_density(category: str, name: str = "") -> tuple[float, str]:
+    """Density (g/ml) for a food's category (first match on category, then name), else 1.0 (water)."""
+    for text in (category or "", name or ""):
+        for rx, d in _DENSITY_RE:
+            if rx.search(text):
+                return d, f"{d:g} g/ml for '{rx.pattern.split('|')[0]}'"
+    return 1.0, "1 g/ml (water)"
 
 
 def _word_in(word: str, text: str) -> bool:
@@ -64,8 +88,9 @@ def _countlike(portions: list[Portion]) -> list[Portion]:
     return sorted(out, key=lambda p: bool(WHOLE_ITEM.search(p.measure)))
 
 
-def grams_for(m: Mention, portions: list[Portion]) -> tuple[float, str]:
-    """Grams eaten for mention ``m`` given the matched food's portions, with the method used."""
+def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str = "") -> tuple[float, str]:
+    """Grams for mention ``m`` given the matched food's portions (and its category and name, used for the
+    density fallback), with the method used."""
     q = m.quantity if m.quantity is not None else 1.0
     if m.grams_as_written is not None:
         return m.grams_as_written, "mass as written"
@@ -80,7 +105,8 @@ def grams_for(m: Mention, portions: list[Portion]) -> tuple[float, str]:
         if vp:
             p, unit = vp
             return ml / ML_PER[unit] * _per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
-        return ml, "volume at 1 g/ml (no volume portion)"
+        d, how = category_density(category, name)
+        return ml * d, f"volume at {how} (no volume portion)"
     if m.unit_kind == "count" and m.unit:
         cands = []
         for word in UNIT_ALIASES.get(m.unit, [m.unit]):
@@ -98,7 +124,8 @@ def grams_for(m: Mention, portions: list[Portion]) -> tuple[float, str]:
                 p, unit = vp
                 return q * CONTAINER_ML[m.unit] / ML_PER[unit] * _per_unit(p), \
                     f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml via '{p.measure}'"
-            return q * CONTAINER_ML[m.unit], f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at 1 g/ml"
+            d, how = category_density(category, name)
+            return q * CONTAINER_ML[m.unit] * d, f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at {how}"
     if m.unit_kind in ("count", "none") or (m.unit_kind == "count" and m.unit):
         count = _countlike(portions)
         if size:

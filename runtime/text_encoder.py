@@ -54,14 +54,22 @@ class TextEncoder:
         get_dim = getattr(self._model, "get_embedding_dimension", None) or self._model.get_sentence_embedding_dimension
         self.dim = int(get_dim())
 
-    def encode(self, texts: list[str], progress: bool = False, query: bool = False) -> np.ndarray:
-        """Encode ``texts``; ``query=True`` prepends the query instruction (asymmetric models)."""
+    def encode(self, texts: list[str], progress: bool = False, query: bool = False,
+               max_tokens: int | None = None) -> np.ndarray:
+        """Encode ``texts``; ``query=True`` prepends the query instruction (asymmetric models);
+        ``max_tokens`` truncates long inputs (cost grows with length)."""
         if query and self.query_prefix:
             texts = [self.query_prefix + t for t in texts]
         if not texts:
             return np.zeros((0, self.dim), dtype=np.float32)
-        vecs = self._model.encode(list(texts), batch_size=self.batch_size, show_progress_bar=progress,
-                                  convert_to_numpy=True, normalize_embeddings=True)
+        old = self._model.max_seq_length
+        if max_tokens is not None:
+            self._model.max_seq_length = min(old, max_tokens)
+        try:
+            vecs = self._model.encode(list(texts), batch_size=self.batch_size, show_progress_bar=progress,
+                                      convert_to_numpy=True, normalize_embeddings=True)
+        finally:
+            self._model.max_seq_length = old
         return np.asarray(vecs, dtype=np.float32)
 
 

@@ -138,6 +138,7 @@ def write_mini_data_dir(root: Path) -> Path:
                                                        "Portion weight (g)"],
                    [[c, n, "6002", "Fruit", "1", "1 banana" if "Banana" in n else "1 slice", 126 if "Banana" in n else 107]
                     for c, n, *_ in foods])
+    write_mini_recipes(root)
     return root
 
 
@@ -172,3 +173,38 @@ def mini_home(tmp_path_factory, encoder):
             os.environ["NUTRI_ATLAS_HOME"] = old
     assert res.success
     return home
+
+
+MINI_RECIPES = [
+    ("b/banana-milk-shake", "Banana Milk Shake", "www.epicurious.com", ["2 medium bananas", "1 cup whole milk"],
+     ["Blend. Serves 2."], ["Drink", "Peanut Free", "Tree Nut Free", "Soy Free", "Wheat/Gluten-Free"]),
+    ("a/apple-snack", "Apple Snack", "www.epicurious.com", ["2 apples, raw, with skin, sliced", "salt to taste"],
+     ["Slice the apples."], ["Snack", "Peanut Free", "Dairy Free", "Tree Nut Free", "Soy Free", "Wheat/Gluten-Free"]),
+    ("k/kale-salad", "Kale Salad", "allrecipes.com", ["For the salad:", "12 cups kale, raw, chopped", "cooking spray",
+                                                      "1 (3 ounce) package mystery zorblax crunchies"], ["Toss."], []),
+    ("b/banana-bowl", "Banana Bowl", "allrecipes.com", ["3 bananas", "1/2 cup whole milk", "2 tablespoons peanut butter"],
+     ["Mix. Makes 3 servings."], []),
+]
+for i in range(8):
+    MINI_RECIPES.append((f"x/milk-drink-{i}", f"Milk Drink {i}", "www.epicurious.com", [f"{i + 1} cups whole milk"],
+                         ["Pour."], ["Drink"] if i % 2 else ["Breakfast"]))
+
+
+def write_mini_recipes(root: Path) -> None:
+    d = root / "recipes"
+    d.mkdir(parents=True, exist_ok=True)
+    import json as _json
+    with gzip.open(d / "dpapathanasiou_recipes.jsonl.gz", "wt") as fh:
+        for rid, title, src, ings, dirs, tags in MINI_RECIPES:
+            fh.write(_json.dumps({"id": rid, "title": title, "source": src, "url": f"http://x/{rid}",
+                                  "language": "en-US", "ingredients": ings, "directions": dirs, "tags": tags}) + "\n")
+    _write_csv(d / "culinarydb_cuisine_join.csv.gz", ["id", "title", "source", "culinarydb_recipe_ids", "culinarydb_names",
+                                                      "cuisine_regions", "n_regions", "vegetarian_flag"],
+               [["k/kale-salad", "Kale Salad", "allrecipes.com", "1", "kale salad", "USA", "1", ""]])
+    _write_csv(d / "epicurious_nutrition_join.csv.gz", ["id", "title", "epi_r_row", "epi_r_title", "match", "n_candidates",
+                                                        "tag_jaccard", "rating", "calories", "protein_g", "fat_g", "sodium_mg"],
+               [["b/banana-milk-shake", "Banana Milk Shake", "1", "banana milk shake", "unique", "1", "1", "4",
+                 "190", "5", "4.5", "60"],
+                ["a/apple-snack", "Apple Snack", "2", "apple snack", "unique", "1", "1", "4", "95", "0.5", "0.3", "2"]] +
+               [[f"x/milk-drink-{i}", f"Milk Drink {i}", str(3 + i), "m", "unique", "1", "1", "4", str(150 * (i + 1)),
+                 str(8 * (i + 1)), str(8 * (i + 1)), "100"] for i in range(8)])

@@ -86,6 +86,9 @@ def test_grams_through_portions(text, grams, method):
 
 def test_grams_fallbacks():
     assert grams_for(one("a cup of broth"), [])[0] == pytest.approx(236.588)
+    g, how = grams_for(one("a cup of oil"), [], category="Fats and Oils")
+    assert g == pytest.approx(236.588 * 0.92) and "0.92 g/ml" in how
+    assert grams_for(one("a cup of flour"), [], category="Cereal Grains and Pasta", name="Wheat flour")[0] < 200
     assert grams_for(one("a can of soda"), [])[0] == 355
     g, how = grams_for(one("a widget"), [])
     assert g == DEFAULT_GRAMS and "default" in how

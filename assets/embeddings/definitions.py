@@ -18,6 +18,9 @@ def food_text_index(context: AssetExecutionContext, kb: KnowledgeBaseDB, store: 
                                        "model": index.manifest["model"], "path": str(folder)})
 
 
+RECIPE_MAX_TOKENS = 48   # title and the first ingredients; longer inputs cost time and add little
+
+
 @asset(group_name="embeddings", code_version="1", deps=["recipe_knowledge"],
        description="L2-normalized text embeddings of every recipe (title + grounded ingredient names).")
 def recipe_text_index(context: AssetExecutionContext, store: ArtifactStore,
@@ -32,8 +35,9 @@ def recipe_text_index(context: AssetExecutionContext, store: ArtifactStore,
             from recipes r left join recipe_ingredient_lines l on l.recipe_id = r.recipe_id and l.grounded
             group by r.recipe_id, r.title order by r.recipe_id""").fetchall()
     encoder = text_encoder.get()
-    vecs = encoder.encode([r[1] for r in rows], progress=True)
-    index = EmbeddingIndex.build([r[0] for r in rows], vecs, model=encoder.model_name, text="title + ingredients")
+    vecs = encoder.encode([r[1] for r in rows], progress=True, max_tokens=RECIPE_MAX_TOKENS)
+    index = EmbeddingIndex.build([r[0] for r in rows], vecs, model=encoder.model_name, text="title + ingredients",
+                                 max_tokens=RECIPE_MAX_TOKENS)
     folder = store.layout.index_dir("recipe_text_index")
     index.save(folder)
     return MaterializeResult(metadata={"dagster/row_count": index.manifest["rows"], "dim": index.manifest["dim"],

@@ -92,7 +92,8 @@ def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True) -> pd.Dat
             grams.append(0.0)          # "salt to taste": no amount, counted as a trace
             methods.append("unquantified (trace, 0 g)")
             continue
-        g, how = grams_for(m, grounder.portions.get(int(r.food_row), []))
+        row = int(r.food_row)
+        g, how = grams_for(m, grounder.portions.get(row, []), grounder.categories[row], grounder.names[row])
         grams.append(g)
         methods.append(how)
     out["grams"] = grams
@@ -101,19 +102,24 @@ def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True) -> pd.Dat
 
 
 NUTRIENT_COLS = ["energy_kcal", "protein_g", "fat_g", "carb_g", "sugars_g", "fiber_g", "sodium_mg", "sat_fat_g"]
-_SERVES = re.compile(r"\b(?:serves|servings?\s*:?|makes|yields?\s*:?|yield\s*:)\s*(?:about\s+|approximately\s+)?"
-                     r"(\d{1,3})(?:\s*(?:-|to)\s*(\d{1,3}))?(?!\s*(?:minutes|min|hours|inch|degrees|cups?|tablespoons?|teaspoons?|ounces?))",
-                     re.IGNORECASE)
+_SERVES = re.compile(
+    r"\b(?<!to )(?:serves|servings?\s*:|yields?\s*:?|makes|to serve)\s*(?:about\s+|approximately\s+|up to\s+)?"
+    r"(\d{1,3})(?:\s*(?:-|to|or)\s*(\d{1,3}))?\b(?!\s*(?:-|/|\.\d|minutes|min|hours|inch|degrees|cups?|c\.|tablespoons?|"
+    r"teaspoons?|tbsp|tsp|t\b|ounces?|oz|pounds?|lbs?|quarts?|pints?|liters?|ml|grams?|g\b|dozen|\(|inches|x))"
+    r"|\b(\d{1,3})(?:\s*(?:-|to)\s*(\d{1,3}))?\s+(?:servings|portions|people|persons)\b",
+    re.IGNORECASE)
 
 
 def stated_servings(text: str) -> int | None:
-    """Servings stated in the recipe text ("Serves 4", "Makes 12 cookies", "Yield: 6"), else None."""
+    """Servings stated in the recipe text ("Serves 4", "Makes 12 cookies", "Yield: 6", "4 servings"), else None.
+    Amounts of a component ("to yield 1 Tbsp. zest", "makes 2 cups") are not servings."""
     m = _SERVES.search(text or "")
     if not m:
         return None
-    n = int(m.group(1))
-    if m.group(2):
-        n = (n + int(m.group(2))) // 2
+    lo, hi = (m.group(1), m.group(2)) if m.group(1) else (m.group(3), m.group(4))
+    n = int(lo)
+    if hi:
+        n = (n + int(hi)) // 2
     return n if 1 <= n <= 100 else None
 
 
@@ -132,7 +138,8 @@ def recipe_nutrition(recipes: pd.DataFrame, lines: pd.DataFrame, grounder) -> pd
     out = recipes[["recipe_id"]].merge(mass, on="recipe_id", how="left").merge(grounded_mass, on="recipe_id", how="left")
     out = out.merge(sums, left_on="recipe_id", right_index=True, how="left").fillna(0.0)
     out["grounded_mass_share"] = np.where(out.total_grams > 0, out.grounded_grams / out.total_grams, 0.0)
-    text = (recipes.title + "\n" + recipes.directions).tolist()
+    ings = lines.groupby("recipe_id").raw.apply(lambda s: "\n".join(s.astype(str)))
+    text = (recipes.title + "\n" + recipes.recipe_id.map(ings).fillna("") + "\n" + recipes.directions).tolist()
     stated = [stated_servings(t) for t in text]
     est = np.clip(np.round(out.total_grams / GRAMS_PER_SERVING), 1, MAX_SERVINGS).astype(int)
     out["servings"] = [s if s is not None else int(e) for s, e in zip(stated, est)]

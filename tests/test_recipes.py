@@ -1,0 +1,110 @@
+"""Ingredient-line parser cases, grounding of common foods, servings, allergen labels (the uncertain case),
+and a materialization of the recipe assets on the miniature data."""
+from __future__ import annotations
+
+import duckdb
+import pandas as pd
+import pytest
+
+from assets.recipes import build
+from assets.recipes.lines import parse_line
+
+
+@pytest.mark.parametrize("raw,kind,qty,unit,food", [
+    ("2 cups flour", "food", 2, "cup", "flour"),
+    ("1.5 pounds ground beef", "food", 1.5, "lb", "ground beef"),
+    ("3/4 cup sugar", "food", 0.75, "cup", "sugar"),
+    ("1 1/2 teaspoons baking soda", "food", 1.5, "tsp", "baking soda"),
+    ("½ cup butter, softened", "food", 0.5, "cup", "butter"),
+    ("1 ½ cups milk", "food", 1.5, "cup", "milk"),
+    ("2 to 3 tablespoons olive oil", "food", 2.5, "tbsp", "olive oil"),
+    ("2-3 cloves garlic, minced", "food", 2.5, "clove", "garlic"),
+    ("1 (16 ounce) package spaghetti", "food", 1, "package", "spaghetti"),
+    ("a pinch of salt", "food", 1, "pinch", "salt"),
+    ("4 eggs, beaten", "food", 4, None, "eggs"),
+    ("2 Tbsp. soy sauce", "food", 2, "tbsp", "soy sauce"),
+    ("8 oz cream cheese", "food", 8, "oz", "cream cheese"),
+    ("salt and pepper to taste", "food", None, None, "salt and pepper"),
+    ("For the sauce:", "heading", None, None, ""),
+    ("cooking spray", "non_food", None, None, "cooking spray"),
+])
+def test_parse_line_cases(raw, kind, qty, unit, food):
+    p = parse_line(raw)
+    assert p.kind == kind
+    assert (p.quantity == pytest.approx(qty)) if qty is not None else p.quantity is None
+    assert p.unit == unit
+    assert p.food == food
+
+
+def test_package_size_and_prep():
+    p = parse_line("1 (14 ounce) can diced tomatoes, drained")
+    assert p.grams_as_written == pytest.approx(14 * 28.3495) and p.food == "tomatoes" and "drained" in p.prep
+    assert parse_line("1 (12 fluid ounce) can beer").ml_as_written == pytest.approx(12 * 29.5735)
+
+
+def test_stated_servings():
+    assert build.stated_servings("Preheat. Serves 4.") == 4
+    assert build.stated_servings("Makes 12 cookies") == 12
+    assert build.stated_servings("Yield: 6 to 8 servings") == 7
+    assert build.stated_servings("Bake 25 minutes") is None
+
+
+def test_allergen_rule_uncertain_never_free():
+    lines = pd.DataFrame([
+        {"recipe_id": "r1", "raw": "2 bananas", "kind": "food", "food_name": "Bananas, raw", "grounded": True},
+        {"recipe_id": "r1", "raw": "1 cup whole milk", "kind": "food", "food_name": "Milk, whole", "grounded": True},
+        {"recipe_id": "r2", "raw": "2 bananas", "kind": "food", "food_name": "Bananas, raw", "grounded": True},
+        {"recipe_id": "r2", "raw": "1 packet zorblax", "kind": "food", "food_name": "Pralines", "grounded": False},
+        {"recipe_id": "r3", "raw": "1 cup coconut milk", "kind": "food", "food_name": "Coconut milk", "grounded": True},
+    ])
+    al = build.recipe_allergens(lines).set_index("recipe_id")
+    assert al.loc["r1", "milk"] == "contains" and al.loc["r1", "peanuts"] == "free"
+    # an ungrounded line: nothing found is "uncertain", never "free"
+    assert al.loc["r2", "peanuts"] == "uncertain" and al.loc["r2", "milk"] == "uncertain"
+    assert al.loc["r3", "milk"] == "free" and al.loc["r3", "tree_nuts"] == "contains"   # coconut: FDA tree nut
+
+
+def test_line_allergens_look_alikes():
+    assert build.line_allergens("1 cup peanut butter") == {"peanuts"}
+    assert "egg" not in build.line_allergens("1 eggplant, cubed")
+    assert "tree_nuts" not in build.line_allergens("1 tsp nutmeg")
+    assert {"wheat", "gluten"} <= build.line_allergens("2 cups all-purpose flour")
+    assert "wheat" not in build.line_allergens("1 cup rice flour")
+
+
+def test_recipe_assets_materialize(mini_home, tmp_path, monkeypatch):
+    from dagster import materialize
+
+    from assets.recipes.definitions import recipe_checks
+    from pipelines.definitions import recipe_assets
+    from resources import ArtifactStore, DataSources, MlflowTracker, TextEncoderResource
+    from runtime.cli import main
+
+    data = mini_home.parent / "data"
+    monkeypatch.setenv("NUTRI_ATLAS_HOME", str(mini_home))
+    res = materialize([*recipe_assets, *recipe_checks], raise_on_error=False, resources={
+        "data": DataSources(data_dir=str(data)), "store": ArtifactStore(home=str(mini_home)),
+        "text_encoder": TextEncoderResource(), "tracker": MlflowTracker(tracking_uri=f"sqlite:///{tmp_path / 'm.db'}")})
+    checks = {c.check_name: c for c in res.get_asset_check_evaluations()}
+    assert checks["lines_parsed_or_labelled"].passed and checks["per_serving_energy_in_range"].passed
+    # The miniature KB has no peanut butter or salt, and the corpus has a made-up food: 3 of 17 food lines stay
+    # ungrounded, below the 90 % bar, so the blocking check fails and the recipe index is not built.
+    grounded = checks["food_lines_grounded"]
+    assert not grounded.passed and grounded.metadata["value"].value < 0.9
+    assert not res.success
+    assert not (mini_home / "artifacts" / "recipe_text_index").exists()
+    with duckdb.connect(str(mini_home / "recipes.duckdb"), read_only=True) as con:
+        shake = con.execute("select food_id, grams from recipe_ingredient_lines where recipe_id='b/banana-milk-shake' "
+                            "order by position").fetchall()
+        assert shake[0][0] in ("sr:09040", "fndds:63107010") and shake[1][0].startswith(("sr:01077", "fndds:"))
+        nut = con.execute("select servings, servings_method, energy_kcal_per_serving from recipe_nutrition "
+                          "where recipe_id='b/banana-milk-shake'").fetchone()
+        assert nut[0] == 2 and nut[1] == "stated" and 100 < nut[2] < 300
+        kale = con.execute("select kind from recipe_ingredient_lines where recipe_id='k/kale-salad' order by position").fetchall()
+        assert [k[0] for k in kale][:3] == ["heading", "food", "non_food"]
+        al = con.execute("select peanuts, milk from recipe_allergens where recipe_id='b/banana-bowl'").fetchone()
+        assert al == ("contains", "contains")
+        model_tags = con.execute("select count(*) from recipe_tags where origin='model'").fetchone()[0]
+        assert model_tags >= 2      # the untagged Allrecipes recipes got a predicted meal type
+    assert main(["recipes", "show", "b/banana-milk-shake", "--json"]) == 0
+    assert main(["recipes", "show", "no/such-recipe"]) == 2
