@@ -79,13 +79,18 @@ def _recipes_show(args: argparse.Namespace) -> int:
     t = Table(title="Ingredient lines")
     for col in ("line", "kind", "qty", "unit", "food", "prep", "grounded food", "conf", "grams", "how"):
         t.add_column(col)
+    def text(v) -> str:
+        return "" if v is None or (isinstance(v, float) and v != v) else str(v)
+
+    def num(v, fmt: str) -> str:
+        return "" if v is None or (isinstance(v, float) and v != v) else format(v, fmt)
+
     for ln in r["lines"]:
-        q = "" if ln["quantity"] is None or ln["quantity"] != ln["quantity"] else f"{ln['quantity']:g}"
-        g = "" if ln["grams"] is None or ln["grams"] != ln["grams"] else f"{ln['grams']:.0f}"
-        conf = "" if ln["confidence"] is None or ln["confidence"] != ln["confidence"] else f"{ln['confidence']:.2f}"
-        food = (ln["food_name"] or "") + ("" if ln["grounded"] or not ln["food_name"] else " [red](below threshold)[/red]")
-        t.add_row(ln["raw"], ln["kind"], q, ln["unit"] or "", ln["food"] or "", ln["prep"] or "", food, conf, g,
-                  ln["grams_method"] or "")
+        food = text(ln["food_name"])
+        if food and not ln["grounded"]:
+            food += " [red](below threshold)[/red]"
+        t.add_row(ln["raw"], ln["kind"], num(ln["quantity"], "g"), text(ln["unit"]), text(ln["food"]),
+                  text(ln["prep"]), food, num(ln["confidence"], ".2f"), num(ln["grams"], ".0f"), text(ln["grams_method"]))
     con.print(t)
     con.print(f"Servings: {n['servings']} ({n['servings_method']}); grounded mass {100 * n['grounded_mass_share']:.0f} %")
     con.print("Per serving: " + ", ".join(f"{k.removesuffix('_per_serving')} {n[k]:.1f}" for k in n if k.endswith("_per_serving")))

@@ -64,6 +64,22 @@ def test_allergen_rule_uncertain_never_free():
     assert al.loc["r3", "milk"] == "free" and al.loc["r3", "tree_nuts"] == "contains"   # coconut: FDA tree nut
 
 
+def test_prepared_foods_carry_allergens_or_uncertainty():
+    lines = pd.DataFrame([
+        {"recipe_id": "cake", "raw": "1 (16 ounce) loaf frozen pound cake", "kind": "food", "food_name": "Cake, pound",
+         "food_category": "Baked Products", "grounded": True},
+        {"recipe_id": "jello", "raw": "1 (3 ounce) package JELL-O Cherry Gelatin", "kind": "food",
+         "food_name": "Gelatin dessert", "food_category": "Sweets", "grounded": True},
+        {"recipe_id": "fruit", "raw": "2 bananas", "kind": "food", "food_name": "Bananas, raw",
+         "food_category": "Fruits and Fruit Juices", "grounded": True},
+    ])
+    al = build.recipe_allergens(lines).set_index("recipe_id")
+    assert {a for a in build.ALLERGENS if al.loc["cake", a] == "contains"} == {"wheat", "gluten", "egg", "milk"}
+    assert al.loc["cake", "peanuts"] == "uncertain"          # a prepared food is never proof of "free"
+    assert (al.loc["jello"] == "uncertain").all()            # branded, prepared: nothing is "free"
+    assert (al.loc["fruit"] == "free").all()
+
+
 def test_line_allergens_look_alikes():
     assert build.line_allergens("1 cup peanut butter") == {"peanuts"}
     assert "egg" not in build.line_allergens("1 eggplant, cubed")

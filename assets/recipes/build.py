@@ -79,6 +79,8 @@ def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True) -> pd.Dat
     out.loc[food, "food_id"] = [grounder.ids[i] for i in best[idx]]
     out["food_name"] = None
     out.loc[food, "food_name"] = [grounder.names[i] for i in best[idx]]
+    out["food_category"] = None
+    out.loc[food, "food_category"] = [grounder.categories[i] for i in best[idx]]
     out["grounded"] = food & (out.confidence >= GROUNDING_THRESHOLD)
     grams, methods = [], []
     for r in out.itertuples(index=False):
@@ -242,6 +244,45 @@ _ALLERGEN_RE = {a: re.compile(p, re.IGNORECASE) for a, p in ALLERGENS.items()}
 _NOT_RE = {a: re.compile(p, re.IGNORECASE) for a, p in NOT_ALLERGEN.items()}
 
 
+# Prepared and composite foods whose allergens their names do not spell out ("Cake, pound": wheat, egg, milk).
+COMPOSITE_ALLERGENS = [
+    (r"\b(?:cakes?|cupcakes?|cookies?|brownies?|muffins?|pancakes?|waffles?|crepes?|pastry|pastries|croissants?|"
+     r"doughnuts?|donuts?|danish|eclairs?|cream puffs?|pound cake|sponge|ladyfingers?|french toast|brioche|challah)\b",
+     {"wheat", "gluten", "egg", "milk"}),
+    (r"\b(?:pies?|tarts?|pie crust|biscuits?|scones?|pizza|lasagna|stuffing|dumplings?|pot pie|quiche)\b",
+     {"wheat", "gluten", "milk"}),
+    (r"\b(?:mayonnaise|aioli|hollandaise|custard|meringue|eggnog|caesar dressing|carbonara)\b", {"egg"}),
+    (r"\b(?:chocolate|milk chocolate|fudge|caramel|toffee|nougat|pudding|whipped topping|alfredo|bechamel|"
+     r"cream sauce|ranch|tzatziki)\b", {"milk"}),
+    (r"\b(?:teriyaki|hoisin|miso|tofu|edamame)\b", {"soybeans"}),
+    (r"\b(?:pesto)\b", {"tree_nuts", "milk"}),
+    (r"\b(?:hummus|tahini|halva)\b", {"sesame"}),
+    (r"\b(?:worcestershire|caesar|fish sauce)\b", {"fish"}),
+]
+_COMPOSITE_RE = [(re.compile(p, re.IGNORECASE), a) for p, a in COMPOSITE_ALLERGENS]
+# Categories of prepared foods: even after the map above, other allergens may hide in them.
+PREPARED_CATEGORY = re.compile(r"baked products|sweets|fast foods|meals|entrees|snacks|soups|sauces|gravies|"
+                               r"restaurant|baby foods|breakfast cereals|mixed dishes|sandwiches|pizza|desserts|"
+                               r"cakes|cookies|candy|frozen|bars|dips|dressings|spreads|nutrition bars|"
+                               r"not included in a food category|formula", re.IGNORECASE)
+BRAND_SIGNAL = re.compile(r"[®™]|\b[A-Z][A-Z'’&-]{3,}\b")
+
+
+def composite_allergens(name: str) -> set[str]:
+    """Allergens implied by a prepared food's name ("Cake, pound" -> wheat, gluten, egg, milk)."""
+    found: set[str] = set()
+    for rx, allergens in _COMPOSITE_RE:
+        if rx.search(name or ""):
+            found |= allergens
+    return found
+
+
+def is_prepared(raw: str, food_name: str, category: str) -> bool:
+    """A prepared, composite or branded food: its full ingredient list is unknown here."""
+    return bool(PREPARED_CATEGORY.search(category or "") or BRAND_SIGNAL.search(raw or "")
+                or composite_allergens(food_name) or composite_allergens(raw))
+
+
 def line_allergens(text: str) -> set[str]:
     """Allergens a line's text (raw line or grounded food name) names, after removing known look-alikes."""
     found = set()
@@ -255,21 +296,26 @@ def line_allergens(text: str) -> set[str]:
 def recipe_allergens(lines: pd.DataFrame) -> pd.DataFrame:
     """Per recipe and allergen: ``contains``, ``free`` or ``uncertain``.
 
-    A recipe contains an allergen when any line's raw text or grounded food name names it. It is ``free`` only
-    when no line names it and every food line was grounded with confidence; an ungrounded or unparsed line
-    makes every allergen not found ``uncertain``, never ``free``.
+    A recipe contains an allergen when any line's raw text or grounded food name names it, or when a line's
+    food is a prepared food known to carry it (cake: wheat, gluten, egg, milk). It is ``free`` only when no
+    line names it, every food line was grounded with confidence, and no line is a prepared, composite or
+    branded food (whose full ingredient list is unknown here). Otherwise an allergen not found is
+    ``uncertain``, never ``free``.
     """
     rows = []
+    cat_col = "food_category" in lines.columns
     for rid, grp in lines.groupby("recipe_id", sort=False):
         contains: set[str] = set()
         uncertain = False
         for r in grp.itertuples(index=False):
             if r.kind in ("heading", "non_food"):
                 continue
-            contains |= line_allergens(r.raw)
-            if isinstance(r.food_name, str) and r.grounded:
-                contains |= line_allergens(r.food_name)
-            if r.kind == "unparsed" or not r.grounded:
+            name = r.food_name if isinstance(r.food_name, str) else ""
+            contains |= line_allergens(r.raw) | composite_allergens(r.raw)
+            if name and r.grounded:
+                contains |= line_allergens(name) | composite_allergens(name)
+            category = r.food_category if cat_col and isinstance(r.food_category, str) else ""
+            if r.kind == "unparsed" or not r.grounded or is_prepared(r.raw, name, category):
                 uncertain = True
         rows.append({"recipe_id": rid, **{a: ("contains" if a in contains else "uncertain" if uncertain else "free")
                                           for a in ALLERGENS}})
@@ -406,8 +452,8 @@ def write_recipe_db(path: Path, recipes: pd.DataFrame, lines: pd.DataFrame, nutr
 
     rec = recipes.drop(columns=["site_tags"]).assign(site_tags=recipes.site_tags.map(lambda t: "|".join(t)))
     keep = ["recipe_id", "position", "raw", "kind", "quantity", "unit", "unit_kind", "food", "prep",
-            "grams_as_written", "ml_as_written", "food_id", "food_name", "confidence", "grounded", "grams",
-            "grams_method"]
+            "grams_as_written", "ml_as_written", "food_id", "food_name", "food_category", "confidence", "grounded",
+            "grams", "grams_method"]
     frames = {"recipes": rec, "recipe_ingredient_lines": lines[keep], "recipe_nutrition": nutrition,
               "recipe_tags": tags, "recipe_allergens": allergens}
     with atomic_path(path, suffix=".duckdb") as tmp:
