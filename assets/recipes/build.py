@@ -261,10 +261,13 @@ COMPOSITE_ALLERGENS = [
 ]
 _COMPOSITE_RE = [(re.compile(p, re.IGNORECASE), a) for p, a in COMPOSITE_ALLERGENS]
 # Categories of prepared foods: even after the map above, other allergens may hide in them.
-PREPARED_CATEGORY = re.compile(r"baked products|sweets|fast foods|meals|entrees|snacks|soups|sauces|gravies|"
-                               r"restaurant|baby foods|breakfast cereals|mixed dishes|sandwiches|pizza|desserts|"
-                               r"cakes|cookies|candy|frozen|bars|dips|dressings|spreads|nutrition bars|"
-                               r"not included in a food category|formula", re.IGNORECASE)
+PREPARED_CATEGORY = re.compile(r"baked products|fast foods|meals, entrees|restaurant foods|snacks|baby foods|"
+                               r"breakfast cereals|mixed dishes|sandwiches|pizza|cakes|cookies|pies|pastries|candy|"
+                               r"nutrition bars|cereal bars|frozen meals|dips|salad dressings(?! and vegetable oils)|"
+                               r"formula", re.IGNORECASE)
+SINGLE_INGREDIENT = re.compile(r"\b(?:leavening|baking soda|baking powder|yeast|cream of tartar)\b", re.IGNORECASE)
+PREPARED_NAME = re.compile(r"\b(?:candy|candies|chocolate|granola|frosting|icing|mix|ready-to-eat|frozen meal|"
+                           r"entree|dressing|pesto|curry paste|bouillon)\b", re.IGNORECASE)
 BRAND_SIGNAL = re.compile(r"[®™]|\b[A-Z][A-Z'’&-]{3,}\b")
 
 
@@ -279,8 +282,10 @@ def composite_allergens(name: str) -> set[str]:
 
 def is_prepared(raw: str, food_name: str, category: str) -> bool:
     """A prepared, composite or branded food: its full ingredient list is unknown here."""
+    if SINGLE_INGREDIENT.search(food_name or ""):
+        return False
     return bool(PREPARED_CATEGORY.search(category or "") or BRAND_SIGNAL.search(raw or "")
-                or composite_allergens(food_name) or composite_allergens(raw))
+                or PREPARED_NAME.search(food_name or "") or composite_allergens(food_name) or composite_allergens(raw))
 
 
 def line_allergens(text: str) -> set[str]:
@@ -322,14 +327,27 @@ def recipe_allergens(lines: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+# Epicurious ingredient tags that contradict a "free" label (a recipe tagged "Peanut" is not peanut-free).
+EPI_INGREDIENT_TAGS = {
+    "peanuts": {"peanut", "peanut butter"},
+    "tree_nuts": {"almond", "walnut", "pecan", "cashew", "pistachio", "hazelnut", "pine nut", "macadamia nut",
+                  "tree nut", "nut", "chestnut", "coconut"},
+    "milk": {"milk/cream", "cheese", "butter", "yogurt", "dairy", "sour cream", "cream cheese", "parmesan",
+             "mozzarella", "feta", "goat cheese", "blue cheese", "ricotta", "buttermilk", "brie", "cheddar"},
+    "gluten": {"bread", "pasta", "flour", "pizza", "wheat", "barley", "couscous", "noodle", "pie", "cake",
+               "cookie", "muffin", "tart", "biscuit", "pastry"},
+    "soybeans": {"soy", "tofu", "soy sauce", "miso", "edamame"},
+}
 EPI_FREE_TAGS = {"peanuts": "peanut free", "tree_nuts": "tree nut free", "gluten": "wheat/gluten-free",
                  "milk": "dairy free", "soybeans": "soy free"}
 
 
 def allergen_validation(allergens: pd.DataFrame, recipes: pd.DataFrame) -> dict[str, float]:
-    """Precision and recall of our "free" label against Epicurious's "… Free" tags, on Epicurious recipes.
+    """Our "free" label against Epicurious, on Epicurious recipes.
 
-    Epicurious tags a recipe "Peanut Free" etc. when it is; a recipe without the tag is taken as not free.
+    Precision and recall against the "… Free" tags (a recipe without the tag is taken as not free, which
+    understates precision: the tags are not exhaustive), and the number of recipes we call free although
+    Epicurious tags them with an ingredient carrying the allergen ("Peanut", "Cheese", …): definite misses.
     """
     epi = recipes[recipes.source == "www.epicurious.com"][["recipe_id", "site_tags"]]
     df = epi.merge(allergens, on="recipe_id")
@@ -342,6 +360,9 @@ def allergen_validation(allergens: pd.DataFrame, recipes: pd.DataFrame) -> dict[
         out[f"{a}_free_recall"] = tp / max(int(truth.sum()), 1)
         out[f"{a}_free_predicted"] = int(ours.sum())
         out[f"{a}_uncertain_share"] = float((df[a] == "uncertain").mean())
+        contradicted = df.site_tags.map(lambda ts: bool({t.lower() for t in ts} & EPI_INGREDIENT_TAGS[a])).to_numpy()
+        out[f"{a}_free_contradicted"] = int((ours & contradicted).sum())
+        out[f"{a}_free_contradicted_share"] = float((ours & contradicted).sum() / max(int(ours.sum()), 1))
     return out
 
 
