@@ -20,6 +20,11 @@ import numpy as np
 
 from runtime.config import MissingInputError
 
+# Artifact folder names under <home>/artifacts, shared by the assets that write them and the runtime.
+FOOD_INDEX_NAME = "food_text_index"
+RECIPE_INDEX_NAME = "recipe_text_index"
+GAT_INDEX_NAME = "gat_food_embeddings"
+
 
 @contextmanager
 def atomic_path(final: Path, suffix: str = "") -> Iterator[Path]:

@@ -6,12 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.artifacts import EmbeddingIndex
+from runtime.artifacts import FOOD_INDEX_NAME, EmbeddingIndex
 from runtime.config import HomeLayout
 from runtime.kb import FoodRecord, KnowledgeBase
 from runtime.text_encoder import TextEncoder, get_encoder
 
-FOOD_INDEX_NAME = "food_text_index"
 
 
 @dataclass

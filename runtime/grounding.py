@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 
-from runtime.artifacts import EmbeddingIndex
+from runtime.artifacts import FOOD_INDEX_NAME, GAT_INDEX_NAME, EmbeddingIndex
 from runtime.config import HomeLayout
 from runtime.kb import KnowledgeBase, Portion
 from runtime.meal_parser import Mention, parse_meal
@@ -22,8 +22,6 @@ from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
 from runtime.text_encoder import TextEncoder, get_encoder
 
-FOOD_INDEX_NAME = "food_text_index"
-GAT_INDEX_NAME = "gat_food_embeddings"
 NUTRIENTS = {"energy_kcal": 1008, "protein_g": 1003, "fat_g": 1004, "carb_g": 1005, "sugars_g": 2000,
              "fiber_g": 1079, "sodium_mg": 1093, "sat_fat_g": 1258}
 KB_SETTINGS = {"full": None, "paper": ("sr28", "foundation")}   # "paper": SR Legacy + Foundation only

@@ -28,7 +28,7 @@ def recipe_text_index(context: AssetExecutionContext, store: ArtifactStore,
     import duckdb
 
     from assets.recipes.definitions import RECIPE_DB
-    from runtime.artifacts import EmbeddingIndex
+    from runtime.artifacts import RECIPE_INDEX_NAME, EmbeddingIndex
 
     with duckdb.connect(str(store.layout.root / RECIPE_DB), read_only=True) as con:
         rows = con.execute("""select r.recipe_id, r.title || ': ' || coalesce(string_agg(distinct l.food, ', '), '')
@@ -38,7 +38,7 @@ def recipe_text_index(context: AssetExecutionContext, store: ArtifactStore,
     vecs = encoder.encode([r[1] for r in rows], progress=True, max_tokens=RECIPE_MAX_TOKENS)
     index = EmbeddingIndex.build([r[0] for r in rows], vecs, model=encoder.model_name, text="title + ingredients",
                                  max_tokens=RECIPE_MAX_TOKENS)
-    folder = store.layout.index_dir("recipe_text_index")
+    folder = store.layout.index_dir(RECIPE_INDEX_NAME)
     index.save(folder)
     return MaterializeResult(metadata={"dagster/row_count": index.manifest["rows"], "dim": index.manifest["dim"],
                                        "path": str(folder)})

@@ -5,10 +5,9 @@ from pathlib import Path
 
 import duckdb
 
-from runtime.artifacts import EmbeddingIndex
+from runtime.artifacts import FOOD_INDEX_NAME, EmbeddingIndex
 from runtime.text_encoder import TextEncoder
 
-FOOD_INDEX_NAME = "food_text_index"
 
 
 def food_index_texts(kb_path: Path) -> tuple[list[str], list[str]]:

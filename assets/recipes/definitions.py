@@ -10,7 +10,7 @@ from resources import ArtifactStore, DataSources, MlflowTracker, TextEncoderReso
 from runtime.artifacts import write_json
 from runtime.grounding import Grounder
 
-RECIPE_DB = "recipes.duckdb"
+from runtime.recipes import RECIPE_DB  # noqa: E402  (one name for the file, shared with the runtime)
 
 
 class RecipeConfig(Config):
