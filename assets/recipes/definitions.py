@@ -9,8 +9,8 @@ from assets.recipes import build
 from resources import ArtifactStore, DataSources, MlflowTracker, TextEncoderResource
 from runtime.artifacts import write_json
 from runtime.grounding import Grounder
+from runtime.recipes import RECIPE_DB
 
-from runtime.recipes import RECIPE_DB  # noqa: E402  (one name for the file, shared with the runtime)
 
 
 class RecipeConfig(Config):
