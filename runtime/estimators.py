@@ -1,8 +1,6 @@
 """Nutrient estimators for meal descriptions: deterministic (Stage 1 sums) and LLM-based."""
 from __future__ import annotations
 
-import json
-
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from runtime.grounding import Grounder, GroundedItem, totals

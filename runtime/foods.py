@@ -2,13 +2,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-
-import numpy as np
 
 from runtime.artifacts import FOOD_INDEX_NAME, EmbeddingIndex
 from runtime.config import HomeLayout
 from runtime.kb import FoodRecord, KnowledgeBase
+from runtime.retrieval import hybrid_scores, top_k
 from runtime.text_encoder import TextEncoder, get_encoder
 
 
@@ -40,8 +38,8 @@ class FoodSearch:
         if k < 1:
             raise ValueError(f"k must be at least 1, got {k}.")
         q = self.encoder.encode([query], query=True)[0]
-        scores = self.index.vectors @ q
-        top = np.argsort(-scores)[:k]
+        scores = hybrid_scores(q, self.index.vectors)
+        top = top_k(scores, k)
         ids = [self.index.ids[i] for i in top]
         recs = {r.food_id: r for r in self.kb.foods(ids)}
         return [FoodHit(recs[self.index.ids[i]], float(scores[i])) for i in top if self.index.ids[i] in recs]

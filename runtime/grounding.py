@@ -7,10 +7,8 @@ to grams through the matched food's portions (``runtime/portions.py``) and the n
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
-
 import re
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -186,6 +184,11 @@ class Grounder:
         order = np.argsort(-adj, axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 
+    def rank_phrases(self, phrases: list[str], k: int = 10) -> tuple[np.ndarray, np.ndarray]:
+        """Encode ``phrases`` as queries, rank (hybrid primitive) and re-rank (word overlap, food state)."""
+        q = self.encoder.encode(phrases, query=True)
+        return self.rerank_states(phrases, *self.rank(q, k))
+
     def candidates_for(self, rows: np.ndarray, scores: np.ndarray, min_score: float = 0.60) -> list[Candidate]:
         out = []
         for i, s in zip(rows, scores):
@@ -201,9 +204,7 @@ class Grounder:
         flat = [m for ms in mentions_per_meal for m in ms]
         if not flat:
             return [[] for _ in mentions_per_meal]
-        q = self.encoder.encode([m.phrase for m in flat], query=True)
-        rows, scores = self.rank(q, k)
-        rows, scores = self.rerank_states([m.phrase for m in flat], rows, scores)
+        rows, scores = self.rank_phrases([m.phrase for m in flat], k)
         items = []
         for j, m in enumerate(flat):
             best = int(rows[j, 0])
@@ -227,8 +228,7 @@ class Grounder:
         score = np.zeros(len(phrases), dtype=np.float32)
         for start in tqdm(range(0, len(phrases), batch), desc="grounding", disable=not progress):
             chunk = phrases[start:start + batch]
-            q = self.encoder.encode(chunk, query=True)
-            rows, scores = self.rerank_states(chunk, *self.rank(q, k))
+            rows, scores = self.rank_phrases(chunk, k)
             best[start:start + len(chunk)] = rows[:, 0]
             score[start:start + len(chunk)] = scores[:, 0]
         return best, score

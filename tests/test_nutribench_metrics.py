@@ -5,7 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from evaluation.nutribench import accuracy_metrics, load_nutribench, run_benchmark, score
+from evaluation.nutribench import accuracy_metrics, load_nutribench, run_benchmark
 
 
 def test_strict_tolerance_and_abstentions():

@@ -2,9 +2,10 @@
 
 from dagster import AssetExecutionContext, MaterializeResult, asset
 
-from assets.embeddings.food_index import FOOD_INDEX_NAME, build_food_text_index
+from assets.embeddings.food_index import build_food_text_index
 from assets.knowledge_base.definitions import kb_checksum
 from resources import ArtifactStore, KnowledgeBaseDB, TextEncoderResource
+from runtime.artifacts import FOOD_INDEX_NAME
 
 
 @asset(group_name="embeddings", code_version="1", deps=["knowledge_base"],

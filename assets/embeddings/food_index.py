@@ -5,7 +5,7 @@ from pathlib import Path
 
 import duckdb
 
-from runtime.artifacts import FOOD_INDEX_NAME, EmbeddingIndex
+from runtime.artifacts import EmbeddingIndex
 from runtime.text_encoder import TextEncoder
 
 

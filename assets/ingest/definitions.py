@@ -16,17 +16,9 @@ def _stage(records: usda.SourceRecords, store: ArtifactStore, name: str) -> Mate
                                        "preview": MetadataValue.md(preview)})
 
 
-def _nutrient_table(data: DataSources):
-    import pandas as pd
-
-    root = data.root / "usda"
-    return pd.concat([usda.read_fdc_nutrient_table(root / "sr_legacy", "usda/sr_legacy"),
-                      usda.read_fdc_nutrient_table(root / "foundation", "usda/foundation")]).drop_duplicates("id")
-
-
 @asset(group_name="ingest", description="SR28 ASCII release, parsed (authoritative SR amounts).")
 def sr28_records(context: AssetExecutionContext, data: DataSources, store: ArtifactStore) -> MaterializeResult:
-    return _stage(usda.parse_sr28(data.root / "usda" / "sr28" / "raw_ascii", _nutrient_table(data)), store, "sr28")
+    return _stage(usda.parse_sr28(data.root / "usda" / "sr28" / "raw_ascii", usda.fdc_nutrient_table(data.root)), store, "sr28")
 
 
 @asset(group_name="ingest", description="FoodData Central SR Legacy foods, portions and the NDB crosswalk.")

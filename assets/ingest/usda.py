@@ -10,7 +10,6 @@ Each parser returns a :class:`SourceRecords` with one row per source record, its
 """
 from __future__ import annotations
 
-import csv
 import gzip
 import io
 import re
@@ -127,6 +126,13 @@ def read_fdc_nutrient_table(folder: Path, release: str) -> pd.DataFrame:
     """FDC ``nutrient.csv``: id, name, unit_name, nutrient_nbr (the SR ``Nutr_No``)."""
     df = pd.read_csv(find_file(folder, "nutrient.csv", release), dtype=str, keep_default_na=False)
     return df
+
+
+def fdc_nutrient_table(data_dir: Path) -> pd.DataFrame:
+    """The FDC nutrient tables of SR Legacy and Foundation, merged (ids are shared; Foundation adds a few)."""
+    usda = data_dir / "usda"
+    return pd.concat([read_fdc_nutrient_table(usda / "sr_legacy", "usda/sr_legacy"),
+                      read_fdc_nutrient_table(usda / "foundation", "usda/foundation")]).drop_duplicates("id")
 
 
 def parse_sr28(folder: Path, nutrient_table: pd.DataFrame) -> SourceRecords:
@@ -345,8 +351,7 @@ def parse_fndds(release_dir: Path, nutrient_columns: Path, release: str) -> Sour
 def parse_all(data_dir: Path) -> dict[str, SourceRecords]:
     """Parse every source from the data directory layout described in each folder's PROVENANCE.md."""
     usda = data_dir / "usda"
-    nt = pd.concat([read_fdc_nutrient_table(usda / "sr_legacy", "usda/sr_legacy"),
-                    read_fdc_nutrient_table(usda / "foundation", "usda/foundation")]).drop_duplicates("id")
+    nt = fdc_nutrient_table(data_dir)
     ncols = data_dir / "fndds" / "nutrient_columns.csv"
     return {
         "sr28": parse_sr28(usda / "sr28" / "raw_ascii", nt),
@@ -359,8 +364,6 @@ def parse_all(data_dir: Path) -> dict[str, SourceRecords]:
 
 def nutrient_definitions(data_dir: Path) -> pd.DataFrame:
     """The FDC nutrient table (id, name, unit, SR number) used as the knowledge base's ``nutrients``."""
-    usda = data_dir / "usda"
-    nt = pd.concat([read_fdc_nutrient_table(usda / "sr_legacy", "usda/sr_legacy"),
-                    read_fdc_nutrient_table(usda / "foundation", "usda/foundation")]).drop_duplicates("id")
+    nt = fdc_nutrient_table(data_dir)
     return pd.DataFrame({"nutrient_id": nt.id.astype("int64"), "name": nt.name, "unit": nt.unit_name.str.lower(),
                          "sr_nutr_no": nt.nutrient_nbr.str.split(".").str[0]})

@@ -15,7 +15,7 @@ import pandas as pd
 
 from assets.recipes.lines import parse_line
 from runtime.config import MissingInputError
-from runtime.meal_parser import UNITS, Mention
+from runtime.meal_parser import Mention
 from runtime.portions import grams_for
 
 GROUNDING_THRESHOLD = 0.55      # re-ranked text score above which a food line counts as grounded

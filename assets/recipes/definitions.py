@@ -51,7 +51,6 @@ def recipe_knowledge(context: AssetExecutionContext, config: RecipeConfig, data:
 def _recipe_check(name: str, threshold_text: str):
     def body(store: ArtifactStore) -> AssetCheckResult:
         import duckdb
-        import pandas as pd
 
         with duckdb.connect(str(store.layout.root / RECIPE_DB), read_only=True) as con:
             lines = con.execute("select kind, grounded from recipe_ingredient_lines").df()
