@@ -6,18 +6,20 @@ from dagster import AssetSelection, Definitions, ScheduleDefinition, define_asse
 from assets.benchmarks import definitions as bench_defs
 
 from assets.embeddings import definitions as embeddings_defs
+from assets.graph import definitions as graph_defs
 from assets.ingest import definitions as ingest_defs
 from assets.knowledge_base import definitions as kb_defs
 from assets.recipes import definitions as recipe_defs
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
 
-all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embeddings_defs, bench_defs])
+all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embeddings_defs, graph_defs, bench_defs])
 # the knowledge base and its food index; the recipe layer on top of it
 build_assets = [*load_assets_from_modules([ingest_defs, kb_defs]), embeddings_defs.food_text_index]
 recipe_assets = [recipe_defs.recipe_knowledge, embeddings_defs.recipe_text_index]
+graph_assets = [graph_defs.food_graph, graph_defs.gat_embeddings]
 
 main_job = define_asset_job(
-    "main_job", selection=AssetSelection.groups("ingest", "knowledge_base", "recipes", "embeddings"),
+    "main_job", selection=AssetSelection.groups("ingest", "knowledge_base", "recipes", "embeddings", "graph"),
     description="Everything the runtime needs, built from the data directory.")
 
 benchmarks_job = define_asset_job(
@@ -35,5 +37,5 @@ resources = {
     "tracker": MlflowTracker(),
 }
 
-defs = Definitions(assets=all_assets, asset_checks=[*kb_defs.kb_checks, *recipe_defs.recipe_checks], jobs=[main_job, benchmarks_job],
+defs = Definitions(assets=all_assets, asset_checks=[*kb_defs.kb_checks, *recipe_defs.recipe_checks, *graph_defs.graph_checks], jobs=[main_job, benchmarks_job],
                    schedules=[benchmarks_schedule], resources=resources)

@@ -23,7 +23,11 @@ from runtime.config import MissingInputError
 # Artifact folder names under <home>/artifacts, shared by the assets that write them and the runtime.
 FOOD_INDEX_NAME = "food_text_index"
 RECIPE_INDEX_NAME = "recipe_text_index"
-GAT_INDEX_NAME = "gat_food_embeddings"
+GAT_INDEX_NAME = "gat_food_embeddings"          # food rows only (Stage 1-3)
+GAT_NODE_INDEX_NAME = "gat_node_embeddings"     # every node, ids "<type>:<id>" (nutrient vectors for Stage 2)
+GAT_RECIPE_INDEX_NAME = "gat_recipe_embeddings"  # every recipe (Stage 4)
+GAT_MODEL_NAME = "gat_model"                    # state_dict.pt, config.json, metrics.json, history.json
+GRAPH_NAME = "food_graph"                       # graph.pt and manifest.json
 
 
 @contextmanager

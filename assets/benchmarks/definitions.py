@@ -48,3 +48,41 @@ def nutribench_deterministic(context: AssetExecutionContext, config: NutriBenchC
 def nutribench_llm(context: AssetExecutionContext, config: NutriBenchConfig, data: DataSources,
                    store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
     return _nutribench(context, config, data, store, tracker, "llm")
+
+
+class HealthyFoodSubsConfig(Config):
+    """HealthyFoodSubs protocol settings; paths default to the data directory's copies."""
+
+    pairs_path: Optional[str] = Field(default=None, description="Substitution pairs; default final_substitution_2023.csv.")
+    categories_path: Optional[str] = Field(default=None, description="SR food groups; default usda/food_category.csv.")
+    splits: int = Field(default=10, description="Seeded random 80/10/10 splits (10 as published).")
+    seed: int = Field(default=0, description="Seed of the first split; split k uses seed + k.")
+    epochs: int = Field(default=90, description="GATv2 epochs per split.")
+    device: Optional[str] = Field(default=None, description="'cpu' or 'cuda'; default cuda when available.")
+
+
+@asset(group_name="benchmarks", deps=["gat_embeddings", "food_text_index"],
+       description="HealthyFoodSubs substitution ranking: GAT / Text / Hybrid and an α sweep, retrained per split.")
+def healthyfoodsubs(context: AssetExecutionContext, config: HealthyFoodSubsConfig, data: DataSources,
+                    store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
+    from assets.benchmarks.healthyfoodsubs import run_healthyfoodsubs
+    from evaluation.healthyfoodsubs import SubsConfig
+
+    root = data.root / "healthyfoodsubs"
+    cfg = SubsConfig(pairs_path=config.pairs_path or str(root / "final_substitution_2023.csv"),
+                     categories_path=config.categories_path or str(root / "usda" / "food_category.csv"),
+                     splits=config.splits, seed=config.seed, epochs=config.epochs)
+    with tracker.run(context) as mlflow:
+        def log_split(k, row):
+            for variant in ("faithful", "leak_free"):
+                for a, m in row[variant].items():
+                    mlflow.log_metrics({f"{variant}.a{a}.{n.replace('@', '_at_')}": v for n, v in m.items()}, step=k)
+            context.log.info(f"split {k}: hybrid faithful {row['faithful']['0.5']}")
+        report, path = run_healthyfoodsubs(cfg, store.layout, progress=False, device=config.device, on_split=log_split)
+        headline = {f"{v}_{r}_{m}": report["rankers"][v][r][m]["mean"] for v in ("faithful", "leak_free")
+                    for r in ("GAT", "Text", "Hybrid") for m in ("MAP", "RR@5", "RR@10")}
+        mlflow.log_metrics({k.replace("@", "_at_"): v for k, v in headline.items()})
+        mlflow.log_artifact(str(path))
+        run_id = tracker.active_run_id()
+    return MaterializeResult(metadata={**headline, "splits": report["splits_run"], "report": str(path),
+                                       "mlflow_run_id": run_id, "table": MetadataValue.md(report["comparison_table"])})

@@ -1,0 +1,119 @@
+"""Graph assets: the food–nutrient–recipe–tag graph and the GATv2 encoder trained on it."""
+import json
+from typing import Optional
+
+from dagster import AssetCheckResult, AssetExecutionContext, Config, MaterializeResult, MetadataValue, asset, asset_check
+from pydantic import Field
+
+from assets.graph import build, gat
+from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker
+from runtime.artifacts import GRAPH_NAME, atomic_path
+from runtime.recipes import RECIPE_DB
+
+SUBS_FILE = "healthyfoodsubs/final_substitution_2023.csv"
+
+
+class GraphConfig(Config):
+    """What goes into the runtime graph."""
+
+    max_recipes: Optional[int] = Field(default=6000, description="Recipe nodes (deterministic sample); None = all.")
+    substitutions: str = Field(default=SUBS_FILE, description="Substitution pair file, relative to the data dir.")
+
+
+class GATTrainConfig(Config):
+    """GATv2 training settings (defaults are the paper's)."""
+
+    epochs: int = Field(default=90, description="Training epochs.")
+    seed: int = Field(default=0, description="Seed for the edge split, sampling and initialization.")
+    device: Optional[str] = Field(default=None, description="'cpu' or 'cuda'; default cuda when available.")
+
+
+def _graph_path(store: ArtifactStore):
+    return store.layout.index_dir(GRAPH_NAME) / "graph.pt"
+
+
+@asset(group_name="graph", code_version="1", deps=["knowledge_base", "recipe_knowledge"],
+       description="HeteroData graph: every KB food, the core nutrients, a recipe sample and its tags, with "
+                   "food–nutrient (log amount), recipe–food, recipe–tag and HealthyFoodSubs substitution edges.")
+def food_graph(context: AssetExecutionContext, config: GraphConfig, data: DataSources, kb: KnowledgeBaseDB,
+               store: ArtifactStore) -> MaterializeResult:
+    import torch
+
+    tables = build.read_graph_tables(kb.kb_path, store.layout.root / RECIPE_DB,
+                                     build.GraphSpec(max_recipes=config.max_recipes))
+    pairs = build.load_substitution_pairs(data.root / config.substitutions, kb.kb_path)
+    graph = build.build_graph(tables, pairs)
+    edges = build.check_graph(graph, {"food": len(tables.foods)})
+    path = _graph_path(store)
+    with atomic_path(path) as tmp:
+        torch.save({"graph": graph, "tables": tables}, tmp)
+    counts = {nt: int(graph[nt].num_nodes) for nt in build.NODE_TYPES}
+    return MaterializeResult(metadata={**{f"nodes_{k}": v for k, v in counts.items()},
+                                       **{f"edges_{k}": v for k, v in edges.items()},
+                                       "substitution_pairs": len(pairs), "path": str(path)})
+
+
+@asset_check(asset=food_graph, blocking=True, description="No dangling edges; food and nutrient node counts equal "
+                                                          "the knowledge base's.")
+def food_graph_structure(kb: KnowledgeBaseDB, store: ArtifactStore) -> AssetCheckResult:
+    import torch
+
+    saved = torch.load(_graph_path(store), weights_only=False)
+    graph = saved["graph"]
+    with kb.connect() as con:
+        n_food = con.execute("select count(*) from foods").fetchone()[0]
+    try:
+        build.check_graph(graph, {"food": n_food, "nutrient": len(saved["tables"].spec.nutrients)})
+    except build.GraphInvalid as exc:
+        return AssetCheckResult(passed=False, metadata={"error": str(exc)})
+    return AssetCheckResult(passed=True, metadata={"food_nodes": n_food})
+
+
+@asset(group_name="graph", code_version="1", deps=["food_graph"],
+       description="GATv2 encoder (multi-task) and the 64-d embedding of every node, with id manifests.")
+def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: KnowledgeBaseDB,
+                   store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
+    import torch
+
+    saved = torch.load(_graph_path(store), weights_only=False)
+    graph, tables = saved["graph"], saved["tables"]
+    cfg = gat.GATConfig(epochs=config.epochs, seed=config.seed)
+    with tracker.run(context) as mlflow:
+        mlflow.log_params({k: str(v) for k, v in cfg.__dict__.items()})
+        result = gat.train_gat(graph, cfg, food_category=build.food_categories(kb.kb_path, graph["food"].ids),
+                               on_epoch=lambda e, row: mlflow.log_metrics(row, step=e), progress=False,
+                               device=config.device)
+        mlflow.log_metrics({f"final_{k}": float(v) for k, v in result.metrics.items()})
+        run_id = tracker.active_run_id()
+        paths = gat.export(result, graph, tables, store.layout.artifacts, {"mlflow_run_id": run_id})
+        mlflow.log_artifact(str(paths["model"] / "config.json"))
+        mlflow.log_artifact(str(paths["model"] / "metrics.json"))
+    if not gat.finite(result):
+        raise FloatingPointError("GAT weights or embeddings are not finite; nothing useful to export")
+    m = result.metrics
+    return MaterializeResult(metadata={**{k: float(v) for k, v in m.items()}, "mlflow_run_id": run_id,
+                                       "model": str(paths["model"]),
+                                       "summary": MetadataValue.md(
+                                           f"| test AUC | test RMSE (log) | s/epoch | total s |\n|---|---|---|---|\n"
+                                           f"| {m['test_existence_auc']:.3f} | {m['test_rmse_log']:.3f} | "
+                                           f"{m['epoch_s_mean']:.1f} | {m['train_s']:.0f} |")})
+
+
+@asset_check(asset=gat_embeddings, blocking=True, description="Every weight and every embedding is finite.")
+def gat_finite(store: ArtifactStore) -> AssetCheckResult:
+    import numpy as np
+    import torch
+
+    from runtime.artifacts import GAT_MODEL_NAME, GAT_NODE_INDEX_NAME, EmbeddingIndex
+
+    state = torch.load(store.layout.index_dir(GAT_MODEL_NAME) / "state_dict.pt", weights_only=True)
+    weights_ok = all(bool(torch.isfinite(v).all()) for v in state.values())
+    emb = EmbeddingIndex.load(store.layout.index_dir(GAT_NODE_INDEX_NAME))
+    emb_ok = bool(np.isfinite(emb.vectors).all())
+    metrics = json.loads((store.layout.index_dir(GAT_MODEL_NAME) / "metrics.json").read_text())
+    return AssetCheckResult(passed=weights_ok and emb_ok, metadata={"weights_finite": weights_ok,
+                                                                   "embeddings_finite": emb_ok,
+                                                                   "test_existence_auc": metrics["test_existence_auc"]})
+
+
+graph_checks = [food_graph_structure, gat_finite]

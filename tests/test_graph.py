@@ -1,0 +1,115 @@
+"""The food graph, the GATv2 trainer and the HealthyFoodSubs metric code, on tiny synthetic data."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from assets.graph import build, gat
+from evaluation import healthyfoodsubs as hfs
+
+
+def tiny_tables(n_food: int = 40, n_nut: int = 5, n_recipe: int = 12, seed: int = 0) -> build.GraphTables:
+    rng = np.random.default_rng(seed)
+    foods = [f"sr:{i:05d}" for i in range(n_food)]
+    nutrients = list(range(1000, 1000 + n_nut))
+    fn = [(f, n, float(rng.gamma(2.0, 5.0) * (1 + (i % 3)))) for i, f in enumerate(foods) for n in nutrients
+          if rng.random() < 0.8]
+    recipes = [f"r{i}" for i in range(n_recipe)]
+    rf = pd.DataFrame([(r, foods[j]) for r in recipes for j in rng.choice(n_food, 4, replace=False)],
+                      columns=["recipe_id", "food_id"])
+    rt = pd.DataFrame([(r, f"meal_type:{'lunch' if i % 2 else 'dinner'}") for i, r in enumerate(recipes)],
+                      columns=["recipe_id", "tag"])
+    return build.GraphTables(foods=foods, nutrients=nutrients, recipes=recipes, tags=sorted(rt.tag.unique()),
+                             food_nutrient=pd.DataFrame(fn, columns=["food_id", "nutrient_id", "amount"]),
+                             recipe_food=rf, recipe_tag=rt, all_recipe_food=rf, spec=build.GraphSpec())
+
+
+def tiny_pairs(foods: list[str]) -> pd.DataFrame:
+    rows = [(foods[i], foods[i + 1]) for i in range(0, 30, 2)] + [(foods[i + 1], foods[i]) for i in range(0, 10, 2)]
+    return pd.DataFrame(rows, columns=["query", "substitute"])
+
+
+def test_graph_has_every_edge_type_with_reverse_and_no_dangling_edges():
+    t = tiny_tables()
+    g = build.build_graph(t, tiny_pairs(t.foods))
+    counts = build.check_graph(g, {"food": 40, "nutrient": 5, "recipe": 12, "tag": 2})
+    assert counts["food_contains_nutrient"] == len(t.food_nutrient) == counts["nutrient_rev_contains_food"]
+    assert counts["food_substitutes_food"] == 20
+    attr = g["food", "contains", "nutrient"].edge_attr.view(-1).numpy()
+    assert np.allclose(attr, np.log1p(t.food_nutrient.amount.to_numpy()), atol=1e-6)
+    with pytest.raises(build.GraphInvalid, match="food nodes"):
+        build.check_graph(g, {"food": 41})
+    bad = tiny_tables()
+    bad.recipe_food.loc[0, "food_id"] = "sr:99999"
+    with pytest.raises(build.GraphInvalid, match="dangling"):
+        build.build_graph(bad)
+
+
+def test_tiny_graph_trains_and_its_loss_falls():
+    t = tiny_tables()
+    g = build.build_graph(t, tiny_pairs(t.foods))
+    res = gat.train_gat(g, gat.GATConfig(epochs=40, seed=1, threads=1), progress=False, device="cpu")
+    first = np.mean([h["loss"] for h in res.history[:3]])
+    last = np.mean([h["loss"] for h in res.history[-3:]])
+    assert last < 0.7 * first
+    assert gat.finite(res)
+    assert res.embeddings["food"].shape == (40, 64) and res.embeddings["nutrient"].shape == (5, 64)
+    assert 0.0 <= res.metrics["test_existence_auc"] <= 1.0 and np.isfinite(res.metrics["test_rmse_log"])
+    z = res.embeddings["food"] / np.linalg.norm(res.embeddings["food"], axis=1, keepdims=True)
+    pos = np.mean([z[2 * i] @ z[2 * i + 1] for i in range(15)])
+    assert pos > np.mean(z @ z.T)     # trained substitution pairs end up closer than average
+
+
+def test_leak_guard_no_test_pair_is_a_training_edge():
+    t = tiny_tables()
+    pairs = tiny_pairs(t.foods)
+    for seed in range(5):
+        train, val, test = hfs.split_pairs(pairs, seed)
+        assert len(train) + len(val) + len(test) == len(pairs)
+        g = build.build_graph(t, train)
+        assert build.test_pairs_absent(g, test)
+        fwd = set(zip(train["query"], train["substitute"]))
+        assert not any((q, s) in fwd or (s, q) in fwd for q, s in zip(test["query"], test["substitute"]))
+    g_all = build.build_graph(t, pairs)
+    assert not build.test_pairs_absent(g_all, test)   # the guard does fire when a test pair is an edge
+
+
+def test_metrics_on_hand_computed_rankings():
+    assert hfs.average_precision([1, 3]) == pytest.approx((1 / 1 + 2 / 3) / 2)
+    assert hfs.average_precision([2]) == pytest.approx(0.5)
+    m = hfs.query_metrics([7, 4, 12])
+    assert m["RR"] == pytest.approx(0.25) and m["hit@5"] == 1.0 and m["hit@10"] == 1.0
+    assert m["AP"] == pytest.approx((1 / 4 + 2 / 7 + 3 / 12) / 3)
+    agg = hfs.aggregate([hfs.query_metrics([1]), hfs.query_metrics([6, 20])])
+    assert agg["MAP"] == pytest.approx((1 + (1 / 6 + 2 / 20) / 2) / 2)
+    assert agg["RR@5"] == 0.5 and agg["RR@10"] == 1.0 and agg["MRR"] == pytest.approx((1 + 1 / 6) / 2)
+
+
+def test_category_rank_pools_by_the_substitutes_category_and_excludes_the_query():
+    scores = np.array([0.99, 0.9, 0.8, 0.7, 0.6, 0.5])
+    category = np.array([0, 0, 1, 0, 1, 1])
+    # query 0 (category 0); relevant 4 (category 1): items of category 1 above it: 2 -> rank 2
+    # relevant 3 (category 0): items of category 0 above it, query excluded: 1 -> rank 2
+    assert hfs.category_ranks(scores, 0, [4, 3], category) == [2, 2]
+    # other relevant items are not removed: relevant 2 and 4 both in category 1
+    assert hfs.category_ranks(scores, 0, [2, 4], category) == [1, 2]
+
+
+def test_leak_free_set_drops_training_substitutes_in_either_direction():
+    rel = {"a": {"b", "c", "d"}}
+    train = pd.DataFrame({"query": ["a", "d"], "substitute": ["b", "a"]})
+    assert hfs.leak_free_sets(rel, train) == {"a": {"c"}}
+
+
+def test_rankers_use_the_hybrid_primitive_end_to_end():
+    rng = np.random.default_rng(0)
+    ids = [f"sr:{i:05d}" for i in range(30)]
+    text = rng.normal(size=(30, 8)).astype(np.float32)
+    text /= np.linalg.norm(text, axis=1, keepdims=True)
+    vocab = hfs.Vocabulary(ids, np.array([i % 3 for i in range(30)]), text)
+    gat_vec = text.copy()
+    gat_vec[3] = gat_vec[0]                     # graph says 3 is a perfect substitute of 0
+    res = hfs.evaluate_rankings(vocab, gat_vec, [ids[0]], {ids[0]: {ids[3]}}, [0.0, 1.0])
+    assert res[1.0]["MAP"] == 1.0 and res[1.0]["RR@5"] == 1.0
+    assert res[0.0]["queries"] == 1
