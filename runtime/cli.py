@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 
 from runtime.config import MissingInputError
 
@@ -99,6 +100,101 @@ def _recipes_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _assistant(args: argparse.Namespace):
+    from runtime.assistant import Assistant
+    from runtime.llm import make_client
+
+    return Assistant(llm=make_client(args.llm) if getattr(args, "llm", None) else None)
+
+
+def _recommend(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from runtime.targets import Profile
+
+    profile = None
+    if any(v is not None for v in (args.age, args.sex, args.weight, args.height, args.condition, args.kcal)):
+        profile = Profile(age=args.age, sex=args.sex, weight_kg=args.weight, height_cm=args.height,
+                          activity=args.activity, condition=args.condition or "none", daily_energy_kcal=args.kcal,
+                          restrictions=args.restriction or [])
+    a = _assistant(args)
+    ans = a.recommend(args.request, user=args.user, allergies=args.allergy or [], restrictions=args.restriction or [],
+                      dislikes=args.dislike or [], profile=profile, k_foods=args.k, k_recipes=args.recipes)
+    if args.json:
+        print(json.dumps(ans, indent=2, default=str))
+        return 0
+    con = Console()
+    con.print(f"[bold]{ans['explanation']}[/bold]")
+    t = ans["target"]
+    con.print(f"Target ({t['meal']}, {t['diet']}): {t['energy_kcal']:.0f} kcal, P {t['protein_g']:.0f} g, "
+              f"F {t['fat_g']:.0f} g, C {t['carb_g']:.0f} g, sodium <= {t['sodium_mg_max']:.0f} mg")
+    for f in ans["foods"]:
+        con.print(f"  food  {f['name']}  [{f['food_id']}]  score {f['score']:.3f}")
+    for s in ans["substitutes"]["items"]:
+        con.print(f"  swap  {s['name']}  [{s['food_id']}]  ({ans['substitutes']['scope']})")
+    for r in ans["recipes"]:
+        p = r["per_serving"]
+        con.print(f"  recipe {r['title']}  {p['energy_kcal']:.0f} kcal/serving, P {p['protein_g']:.0f} C "
+                  f"{p['carb_g']:.0f} F {p['fat_g']:.0f}, Na {p['sodium_mg']:.0f} mg  [{r['recipe_id']}]")
+    con.print(f"tier: {ans['tier']} (relaxed: {', '.join(ans['relaxed']) or 'nothing'}); "
+              f"{ans['timing_ms']['total']:.0f} ms")
+    return 0
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from runtime.server import create_app
+
+    uvicorn.run(create_app(_assistant(args)), host=args.host, port=args.port, log_level="info")
+    return 0
+
+
+def _pantry(args: argparse.Namespace) -> int:
+    from runtime.assistant import Assistant
+
+    a = Assistant()
+    if args.action == "add":
+        out = [a.observe(n, args.location, "user") for n in args.items]
+    else:
+        out = a.memory.available()
+    print(json.dumps(out, indent=2, default=str))
+    return 0
+
+
+def _bench_patients(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.patients import run_patient_study
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout, data_dir
+
+    path = Path(args.data) if args.data else data_dir() / "patients" / "diet_recommendations_dataset.csv"
+    report = run_patient_study(Assistant(), path, limit=args.limit)
+    out = HomeLayout.default().reports / "patients.json"
+    write_json(out, report)
+    print(json.dumps(report["metrics"], indent=2))
+    print(report["table"])
+    print(f"report: {out}")
+    return 0
+
+
+def _bench_latency(args: argparse.Namespace) -> int:
+    from evaluation.latency import run_latency
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout
+
+    t0 = time.perf_counter()
+    a = Assistant()
+    load_s = time.perf_counter() - t0
+    m = run_latency(a, n=args.n) | {"load_s": load_s}
+    write_json(HomeLayout.default().reports / "latency.json", m)
+    print(json.dumps(m, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -133,6 +229,45 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--llm", default="tiny", help="for --estimator llm: 'tiny', a .gguf path, or an "
                     "OpenAI-compatible base URL (http://host:port/v1#model)")
     nb.set_defaults(func=_bench_nutribench)
+    bp = bench.add_parser("patients", help="lunch for every patient profile; allergen, carb, sodium, energy checks")
+    bp.add_argument("--data", default=None, help="patients CSV (default: the data directory's copy)")
+    bp.add_argument("--limit", type=int, default=None)
+    bp.set_defaults(func=_bench_patients)
+    bl = bench.add_parser("latency", help="end-to-end recommend latency (no LLM) and resident memory")
+    bl.add_argument("-n", type=int, default=200, help="requests (default 200)")
+    bl.set_defaults(func=_bench_latency)
+
+    r = sub.add_parser("recommend", help="answer a request: intake, target, foods, substitutes, recipes")
+    r.add_argument("request", help="e.g. \"I had oatmeal and an apple for breakfast, suggest a lunch\"")
+    r.add_argument("--user", default=None, help="user id (preference memory and intake history)")
+    r.add_argument("--allergy", action="append", help="an allergy (repeatable): peanut, gluten, milk, ...")
+    r.add_argument("--restriction", action="append", help="vegetarian, vegan, pescatarian, low_sodium, low_sugar")
+    r.add_argument("--dislike", action="append", help="a disliked food word (repeatable)")
+    r.add_argument("--age", type=int)
+    r.add_argument("--sex", choices=["male", "female"])
+    r.add_argument("--weight", type=float, help="kg")
+    r.add_argument("--height", type=float, help="cm")
+    r.add_argument("--activity", default="moderate", choices=["sedentary", "moderate", "active", "very_active"])
+    r.add_argument("--condition", choices=["none", "diabetes", "hypertension", "obesity"])
+    r.add_argument("--kcal", type=float, help="stated daily energy target")
+    r.add_argument("-k", type=int, default=5, help="foods to return")
+    r.add_argument("--recipes", type=int, default=3, help="recipes to return")
+    r.add_argument("--llm", default=None, help="optional LLM for the target: 'tiny', a .gguf path or a URL#model")
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=_recommend)
+
+    sv = sub.add_parser("serve", help="the HTTP API (FastAPI; docs at /docs)")
+    sv.add_argument("--host", default="127.0.0.1")
+    sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--llm", default=None)
+    sv.set_defaults(func=_serve)
+
+    pa = sub.add_parser("pantry", help="the food-accessibility store").add_subparsers(dest="action", required=True)
+    pad = pa.add_parser("add", help="record items seen in the home")
+    pad.add_argument("items", nargs="+")
+    pad.add_argument("--location", default=None)
+    pad.set_defaults(func=_pantry)
+    pa.add_parser("list", help="items present").set_defaults(func=_pantry)
     return p
 
 

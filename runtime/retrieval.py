@@ -6,7 +6,12 @@ and the score is the text cosine alone (the caller reports that it ran text-only
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
+
+# Cumulative time spent inside the primitive (read by the latency benchmark to report its share).
+PRIMITIVE_TIMING = {"calls": 0, "seconds": 0.0}
 
 
 def hybrid_scores(q_text: np.ndarray, x_text: np.ndarray, q_gat: np.ndarray | None = None,
@@ -18,15 +23,22 @@ def hybrid_scores(q_text: np.ndarray, x_text: np.ndarray, q_gat: np.ndarray | No
     """
     if not 0.0 <= alpha <= 1.0:
         raise ValueError(f"alpha must lie in [0, 1], got {alpha}")
+    t0 = time.perf_counter()
     single = q_text.ndim == 1
     qt = np.atleast_2d(q_text)
-    xt = x_text if pool is None else x_text[pool]
+    # a large pool is cheaper to score in full and then select than to gather (copy) its rows first
+    gather = pool is not None and len(pool) < 0.25 * len(x_text)
+    xt = x_text[pool] if gather else x_text
     if q_gat is None or x_gat is None:
         s = qt @ xt.T
     else:
         qg = np.atleast_2d(q_gat)
-        xg = x_gat if pool is None else x_gat[pool]
+        xg = x_gat[pool] if gather else x_gat
         s = alpha * (qg @ xg.T) + (1.0 - alpha) * (qt @ xt.T)
+    if pool is not None and not gather:
+        s = s[:, pool]
+    PRIMITIVE_TIMING["calls"] += 1
+    PRIMITIVE_TIMING["seconds"] += time.perf_counter() - t0
     return s[0] if single else s
 
 

@@ -1,0 +1,209 @@
+"""Gap analysis: from a profile, today's intake and the next meal, a per-meal nutrient target with reasons.
+
+Deterministic by default, from these reference tables (figures cited, code ours):
+
+* **Energy.** A stated daily target wins. Otherwise the Estimated Energy Requirement equations for adults of
+  the Institute of Medicine, *Dietary Reference Intakes for Energy, Carbohydrate, Fiber, Fat, Fatty Acids,
+  Cholesterol, Protein, and Amino Acids* (2002/2005), Table 5-10 (physical-activity coefficients sedentary /
+  low active / active / very active: men 1.00/1.11/1.25/1.48, women 1.00/1.12/1.27/1.45). Without body data:
+  2,000 kcal, the FDA Daily Value reference. Obesity without a stated target: EER − 500 kcal (the 500 kcal/day
+  deficit of the NHLBI obesity guidelines).
+* **Macros.** AMDR (same IOM report): carbohydrate 45–65 %, protein 10–35 %, fat 20–35 % of energy; the
+  balanced target sits at 55/18/27. Diabetes: low-carbohydrate, carbohydrate < 26 % of energy (the cut-off of
+  the ADA 2019 nutrition-therapy consensus report); target 20/30/50 — low-carbohydrate patterns exceed the fat
+  AMDR by construction.
+* **Fibre.** Adequate Intake 14 g per 1,000 kcal (IOM 2005).
+* **Sodium.** 2,300 mg/day, the Chronic Disease Risk Reduction intake (NASEM, *DRIs for Sodium and
+  Potassium*, 2019); hypertension or a low-sodium restriction: 1,500 mg/day (American Heart Association).
+* **Saturated fat** < 10 % of energy and **sugars** < 10 % of energy (Dietary Guidelines for Americans
+  2020–2025, whose limit is for *added* sugars; applied to total sugars it is stricter); low-sugar: < 5 %.
+* **Meal split.** Breakfast 25 %, lunch 35 %, dinner 30 %, snacks 10 % of the day — a project convention,
+  not a reference value. The next meal gets the remaining budget in proportion to the meals still to come,
+  clamped to 50–150 % of its nominal share so one large breakfast does not erase lunch.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+MEAL_SHARES = {"breakfast": 0.25, "lunch": 0.35, "dinner": 0.30, "snack": 0.10}
+MEAL_ORDER = ["breakfast", "lunch", "dinner", "snack"]
+PA_COEF = {"male": {"sedentary": 1.00, "moderate": 1.11, "active": 1.25, "very_active": 1.48},
+           "female": {"sedentary": 1.00, "moderate": 1.12, "active": 1.27, "very_active": 1.45}}
+MACRO_SPLIT = {"balanced": {"carb": 0.55, "protein": 0.18, "fat": 0.27},
+               "low_carb": {"carb": 0.20, "protein": 0.30, "fat": 0.50}}
+CARB_RANGE = {"balanced": (0.45, 0.65), "low_carb": (0.0, 0.26)}
+SODIUM_DAY = {"default": 2300.0, "low": 1500.0}
+CONDITIONS = {"none", "diabetes", "hypertension", "obesity"}
+RESTRICTIONS = {"low_sodium", "low_sugar", "vegetarian", "vegan", "pescatarian"}
+ACTIVITY = {"sedentary", "moderate", "active", "very_active"}
+
+
+@dataclass
+class Profile:
+    """What the gap analysis knows about a user; every field optional."""
+
+    age: int | None = None
+    sex: str | None = None                 # "male" / "female"
+    weight_kg: float | None = None
+    height_cm: float | None = None
+    activity: str = "moderate"
+    condition: str = "none"
+    restrictions: list[str] = field(default_factory=list)
+    daily_energy_kcal: float | None = None  # a stated target
+
+    def __post_init__(self) -> None:
+        self.condition = (self.condition or "none").lower()
+        self.activity = (self.activity or "moderate").lower()
+        self.sex = self.sex.lower() if self.sex else None
+        self.restrictions = [r.lower() for r in self.restrictions if r and r.lower() != "none"]
+        if self.condition not in CONDITIONS:
+            raise ValueError(f"Unknown condition {self.condition!r}; use one of {sorted(CONDITIONS)}")
+        if self.activity not in ACTIVITY:
+            raise ValueError(f"Unknown activity {self.activity!r}; use one of {sorted(ACTIVITY)}")
+        bad = [r for r in self.restrictions if r not in RESTRICTIONS]
+        if bad:
+            raise ValueError(f"Unknown restriction {bad[0]!r}; use any of {sorted(RESTRICTIONS)}")
+
+    @property
+    def diet(self) -> str:
+        return "low_carb" if self.condition == "diabetes" else "balanced"
+
+    @property
+    def low_sodium(self) -> bool:
+        return self.condition == "hypertension" or "low_sodium" in self.restrictions
+
+
+@dataclass
+class MealTarget:
+    """A structured per-meal target: amounts to aim for, upper limits, the carbohydrate band, and why."""
+
+    meal: str
+    diet: str
+    energy_kcal: float
+    protein_g: float
+    fat_g: float
+    carb_g: float
+    fiber_g: float
+    carb_pct_range: tuple[float, float]
+    sodium_mg_max: float
+    sugars_g_max: float
+    sat_fat_g_max: float
+    daily_energy_kcal: float
+    reasons: list[str]
+    source: str = "deterministic"
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in d.items()}
+
+    def macro_fractions(self) -> tuple[float, float, float]:
+        """Target energy shares of protein, fat, carbohydrate."""
+        e = 4 * self.protein_g + 9 * self.fat_g + 4 * self.carb_g
+        return (4 * self.protein_g / e, 9 * self.fat_g / e, 4 * self.carb_g / e) if e > 0 else (1 / 3,) * 3
+
+
+def daily_energy(p: Profile) -> tuple[float, str]:
+    """Daily energy and how it was obtained."""
+    if p.daily_energy_kcal:
+        return float(p.daily_energy_kcal), "stated daily target"
+    if p.age and p.sex in PA_COEF and p.weight_kg and p.height_cm:
+        pa = PA_COEF[p.sex][p.activity]
+        h = p.height_cm / 100.0
+        if p.sex == "male":
+            eer = 662 - 9.53 * p.age + pa * (15.91 * p.weight_kg + 539.6 * h)
+        else:
+            eer = 354 - 6.91 * p.age + pa * (9.36 * p.weight_kg + 726 * h)
+        if p.condition == "obesity":
+            return eer - 500, f"IOM EER {eer:.0f} kcal − 500 kcal deficit (obesity)"
+        return eer, f"IOM EER ({p.sex}, {p.age} y, {p.activity})"
+    return 2000.0, "FDA 2,000 kcal reference (no body data)"
+
+
+def next_meal(eaten: list[str], requested: str | None) -> str:
+    """The requested meal, else the first meal of the day not yet eaten."""
+    if requested:
+        if requested not in MEAL_SHARES:
+            raise ValueError(f"Unknown meal {requested!r}; use one of {MEAL_ORDER}")
+        return requested
+    for m in MEAL_ORDER:
+        if m not in eaten:
+            return m
+    return "snack"
+
+
+def meal_target(profile: Profile, intake: dict[str, float] | None = None, eaten_meals: list[str] | None = None,
+                meal: str | None = None) -> MealTarget:
+    """The deterministic target for the next meal given what was eaten today."""
+    intake = intake or {}
+    eaten = [m for m in (eaten_meals or []) if m in MEAL_SHARES]
+    meal = next_meal(eaten, meal)
+    day_kcal, how = daily_energy(profile)
+    split = MACRO_SPLIT[profile.diet]
+    daily = {"energy_kcal": day_kcal, "protein_g": split["protein"] * day_kcal / 4,
+             "fat_g": split["fat"] * day_kcal / 9, "carb_g": split["carb"] * day_kcal / 4,
+             "fiber_g": 14.0 * day_kcal / 1000}
+    remaining_meals = [m for m in MEAL_ORDER if m not in eaten and m != meal] + [meal]
+    nominal = MEAL_SHARES[meal]
+    frac = nominal / sum(MEAL_SHARES[m] for m in remaining_meals)
+    reasons = [f"daily energy {day_kcal:.0f} kcal ({how})",
+               f"{profile.diet.replace('_', '-')} split: carbohydrate {split['carb']:.0%}, protein "
+               f"{split['protein']:.0%}, fat {split['fat']:.0%} of energy"]
+    target = {}
+    for k, v in daily.items():
+        left = v - intake.get(k, 0.0)
+        t = min(max(left * frac, 0.5 * nominal * v), 1.5 * nominal * v)
+        target[k] = t
+        if intake.get(k):
+            reasons.append(f"{k.split('_')[0]}: {intake[k]:.0f} of {v:.0f} eaten today; {meal} aims at {t:.0f}")
+    sodium_day = SODIUM_DAY["low" if profile.low_sodium else "default"]
+    if profile.low_sodium:
+        reasons.append(f"sodium limit {sodium_day:.0f} mg/day (AHA, {profile.condition if profile.condition == 'hypertension' else 'low-sodium restriction'})")
+    sugar_pct = 0.05 if "low_sugar" in profile.restrictions else 0.10
+    sodium_left = max(sodium_day - intake.get("sodium_mg", 0.0), 0.0)
+    return MealTarget(meal=meal, diet=profile.diet, energy_kcal=target["energy_kcal"], protein_g=target["protein_g"],
+                      fat_g=target["fat_g"], carb_g=target["carb_g"], fiber_g=target["fiber_g"],
+                      carb_pct_range=CARB_RANGE[profile.diet],
+                      sodium_mg_max=min(sodium_left * frac, 1.5 * nominal * sodium_day) if intake else nominal * sodium_day,
+                      sugars_g_max=sugar_pct * target["energy_kcal"] / 4,
+                      sat_fat_g_max=0.10 * target["energy_kcal"] / 9, daily_energy_kcal=day_kcal, reasons=reasons)
+
+
+# --------------------------------------------------------------------------- optional LLM target
+
+
+class TargetAnswer(BaseModel):
+    """The JSON an LLM must return to set the target (validated before use)."""
+
+    model_config = ConfigDict(extra="forbid")
+    energy_kcal: float = Field(ge=100, le=2500)
+    protein_g: float = Field(ge=0, le=200)
+    fat_g: float = Field(ge=0, le=200)
+    carb_g: float = Field(ge=0, le=400)
+    reason: str = Field(max_length=300)
+
+
+def llm_meal_target(client, profile: Profile, intake: dict[str, float], eaten_meals: list[str],
+                    meal: str | None = None, max_tokens: int = 160) -> MealTarget:
+    """Ask the LLM for the target under :class:`TargetAnswer`'s schema; any invalid or inconsistent answer
+    falls back to the deterministic target (the reason says so)."""
+    base = meal_target(profile, intake, eaten_meals, meal)
+    msg = [{"role": "system", "content": "You are a dietitian. Return only JSON with energy_kcal, protein_g, fat_g, "
+                                         "carb_g and a one-sentence reason for the user's next meal."},
+           {"role": "user", "content": json.dumps({"profile": asdict(profile), "eaten_today": intake,
+                                                   "next_meal": base.meal, "reference_target": base.to_dict()})}]
+    call = client.chat(msg, schema=TargetAnswer.model_json_schema(), max_tokens=max_tokens)
+    try:
+        if not call.ok:
+            raise ValueError(call.error or "no answer")
+        ans = TargetAnswer.model_validate_json(call.text.strip())
+        if profile.diet == "low_carb" and 4 * ans.carb_g > CARB_RANGE["low_carb"][1] * ans.energy_kcal:
+            raise ValueError("carbohydrate above the low-carb band")
+    except (ValidationError, ValueError) as exc:
+        base.reasons.append(f"LLM target rejected ({str(exc).splitlines()[0][:120]}); deterministic target used")
+        return base
+    return MealTarget(**{**asdict(base), "energy_kcal": ans.energy_kcal, "protein_g": ans.protein_g,
+                         "fat_g": ans.fat_g, "carb_g": ans.carb_g, "reasons": base.reasons + [ans.reason],
+                         "source": "llm"})
