@@ -7,7 +7,7 @@ export DAGSTER_HOME ?= $(NUTRI_ATLAS_HOME)/dagster
 export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 
-.PHONY: install run test test-slow clean
+.PHONY: install run test test-slow bench clean
 
 install: $(VENV)/.installed
 
@@ -24,6 +24,7 @@ run: install
 	@start=$$(date +%s); mkdir -p "$(DAGSTER_HOME)"; \
 	$(BIN)/dagster job execute -m pipelines.definitions -j main_job && \
 	$(BIN)/nutri-atlas foods search "bananas, raw" -k 3 && \
+	$(BIN)/nutri-atlas recommend "I had oatmeal and an apple for breakfast, suggest a lunch" --user demo --allergy peanut && \
 	echo "make run: main_job materialized in $$(( $$(date +%s) - start )) s (home: $(NUTRI_ATLAS_HOME))"
 
 test: install
@@ -31,6 +32,10 @@ test: install
 
 test-slow: install
 	$(BIN)/python -m pytest -q -m slow
+
+# the long full-protocol benchmarks (HealthyFoodSubs retrains the GAT per split: about 15 min a split on 2 cores)
+bench: install
+	mkdir -p "$(DAGSTER_HOME)"; $(BIN)/dagster job execute -m pipelines.definitions -j benchmarks_job
 
 clean:
 	rm -rf $(NUTRI_ATLAS_HOME)

@@ -35,6 +35,9 @@ COOKED = {"cooked", "boiled", "fried", "baked", "roasted", "grilled", "steamed",
 RAWISH = {"raw", "uncooked", "unprepared", "dry"}
 STATE_PENALTY = 0.08
 LEXICAL_WEIGHT = 0.10
+# A candidate whose family (the name before the first comma: "Pie" in "Pie, oatmeal") is absent from the
+# mention is a different food that merely mentions it; pushed down by FAMILY_PENALTY × the absent share.
+FAMILY_PENALTY = 0.08
 _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
          "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
@@ -55,6 +58,15 @@ def state_penalty(phrase: str, name: str) -> float:
 def _stem(w: str) -> str:
     return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
         w[:-1] if w.endswith("s") and not w.endswith("ss") else w
+
+
+def family_mismatch(phrase: str, name: str) -> float:
+    """Share of the candidate's family words (before its first comma) that the mention does not contain."""
+    fam = {_stem(w) for w in _WORD.findall(name.split(",")[0].lower()) if w not in _STOP}
+    if not fam:
+        return 0.0
+    pw = {_stem(w) for w in _WORD.findall(phrase.lower())}
+    return len(fam - pw) / len(fam)
 
 
 def lexical_overlap(phrase: str, name: str) -> float:
@@ -180,7 +192,8 @@ class Grounder:
         """Re-score the hybrid top-k: plus ``LEXICAL_WEIGHT`` × word overlap, minus ``STATE_PENALTY`` per food-state
         conflict; re-sort each row."""
         adj = scores + np.array([[LEXICAL_WEIGHT * lexical_overlap(p, self.names[i]) - STATE_PENALTY *
-                                  state_penalty(p, self.names[i]) for i in r] for p, r in zip(phrases, rows)])
+                                  state_penalty(p, self.names[i]) - FAMILY_PENALTY * family_mismatch(p, self.names[i])
+                                  for i in r] for p, r in zip(phrases, rows)])
         order = np.argsort(-adj, axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 

@@ -9,7 +9,7 @@ Every ranking goes through :func:`runtime.retrieval.hybrid_scores`; the stage-sp
 * **Stage 3** ranks substitutes of a seed by direct lookup of the seed's own vectors, over the available foods
   when the home's inventory is known, else over all foods, seed excluded.
 * **Stage 4** pools the recommended foods' vectors into a mean query, narrows recipes by meal-type tag,
-  hybrid-ranks, re-scores with ingredient overlap and pantry terms, and applies the five-tier cascade.
+  hybrid-ranks, re-scores with ingredient overlap, pantry, macro-share and energy-fit terms, and applies the five-tier cascade.
 
 Hard constraints (allergies, including *uncertain* allergen labels, and stated restrictions) are applied
 before any ranking and are never part of the cascade.
@@ -35,7 +35,7 @@ ALLERGEN_KEYS = list(ALLERGENS)
 GAMMA = 0.5          # Stage 2 macro-match weight (the paper's γ)
 BETA = 0.2           # preference weight on p − 0.5
 # Stage 4 re-scoring weights
-W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO = 0.30, 0.15, 0.10, 0.20
+W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.20
 
 # Stage 2's SQL filter: categories that are not a meal component on their own, and raw/dry states.
 NOT_MEAL_CATEGORY = (r"baby|formula|spices|fats and oils|butter|margarine|sugar substitutes|water|liquor|beer|wine|"
@@ -374,7 +374,9 @@ class RecipeCatalog:
             missing = (self.n_ing[pool] - have) / n_ing
         mm = macro_match(self.nut["protein_g"][pool], self.nut["fat_g"][pool], self.nut["carb_g"][pool],
                          target.macro_fractions())
-        score = s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
+        energy_fit = np.clip(1.0 - np.abs(self.nut["energy_kcal"][pool] / max(target.energy_kcal, 1.0) - 1.0), 0.0, 1.0)
+        score = (s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
+                 + W_ENERGY * energy_fit)
         dislike_rx = _words_rx(cons.dislikes)
         no_dislike = np.array([not dislike_rx.search(self.ingredient_text[i]) for i in pool]) if dislike_rx \
             else np.ones(len(pool), bool)

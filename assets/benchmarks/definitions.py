@@ -86,3 +86,51 @@ def healthyfoodsubs(context: AssetExecutionContext, config: HealthyFoodSubsConfi
         run_id = tracker.active_run_id()
     return MaterializeResult(metadata={**headline, "splits": report["splits_run"], "report": str(path),
                                        "mlflow_run_id": run_id, "table": MetadataValue.md(report["comparison_table"])})
+
+
+class PatientStudyConfig(Config):
+    """Which patient rows the study answers."""
+
+    data_path: Optional[str] = Field(default=None, description="Patients CSV; default patients/diet_recommendations_dataset.csv.")
+    limit: Optional[int] = Field(default=None, description="First N patients only.")
+
+
+@asset(group_name="benchmarks", deps=["gat_embeddings", "recipe_text_index", "food_text_index"],
+       description="A lunch for each of the 1,000 patient profiles: allergen-free, carbohydrate direction, sodium, energy.")
+def patient_study(context: AssetExecutionContext, config: PatientStudyConfig, data: DataSources, store: ArtifactStore,
+                  tracker: MlflowTracker) -> MaterializeResult:
+    from evaluation.patients import run_patient_study, summary_metrics
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+
+    path = Path(config.data_path) if config.data_path else data.root / "patients" / "diet_recommendations_dataset.csv"
+    report = run_patient_study(Assistant(layout=store.layout), path, config.limit, progress=False)
+    out = store.layout.reports / "patients.json"
+    write_json(out, report)
+    metrics = summary_metrics(report)
+    with tracker.run(context) as mlflow:
+        mlflow.log_metrics(metrics)
+        mlflow.log_artifact(str(out))
+        run_id = tracker.active_run_id()
+    return MaterializeResult(metadata={**metrics, "report": str(out), "mlflow_run_id": run_id,
+                                       "allergen_misses": len(report["allergen_misses"]),
+                                       "table": MetadataValue.md(report["table"])})
+
+
+@asset(group_name="benchmarks", deps=["gat_embeddings", "recipe_text_index", "food_text_index"],
+       description="End-to-end recommend latency (no LLM) over 200 varied requests, primitive share, resident memory.")
+def recommend_latency(context: AssetExecutionContext, store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
+    import time
+
+    from evaluation.latency import run_latency
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+
+    t0 = time.perf_counter()
+    assistant = Assistant(layout=store.layout)
+    metrics = run_latency(assistant) | {"load_s": time.perf_counter() - t0}
+    write_json(store.layout.reports / "latency.json", metrics)
+    with tracker.run(context) as mlflow:
+        mlflow.log_metrics(metrics)
+        run_id = tracker.active_run_id()
+    return MaterializeResult(metadata={**metrics, "mlflow_run_id": run_id})
