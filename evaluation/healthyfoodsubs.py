@@ -222,3 +222,19 @@ def comparison_table(report: dict) -> str:
             cells = " | ".join(f"{100 * st[m]['mean']:.1f} ± {100 * st[m]['std']:.1f}" for m in ("MAP", "RR@5", "RR@10"))
             lines.append(f"| ours {name} ({variant}) | {cells} | {report['splits_run']} splits |")
     return "\n".join(lines)
+
+
+def merge_reports(reports: list[dict]) -> dict:
+    """One report from several runs over disjoint split seeds (e.g. split batches run one after another)."""
+    per_split = sorted((s for r in reports for s in r["per_split"]), key=lambda s: s["seed"])
+    seeds = [s["seed"] for s in per_split]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"split seeds overlap across reports: {seeds}")
+    base = reports[0]
+    cfg = SubsConfig(**{**base["config"], "splits": len(per_split), "seed": min(seeds)})
+    merged = summarize(cfg, per_split)
+    for key in ("pairs", "pairs_dropped", "vocabulary", "data_checksum", "text_model", "graph_spec"):
+        if any(r.get(key) != base.get(key) for r in reports):
+            raise ValueError(f"reports disagree on {key}; they are not the same benchmark")
+        merged[key] = base.get(key)
+    return merged

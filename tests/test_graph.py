@@ -113,3 +113,18 @@ def test_rankers_use_the_hybrid_primitive_end_to_end():
     res = hfs.evaluate_rankings(vocab, gat_vec, [ids[0]], {ids[0]: {ids[3]}}, [0.0, 1.0])
     assert res[1.0]["MAP"] == 1.0 and res[1.0]["RR@5"] == 1.0
     assert res[0.0]["queries"] == 1
+
+
+def test_reports_over_disjoint_seeds_merge_into_one_summary():
+    cfg = hfs.SubsConfig(pairs_path="p", categories_path="c", splits=1, alphas=[0.0, 0.5, 1.0])
+
+    def split(seed, v):
+        m = {"MAP": v, "MRR": v, "RR@5": v, "RR@10": v, "queries": 10}
+        return {"seed": seed, "faithful": {str(a): m for a in cfg.alphas}, "leak_free": {str(a): m for a in cfg.alphas}}
+
+    a = hfs.summarize(cfg, [split(0, 0.2)]) | {"pairs": 5}
+    b = hfs.summarize(hfs.SubsConfig(**{**cfg.__dict__, "seed": 1}), [split(1, 0.4)]) | {"pairs": 5}
+    m = hfs.merge_reports([a, b])
+    assert m["splits_run"] == 2 and m["rankers"]["faithful"]["Hybrid"]["MAP"]["mean"] == pytest.approx(0.3)
+    with pytest.raises(ValueError, match="overlap"):
+        hfs.merge_reports([a, a])

@@ -76,7 +76,8 @@ def healthyfoodsubs(context: AssetExecutionContext, config: HealthyFoodSubsConfi
         def log_split(k, row):
             for variant in ("faithful", "leak_free"):
                 for a, m in row[variant].items():
-                    mlflow.log_metrics({f"{variant}.a{a}.{n.replace('@', '_at_')}": v for n, v in m.items()}, step=k)
+                    tag = "a" + str(a).replace(".", "_")
+                    mlflow.log_metrics({f"{variant}.{tag}.{n.replace('@', '_at_')}": v for n, v in m.items()}, step=k)
             context.log.info(f"split {k}: hybrid faithful {row['faithful']['0.5']}")
         report, path = run_healthyfoodsubs(cfg, store.layout, progress=False, device=config.device, on_split=log_split)
         headline = {f"{v}_{r}_{m}": report["rankers"][v][r][m]["mean"] for v in ("faithful", "leak_free")
