@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from runtime.artifacts import FOOD_INDEX_NAME, GAT_INDEX_NAME, EmbeddingIndex
-from runtime.config import HomeLayout
-from runtime.kb import KnowledgeBase, Portion
+from runtime.config import HomeLayout, MissingInputError
+from runtime.kb import KnowledgeBase, Portion, kb_checksum
 from runtime.meal_parser import Mention, parse_meal
 from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
@@ -127,14 +127,21 @@ class Grounder:
             self._load_kb(kb)
         finally:
             kb.close()
+        stamp = self.index.manifest.get("kb_checksum")
+        if stamp and stamp != kb_checksum(self.layout.kb_path):
+            raise MissingInputError(f"The food text index {self.layout.index_dir(FOOD_INDEX_NAME)} was built from "
+                                    "another knowledge base; rematerialize `food_text_index` (or run `make run`).")
         gat_dir = self.layout.index_dir(GAT_INDEX_NAME)
         self.gat = None
         if (gat_dir / "manifest.json").exists():
             g = EmbeddingIndex.load(gat_dir)
             pos = {fid: i for i, fid in enumerate(g.ids)}
             rows = [pos.get(fid) for fid in self.ids]
-            if all(r is not None for r in rows):
-                self.gat = g.vectors[np.array(rows)]
+            missing = sum(r is None for r in rows)
+            if missing:
+                raise MissingInputError(f"GAT embeddings in {gat_dir} are stale: {missing} foods of the index have "
+                                        "no vector; rematerialize `food_graph` and `gat_embeddings` (or `make run`).")
+            self.gat = g.vectors[np.array(rows)]
         self.mode = "hybrid" if self.gat is not None else "text-only"
         allowed = KB_SETTINGS[kb_setting]
         self.pool = None if allowed is None else np.flatnonzero(np.isin(self.sources, allowed))

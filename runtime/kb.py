@@ -43,6 +43,17 @@ class FoodRecord:
         return d
 
 
+def kb_checksum(kb_path) -> str:
+    """A cheap identity of the knowledge base content: hash of its build time and food count. Indexes built
+    from a KB record it, so the runtime can tell a stale index from a current one."""
+    import hashlib
+
+    with duckdb.connect(str(kb_path), read_only=True) as con:
+        built = con.execute("select value from build_info where key='built_at'").fetchone()[0]
+        n = con.execute("select count(*) from foods").fetchone()[0]
+    return hashlib.sha256(f"{built}:{n}".encode()).hexdigest()[:16]
+
+
 class KnowledgeBase:
     """Opens ``kb.duckdb`` read-only; fails with what to materialize when it is absent."""
 

@@ -308,6 +308,10 @@ class RecipeCatalog:
         out = np.zeros((len(self.ids), idx.vectors.shape[1]), dtype=np.float32)
         ipos = {r: j for j, r in enumerate(idx.ids)}
         rows = [(i, ipos[r]) for i, r in enumerate(self.ids) if r in ipos]
+        if required and len(rows) < len(self.ids):
+            raise MissingInputError(f"{folder} is stale: {len(self.ids) - len(rows)} recipes have no vector; "
+                                    f"rematerialize `{name}` (or `make run`).")
+        # GAT recipe vectors are absent only for recipes without a grounded ingredient: they score 0 there
         a = np.array(rows, dtype=np.int64)
         out[a[:, 0]] = idx.vectors[a[:, 1]]
         return out

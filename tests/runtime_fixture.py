@@ -67,6 +67,7 @@ def write_runtime_home(home: Path, encoder, train_gat: bool = True) -> Path:
     from assets.embeddings.food_index import build_food_text_index
     from runtime.artifacts import FOOD_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex
     from runtime.config import HomeLayout
+    from runtime.kb import kb_checksum
 
     layout = HomeLayout(Path(home))
     layout.artifacts.mkdir(parents=True, exist_ok=True)
@@ -109,7 +110,7 @@ def write_runtime_home(home: Path, encoder, train_gat: bool = True) -> Path:
             con.register("df", df)
             con.execute(f"create or replace table {name} as select * from df")
             con.unregister("df")
-    build_food_text_index(layout.kb_path, encoder, "fixture").save(layout.index_dir(FOOD_INDEX_NAME))
+    build_food_text_index(layout.kb_path, encoder, kb_checksum(layout.kb_path)).save(layout.index_dir(FOOD_INDEX_NAME))
     ids = sorted(r[0] for r in RECIPES)
     titles = {r[0]: r[1] + ": " + ", ".join(names[f].split(",")[0] for f, _ in r[4]) for r in RECIPES}
     EmbeddingIndex.build(ids, encoder.encode([titles[i] for i in ids]), model=encoder.model_name).save(

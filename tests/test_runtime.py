@@ -335,3 +335,27 @@ def test_cli_recommend_json(runtime_home, monkeypatch, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["user"] == "alice" and out["constraints"]["allergies"] == ["peanuts"] and out["recipes"]
     assert main(["recommend", "suggest a lunch", "--allergy", "kryptonite"]) == 2
+
+
+def test_stale_artifacts_are_refused_with_what_to_rebuild(tmp_path, encoder):
+    import duckdb
+
+    from runtime.assistant import Assistant
+
+    home = write_runtime_home(tmp_path / "s", encoder, train_gat=True)
+    # GAT vectors for fewer foods than the food index holds: stale
+    import json as _json
+
+    from runtime.artifacts import EmbeddingIndex
+
+    gat_dir = home / "artifacts" / "gat_food_embeddings"
+    g = EmbeddingIndex.load(gat_dir)
+    EmbeddingIndex.build(g.ids[1:], g.vectors[1:], **g.manifest).save(gat_dir)
+    with pytest.raises(MissingInputError, match="gat_embeddings"):
+        Assistant(layout=HomeLayout(home), encoder=encoder)
+    # a knowledge base rebuilt after the text index: stale index
+    with duckdb.connect(str(home / "kb.duckdb")) as con:
+        con.execute("update build_info set value = 'rebuilt' where key = 'built_at'")
+    with pytest.raises(MissingInputError, match="food_text_index"):
+        Assistant(layout=HomeLayout(home), encoder=encoder)
+    assert _json.loads((home / "artifacts" / "food_text_index" / "manifest.json").read_text())["kb_checksum"]

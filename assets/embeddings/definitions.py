@@ -3,7 +3,7 @@
 from dagster import AssetExecutionContext, MaterializeResult, asset
 
 from assets.embeddings.food_index import build_food_text_index
-from assets.knowledge_base.definitions import kb_checksum
+from runtime.kb import kb_checksum
 from resources import ArtifactStore, KnowledgeBaseDB, TextEncoderResource
 from runtime.artifacts import FOOD_INDEX_NAME
 

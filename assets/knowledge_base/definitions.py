@@ -1,8 +1,6 @@
 """The knowledge base asset (dedup + atomic DuckDB build) and its blocking checks."""
 
-import hashlib
 
-import duckdb
 from dagster import (AssetCheckResult, AssetExecutionContext, Config, MaterializeResult, MetadataValue, asset,
                      asset_check)
 from pydantic import Field
@@ -12,6 +10,7 @@ from assets.knowledge_base import checks
 from assets.knowledge_base.build import build_knowledge_base
 from assets.knowledge_base.dedup import PRIORITY, DedupConfig, deduplicate
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
+
 
 
 class KnowledgeBaseConfig(Config):
@@ -71,9 +70,3 @@ def _check(fn):
 kb_checks = [_check(fn) for fn in checks.ALL_CHECKS]
 
 
-def kb_checksum(kb_path) -> str:
-    """A cheap identity of the knowledge base content: hash of the sorted food ids and build time."""
-    with duckdb.connect(str(kb_path), read_only=True) as con:
-        built = con.execute("select value from build_info where key='built_at'").fetchone()[0]
-        n = con.execute("select count(*) from foods").fetchone()[0]
-    return hashlib.sha256(f"{built}:{n}".encode()).hexdigest()[:16]
