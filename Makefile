@@ -25,6 +25,7 @@ run: install
 	$(BIN)/dagster job execute -m pipelines.definitions -j main_job && \
 	$(BIN)/nutri-atlas foods search "bananas, raw" -k 3 && \
 	$(BIN)/nutri-atlas recommend "I had oatmeal and an apple for breakfast, suggest a lunch" --user demo --allergy peanut && \
+	$(BIN)/nutri-atlas bench patients --limit 100 --check && \
 	echo "make run: main_job materialized in $$(( $$(date +%s) - start )) s (home: $(NUTRI_ATLAS_HOME))"
 
 test: install

@@ -55,7 +55,7 @@ def check_answer(row, answer: dict, ingredient_text: dict[str, str]) -> dict:
     prof, allergies = patient_profile(row)
     keys = sorted(normalize_allergies(allergies))
     recipes = answer["recipes"]
-    out = {"patient": row["Patient_ID"], "disease": row["Disease_Type"], "restriction": row["Dietary_Restrictions"],
+    out = {"patient": row["Patient_ID"], "cuisine": row["Preferred_Cuisine"], "disease": row["Disease_Type"], "restriction": row["Dietary_Restrictions"],
            "allergy": row["Allergies"], "label": row["Diet_Recommendation"], "n_recipes": len(recipes),
            "tier": answer["tier"], "allergen_misses": []}
     for r in recipes:
@@ -94,7 +94,7 @@ def run_patient_study(assistant, path: Path, limit: int | None = None, progress:
     for _, row in tqdm(df.iterrows(), total=len(df), desc="patients", disable=not progress):
         prof, allergies = patient_profile(row)
         ans = assistant.recommend("Suggest a lunch", user=None, allergies=allergies, restrictions=prof.restrictions,
-                                  profile=prof, record=False)
+                                  likes=[str(row["Preferred_Cuisine"]).lower()], profile=prof, record=False)
         rows.append(check_answer(row, ans, text))
     res = pd.DataFrame(rows)
     by_label = {}

@@ -88,14 +88,14 @@ class Assistant:
 
     # ------------------------------------------------------------------ building blocks
 
-    def constraints(self, user: str | None, allergies=(), restrictions=(), dislikes=()) -> tuple[Constraints, dict]:
+    def constraints(self, user: str | None, allergies=(), restrictions=(), dislikes=(), likes=()) -> tuple[Constraints, dict]:
         """Stored and per-request constraints merged; per-request allergies are validated."""
         prefs = self.memory.user(user) if user else None
         allergies_set = normalize_allergies(allergies) | (prefs.allergies if prefs else set())
         cons = Constraints(allergies=allergies_set,
                            restrictions={r.lower() for r in restrictions} | (prefs.restrictions if prefs else set()),
                            dislikes={d.lower() for d in dislikes} | (prefs.dislikes if prefs else set()),
-                           likes=prefs.likes if prefs else set())
+                           likes={x.lower() for x in likes} | (prefs.likes if prefs else set()))
         return cons, (prefs.profile if prefs else {})
 
     def ground(self, text: str) -> list[dict]:
@@ -130,13 +130,13 @@ class Assistant:
 
     # ------------------------------------------------------------------ the full request
 
-    def recommend(self, request: str, user: str | None = None, allergies=(), restrictions=(), dislikes=(),
+    def recommend(self, request: str, user: str | None = None, allergies=(), restrictions=(), dislikes=(), likes=(),
                   profile: Profile | None = None, k_foods: int = 5, k_recipes: int = 3,
                   record: bool = True) -> dict:
         """Answer one request. Returns the JSON-ready answer (intake, target, foods, substitutes, recipes, tier)."""
         t0 = time.perf_counter()
         req = parse_request(request)
-        cons, stored_profile = self.constraints(user, allergies, restrictions, dislikes)
+        cons, stored_profile = self.constraints(user, allergies, restrictions, dislikes, likes)
         if profile is None:
             profile = Profile(**{k: v for k, v in stored_profile.items() if k in Profile.__dataclass_fields__})
         profile.restrictions = sorted(set(profile.restrictions) | (cons.restrictions & {"low_sodium", "low_sugar"}))
@@ -174,7 +174,7 @@ class Assistant:
             self.memory.record_offers(user, [f["food_id"] for f in foods])
         answer = {"request": request, "parsed": req, "user": user,
                   "constraints": {"allergies": sorted(cons.allergies), "restrictions": sorted(cons.restrictions),
-                                  "dislikes": sorted(cons.dislikes)},
+                                  "dislikes": sorted(cons.dislikes), "likes": sorted(cons.likes)},
                   "intake": {"items": items, "totals": {k: round(v, 1) for k, v in intake_now.items()},
                              "today_totals": {k: round(v, 1) for k, v in intake.items()}},
                   "target": target.to_dict(), "foods": foods,

@@ -119,7 +119,7 @@ def _recommend(args: argparse.Namespace) -> int:
                           restrictions=args.restriction or [])
     a = _assistant(args)
     ans = a.recommend(args.request, user=args.user, allergies=args.allergy or [], restrictions=args.restriction or [],
-                      dislikes=args.dislike or [], profile=profile, k_foods=args.k, k_recipes=args.recipes)
+                      dislikes=args.dislike or [], likes=args.like or [], profile=profile, k_foods=args.k, k_recipes=args.recipes)
     if args.json:
         print(json.dumps(ans, indent=2, default=str))
         return 0
@@ -171,12 +171,16 @@ def _bench_patients(args: argparse.Namespace) -> int:
     from runtime.config import HomeLayout, data_dir
 
     path = Path(args.data) if args.data else data_dir() / "patients" / "diet_recommendations_dataset.csv"
-    report = run_patient_study(Assistant(), path, limit=args.limit)
-    out = HomeLayout.default().reports / "patients.json"
+    report = run_patient_study(Assistant(), path, limit=args.limit, progress=not args.check)
+    name = "patients.json" if args.limit is None else f"patients_first{args.limit}.json"
+    out = HomeLayout.default().reports / name
     write_json(out, report)
     print(json.dumps(report["metrics"], indent=2))
     print(report["table"])
     print(f"report: {out}")
+    if args.check and report["metrics"]["allergen_free"] < 1.0:
+        print(f"FAILED: {len(report['allergen_misses'])} allergen misses: {report['allergen_misses'][:5]}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -231,7 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     nb.set_defaults(func=_bench_nutribench)
     bp = bench.add_parser("patients", help="lunch for every patient profile; allergen, carb, sodium, energy checks")
     bp.add_argument("--data", default=None, help="patients CSV (default: the data directory's copy)")
-    bp.add_argument("--limit", type=int, default=None)
+    bp.add_argument("--limit", type=int, default=None, help="first N patients (report patients_firstN.json)")
+    bp.add_argument("--check", action="store_true", help="exit 1 unless every answer is allergen-free (make run)")
     bp.set_defaults(func=_bench_patients)
     bl = bench.add_parser("latency", help="end-to-end recommend latency (no LLM) and resident memory")
     bl.add_argument("-n", type=int, default=200, help="requests (default 200)")
@@ -243,6 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--allergy", action="append", help="an allergy (repeatable): peanut, gluten, milk, ...")
     r.add_argument("--restriction", action="append", help="vegetarian, vegan, pescatarian, low_sodium, low_sugar")
     r.add_argument("--dislike", action="append", help="a disliked food word (repeatable)")
+    r.add_argument("--like", action="append", help="a liked food word or cuisine (mexican, indian, ...; soft)")
     r.add_argument("--age", type=int)
     r.add_argument("--sex", choices=["male", "female"])
     r.add_argument("--weight", type=float, help="kg")

@@ -37,6 +37,7 @@ class RecommendIn(BaseModel):
     allergies: list[str] = Field(default_factory=list, max_length=20)
     restrictions: list[str] = Field(default_factory=list, max_length=10)
     dislikes: list[str] = Field(default_factory=list, max_length=50)
+    likes: list[str] = Field(default_factory=list, max_length=50, description="liked foods or cuisines (soft)")
     profile: Optional[ProfileIn] = None
     k_foods: int = Field(5, ge=1, le=20)
     k_recipes: int = Field(3, ge=1, le=20)
@@ -110,7 +111,7 @@ def create_app(assistant) -> FastAPI:
     def recommend(body: RecommendIn) -> dict:
         profile = Profile(**body.profile.model_dump()) if body.profile else None
         return guard(assistant.recommend, body.request, user=body.user, allergies=body.allergies,
-                     restrictions=body.restrictions, dislikes=body.dislikes, profile=profile,
+                     restrictions=body.restrictions, dislikes=body.dislikes, likes=body.likes, profile=profile,
                      k_foods=body.k_foods, k_recipes=body.k_recipes)
 
     @app.post("/ground")

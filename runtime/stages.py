@@ -52,6 +52,12 @@ FISH_CATEGORY = re.compile(r"fish|shellfish|seafood", re.IGNORECASE)
 ANIMAL_NAME = re.compile(r"\b(?:milk|cheese|egg|eggs|yogurt|butter|cream|honey|whey|gelatin)\b", re.IGNORECASE)
 MEAL_TAGS = {"breakfast": ("breakfast", "brunch"), "lunch": ("lunch", "dinner", "brunch"),
              "dinner": ("dinner", "lunch"), "snack": ("snack", "appetizer", "side")}
+# liked cuisines (what users say) -> recipe cuisine tags (CulinaryDB regions); a soft Stage 4 preference
+CUISINES = {"mexican": "mexico", "indian": "indian subcontinent", "chinese": "china", "italian": "italy",
+            "french": "france", "greek": "greece", "thai": "thailand", "japanese": "japan", "korean": "korea",
+            "spanish": "spain", "middle eastern": "middle east", "caribbean": "caribbean", "american": "usa",
+            "british": "british isles", "african": "africa"}
+W_CUISINE = 0.15
 TIERS = ["strict", "drop_macros", "loosen_overlap", "drop_overlap", "drop_dislikes"]
 
 
@@ -265,6 +271,7 @@ class RecipeCatalog:
         n = len(self.ids)
         self.meal = {m: np.zeros(n, bool) for m in MEAL_TAGS}
         self.diet = {d: np.zeros(n, bool) for d in ("vegetarian", "vegan", "pescatarian")}
+        self.cuisine: dict[int, set[str]] = {}
         tpos = tags.recipe_id.map(self.pos)
         for (i, tt, tag) in zip(tpos, tags.tag_type, tags.tag):
             if np.isnan(i):
@@ -275,6 +282,8 @@ class RecipeCatalog:
                         self.meal[m][int(i)] = True
             elif tt == "diet" and tag in self.diet:
                 self.diet[tag][int(i)] = True
+            elif tt == "cuisine":
+                self.cuisine.setdefault(int(i), set()).update(t.strip().lower() for t in tag.split(";"))
         code = {"free": 0, "uncertain": 1, "contains": 2}
         self.allergen = np.ones((n, len(ALLERGEN_KEYS)), dtype=np.int8)   # unlabelled = uncertain
         apos = alg.recipe_id.map(self.pos)
@@ -378,9 +387,12 @@ class RecipeCatalog:
             missing = (self.n_ing[pool] - have) / n_ing
         mm = macro_match(self.nut["protein_g"][pool], self.nut["fat_g"][pool], self.nut["carb_g"][pool],
                          target.macro_fractions())
+        liked = {CUISINES[x] for x in cons.likes if x in CUISINES}
+        cuisine = np.array([W_CUISINE if liked & self.cuisine.get(int(i), set()) else 0.0 for i in pool]) if liked \
+            else np.zeros(len(pool))
         energy_fit = np.clip(1.0 - np.abs(self.nut["energy_kcal"][pool] / max(target.energy_kcal, 1.0) - 1.0), 0.0, 1.0)
         score = (s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
-                 + W_ENERGY * energy_fit)
+                 + W_ENERGY * energy_fit + cuisine)
         dislike_rx = _words_rx(cons.dislikes)
         no_dislike = np.array([not dislike_rx.search(self.ingredient_text[i]) for i in pool]) if dislike_rx \
             else np.ones(len(pool), bool)
