@@ -35,12 +35,28 @@ def make_requests(n: int = 200, seed: int = 0) -> list[tuple[str, list[str]]]:
     return out
 
 
-def run_latency(assistant, n: int = 200, warmup: int = 5, seed: int = 0) -> dict[str, float]:
-    """p50/p95/mean latency in ms, the primitive's share, and resident memory of the loaded runtime."""
+def run_latency(assistant, n: int = 200, warmup: int = 5, seed: int = 0, query_cache: bool = True) -> dict[str, float]:
+    """p50/p95/mean latency in ms, the primitive's share, and resident memory of the loaded runtime.
+
+    ``query_cache=False`` disables the encoder's query cache (every mention and target is encoded afresh),
+    the cold-path figure; with it on, repeated mentions are served from the cache (its hit rate is reported)."""
+    enc = assistant.encoder
+    saved = enc.query_cache
+    enc.query_cache = enc.query_cache if query_cache else 0
+    enc._cache.clear()
+    try:
+        return _measure(assistant, n, warmup, seed)
+    finally:
+        enc.query_cache = saved
+
+
+def _measure(assistant, n: int, warmup: int, seed: int) -> dict[str, float]:
     reqs = make_requests(n + warmup, seed)
     for text, allergies in reqs[:warmup]:
         assistant.recommend(text, allergies=allergies, record=False)
     retrieval.PRIMITIVE_TIMING.update(calls=0, seconds=0.0)
+    stats = assistant.encoder.cache_stats
+    stats.update(hits=0, misses=0)
     lat = []
     for text, allergies in reqs[warmup:]:
         t0 = time.perf_counter()
@@ -52,6 +68,7 @@ def run_latency(assistant, n: int = 200, warmup: int = 5, seed: int = 0) -> dict
             "mean_ms": float(lat_ms.mean()), "max_ms": float(lat_ms.max()),
             "primitive_share": float(prim["seconds"] / max(lat_ms.sum() / 1000, 1e-9)),
             "primitive_calls_per_request": float(prim["calls"] / n),
+            "query_cache_hit_rate": float(stats["hits"] / max(stats["hits"] + stats["misses"], 1)),
             "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
             "current_rss_gb": current_rss_gb()}
 

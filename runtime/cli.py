@@ -193,7 +193,10 @@ def _bench_latency(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     a = Assistant()
     load_s = time.perf_counter() - t0
-    m = run_latency(a, n=args.n) | {"load_s": load_s}
+    cold = run_latency(a, n=args.n, query_cache=False)
+    warm = run_latency(a, n=args.n, query_cache=True)
+    m = {"load_s": load_s, **{f"cold.{k}": v for k, v in cold.items()}, **{f"cached.{k}": v for k, v in warm.items()},
+         "targets": {"p50_ms": 50, "p95_ms": 150, "rss_gb": 1.5}}
     write_json(HomeLayout.default().reports / "latency.json", m)
     print(json.dumps(m, indent=2))
     return 0

@@ -168,9 +168,12 @@ class FoodCatalog:
 
     def target_queries(self, target: MealTarget, encoder, emphasis: list[str]) -> tuple[np.ndarray, np.ndarray | None, str]:
         """The target encoded twice: prose for the text side, nutrient-node blend for the graph side."""
-        parts = [f"{target.meal} food", *emphasis, f"about {target.energy_kcal:.0f} kcal",
-                 f"{target.protein_g:.0f} g protein", f"{target.carb_g:.0f} g carbohydrate",
-                 f"{target.fiber_g:.0f} g fiber"]
+        # amounts rounded (kcal to 50, grams to 5): the text side needs magnitudes, not digits, and rounded
+        # prose repeats across requests, so the encoder's query cache serves it
+        r5 = lambda v: 5 * round(v / 5)  # noqa: E731
+        parts = [f"{target.meal} food", *emphasis, f"about {50 * round(target.energy_kcal / 50)} kcal",
+                 f"{r5(target.protein_g)} g protein", f"{r5(target.carb_g)} g carbohydrate",
+                 f"{r5(target.fiber_g)} g fiber"]
         if target.diet == "low_carb":
             parts.append("low carbohydrate")
         prose = ", ".join(parts)
@@ -187,7 +190,7 @@ class FoodCatalog:
         """Stage 2: top-k foods for the target (one per food family, so the list is not five kinds of chicken)."""
         base = (self.snack_ok if target.meal == "snack" else self.meal_ok) & self.allowed(cons) & self.not_disliked(cons)
         if available:
-            avail = np.array([f in available for f in self.ids])
+            avail = self.mask(available)
             if (base & avail).any():
                 base = base & avail
         pool = np.flatnonzero(base)
@@ -198,9 +201,13 @@ class FoodCatalog:
         c = self.col
         mm = macro_match(self.per100[pool, c["protein_g"]], self.per100[pool, c["fat_g"]],
                          self.per100[pool, c["carb_g"]], target.macro_fractions())
-        pref = np.array([cons.preference.get(self.ids[i], 0.5) for i in pool])
+        pref_all = np.full(len(self.ids), 0.5)
+        for f, p in cons.preference.items():
+            if f in self.pos:
+                pref_all[self.pos[f]] = p
+        pref = pref_all[pool]
         like_rx = _words_rx(cons.likes)
-        like = np.array([0.05 if like_rx and like_rx.search(self.names[i]) else 0.0 for i in pool])
+        like = np.array([0.05 if like_rx.search(self.names[i]) else 0.0 for i in pool]) if like_rx else 0.0
         total = s + GAMMA * mm + BETA * (pref - 0.5) + like
         out, families = [], set()
         for j in np.argsort(-total):
@@ -214,6 +221,12 @@ class FoodCatalog:
             if len(out) == k:
                 break
         return out
+
+    def mask(self, food_ids: set[str]) -> np.ndarray:
+        """Boolean row mask of ``food_ids`` (unknown ids ignored)."""
+        m = np.zeros(len(self.ids), dtype=bool)
+        m[[self.pos[f] for f in food_ids if f in self.pos]] = True
+        return m
 
     def food_dict(self, i: int) -> dict:
         return {"food_id": self.ids[i], "name": self.names[i], "category": self.cats[i],
@@ -232,7 +245,7 @@ class FoodCatalog:
         ok[seed] = False
         scope = "all_foods"
         if available:
-            avail = np.array([f in available for f in self.ids]) & ok
+            avail = self.mask(available) & ok
             if avail.any():
                 ok, scope = avail, "available_foods"
         pool = np.flatnonzero(ok)
@@ -381,7 +394,7 @@ class RecipeCatalog:
         pantry = np.zeros(len(pool))
         missing = np.zeros(len(pool))
         if available:
-            amask = np.array([f in available for f in foods.ids], dtype=np.float32)
+            amask = foods.mask(available).astype(np.float32)
             have = ing @ amask
             pantry = have / n_ing
             missing = (self.n_ing[pool] - have) / n_ing

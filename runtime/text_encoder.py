@@ -7,6 +7,8 @@ query instruction as ``query_prefix``). The output dimension is read from the mo
 from __future__ import annotations
 
 import os
+import threading
+from collections import OrderedDict
 from functools import lru_cache
 from pathlib import Path
 
@@ -41,7 +43,7 @@ class TextEncoder:
     """Encodes texts to L2-normalized float32 vectors."""
 
     def __init__(self, model: str = DEFAULT_MODEL, query_prefix: str = "", batch_size: int = 128,
-                 device: str = "cpu") -> None:
+                 device: str = "cpu", query_cache: int = 4096) -> None:
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
         os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
         from sentence_transformers import SentenceTransformer
@@ -53,6 +55,11 @@ class TextEncoder:
         self._model = SentenceTransformer(str(self.model_path), device=device, local_files_only=True)
         get_dim = getattr(self._model, "get_embedding_dimension", None) or self._model.get_sentence_embedding_dimension
         self.dim = int(get_dim())
+        # LRU cache of query vectors (food mentions and targets repeat across requests); 0 disables it
+        self.query_cache = query_cache
+        self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
+        self._lock = threading.Lock()
+        self.cache_stats = {"hits": 0, "misses": 0}
 
     def encode(self, texts: list[str], progress: bool = False, query: bool = False,
                max_tokens: int | None = None) -> np.ndarray:
@@ -62,11 +69,34 @@ class TextEncoder:
             texts = [self.query_prefix + t for t in texts]
         if not texts:
             return np.zeros((0, self.dim), dtype=np.float32)
+        if query and self.query_cache and max_tokens is None:
+            return self._cached(list(texts), progress)
+        return self._encode(list(texts), progress, max_tokens)
+
+    def _cached(self, texts: list[str], progress: bool) -> np.ndarray:
+        with self._lock:
+            hits = {t: self._cache[t] for t in set(texts) if t in self._cache}
+            for t in hits:
+                self._cache.move_to_end(t)
+        missing = list(dict.fromkeys(t for t in texts if t not in hits))
+        self.cache_stats["hits"] += len(texts) - sum(t not in hits for t in texts)
+        self.cache_stats["misses"] += sum(t not in hits for t in texts)
+        if missing:
+            vecs = self._encode(missing, progress, None)
+            with self._lock:
+                for t, v in zip(missing, vecs):
+                    hits[t] = v
+                    self._cache[t] = v
+                while len(self._cache) > self.query_cache:
+                    self._cache.popitem(last=False)
+        return np.stack([hits[t] for t in texts]).astype(np.float32, copy=False)
+
+    def _encode(self, texts: list[str], progress: bool, max_tokens: int | None) -> np.ndarray:
         old = self._model.max_seq_length
         if max_tokens is not None:
             self._model.max_seq_length = min(old, max_tokens)
         try:
-            vecs = self._model.encode(list(texts), batch_size=self.batch_size, show_progress_bar=progress,
+            vecs = self._model.encode(texts, batch_size=self.batch_size, show_progress_bar=progress,
                                       convert_to_numpy=True, normalize_embeddings=True)
         finally:
             self._model.max_seq_length = old

@@ -359,3 +359,16 @@ def test_stale_artifacts_are_refused_with_what_to_rebuild(tmp_path, encoder):
     with pytest.raises(MissingInputError, match="food_text_index"):
         Assistant(layout=HomeLayout(home), encoder=encoder)
     assert _json.loads((home / "artifacts" / "food_text_index" / "manifest.json").read_text())["kb_checksum"]
+
+
+def test_query_cache_returns_the_same_vectors_as_fresh_encoding(encoder):
+    from runtime.text_encoder import TextEncoder
+
+    fresh = TextEncoder(query_cache=0).encode(["a cup of milk", "rice"], query=True)
+    enc = TextEncoder(query_cache=2)
+    first = enc.encode(["a cup of milk", "rice"], query=True)
+    again = enc.encode(["rice", "a cup of milk", "rice"], query=True)
+    assert np.allclose(first, fresh, atol=1e-5) and np.allclose(again[[1, 0]], fresh, atol=1e-5)
+    assert enc.cache_stats["hits"] == 3 and enc.cache_stats["misses"] == 2
+    enc.encode(["bread"], query=True)
+    assert len(enc._cache) == 2                       # bounded

@@ -129,7 +129,9 @@ def recommend_latency(context: AssetExecutionContext, store: ArtifactStore, trac
 
     t0 = time.perf_counter()
     assistant = Assistant(layout=store.layout)
-    metrics = run_latency(assistant) | {"load_s": time.perf_counter() - t0}
+    load_s = time.perf_counter() - t0
+    metrics = {"load_s": load_s, **{f"cold.{k}": v for k, v in run_latency(assistant, query_cache=False).items()},
+               **{f"cached.{k}": v for k, v in run_latency(assistant, query_cache=True).items()}}
     write_json(store.layout.reports / "latency.json", metrics)
     with tracker.run(context) as mlflow:
         mlflow.log_metrics(metrics)
