@@ -224,7 +224,7 @@ def train_gat(data: HeteroData, cfg: GATConfig = GATConfig(), food_category: np.
     if food_category is not None:
         for c in np.unique(food_category):
             by_cat[int(c)] = np.flatnonzero(food_category == c)
-    sd_t, mu_t = torch.as_tensor(sd, device=dev), torch.as_tensor(mu, device=dev)
+    sd_t = torch.as_tensor(sd, device=dev)
 
     def rmse(z: torch.Tensor, idx: np.ndarray) -> float:
         it = t(idx)
