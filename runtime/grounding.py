@@ -114,7 +114,7 @@ class Grounder:
     """Loads the food index, the knowledge base's nutrient matrix and portions once; grounds many mentions."""
 
     def __init__(self, layout: HomeLayout | None = None, encoder: TextEncoder | None = None,
-                 alpha: float = 0.5, kb_setting: str = "full") -> None:
+                 alpha: float = 0.5, kb_setting: str = "full", use_gat: bool = True) -> None:
         if kb_setting not in KB_SETTINGS:
             raise ValueError(f"Unknown knowledge-base setting {kb_setting!r}; use one of {sorted(KB_SETTINGS)}.")
         self.layout = layout or HomeLayout.default()
@@ -133,7 +133,9 @@ class Grounder:
                                     "another knowledge base; rematerialize `food_text_index` (or run `make run`).")
         gat_dir = self.layout.index_dir(GAT_INDEX_NAME)
         self.gat = None
-        if (gat_dir / "manifest.json").exists():
+        # use_gat=False: assets upstream of the GAT (recipe grounding) must not read it, or a rebuild would
+        # depend on its own downstream artifact
+        if use_gat and (gat_dir / "manifest.json").exists():
             g = EmbeddingIndex.load(gat_dir)
             pos = {fid: i for i, fid in enumerate(g.ids)}
             rows = [pos.get(fid) for fid in self.ids]

@@ -26,7 +26,7 @@ def recipe_knowledge(context: AssetExecutionContext, config: RecipeConfig, data:
                      text_encoder: TextEncoderResource, tracker: MlflowTracker) -> MaterializeResult:
     recipes, lines = build.load_corpus(data.root, config.limit)
     lines = build.parse_lines(lines)
-    grounder = Grounder(layout=store.layout, encoder=text_encoder.get())
+    grounder = Grounder(layout=store.layout, encoder=text_encoder.get(), use_gat=False)   # upstream of the GAT
     lines = build.ground_lines(lines, grounder, progress=False)
     nutrition = build.recipe_nutrition(recipes, lines, grounder)
     tags, tag_metrics = build.build_tags(recipes, lines, data.root)
