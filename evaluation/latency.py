@@ -50,6 +50,14 @@ def run_latency(assistant, n: int = 200, warmup: int = 5, seed: int = 0, query_c
         enc.query_cache = saved
 
 
+def run_latency_report(assistant, n: int = 200, load_s: float | None = None) -> dict:
+    """Cold (query cache off) and cached runs in one flat dict, with the targets beside them."""
+    out = {"load_s": load_s} if load_s is not None else {}
+    out.update({f"cold.{k}": v for k, v in run_latency(assistant, n=n, query_cache=False).items()})
+    out.update({f"cached.{k}": v for k, v in run_latency(assistant, n=n, query_cache=True).items()})
+    return out | {"target.p50_ms": 50.0, "target.p95_ms": 150.0, "target.rss_gb": 1.5}
+
+
 def _measure(assistant, n: int, warmup: int, seed: int) -> dict[str, float]:
     reqs = make_requests(n + warmup, seed)
     for text, allergies in reqs[:warmup]:

@@ -12,7 +12,7 @@ import re
 import time
 from runtime.allergens import normalize_allergies
 from runtime.config import HomeLayout
-from runtime.grounding import Grounder
+from runtime.grounding import Grounder, totals
 from runtime.memory import MEMORY_DB, MemoryStore
 from runtime.meal_parser import parse_meal
 from runtime.stages import Constraints, FoodCatalog, RecipeCatalog
@@ -140,13 +140,14 @@ class Assistant:
         if profile is None:
             profile = Profile(**{k: v for k, v in stored_profile.items() if k in Profile.__dataclass_fields__})
         profile.restrictions = sorted(set(profile.restrictions) | (cons.restrictions & {"low_sodium", "low_sugar"}))
-        items = []
+        grounded = []
         if req["eaten_text"]:
             try:
-                items = [it.to_dict() for it in self.grounder.ground([parse_meal(req["eaten_text"])])[0]]
+                grounded = self.grounder.ground([parse_meal(req["eaten_text"])])[0]
             except ValueError:
-                items = []
-        intake_now = {k: v for k, v in totals_from(items).items()}
+                grounded = []
+        items = [it.to_dict() for it in grounded]
+        intake_now = totals(grounded) if grounded else {}
         stored_intake, stored_meals = self.memory.intake_on(user) if user else ({}, [])
         intake = {k: stored_intake.get(k, 0.0) + intake_now.get(k, 0.0) for k in set(stored_intake) | set(intake_now)}
         eaten_meals = stored_meals + ([req["eaten_meal"]] if req["eaten_meal"] else [])
@@ -186,14 +187,6 @@ class Assistant:
         answer["explanation"] = explain(answer)
         answer["timing_ms"]["total"] = round(1000 * (time.perf_counter() - t0), 2)
         return answer
-
-
-def totals_from(items: list[dict]) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for it in items:
-        for k, v in it["nutrients"].items():
-            out[k] = out.get(k, 0.0) + float(v)
-    return out
 
 
 def explain(answer: dict) -> str:

@@ -185,7 +185,7 @@ def _bench_patients(args: argparse.Namespace) -> int:
 
 
 def _bench_latency(args: argparse.Namespace) -> int:
-    from evaluation.latency import run_latency
+    from evaluation.latency import run_latency_report
     from runtime.artifacts import write_json
     from runtime.assistant import Assistant
     from runtime.config import HomeLayout
@@ -193,10 +193,7 @@ def _bench_latency(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     a = Assistant()
     load_s = time.perf_counter() - t0
-    cold = run_latency(a, n=args.n, query_cache=False)
-    warm = run_latency(a, n=args.n, query_cache=True)
-    m = {"load_s": load_s, **{f"cold.{k}": v for k, v in cold.items()}, **{f"cached.{k}": v for k, v in warm.items()},
-         "targets": {"p50_ms": 50, "p95_ms": 150, "rss_gb": 1.5}}
+    m = run_latency_report(a, n=args.n, load_s=load_s)
     write_json(HomeLayout.default().reports / "latency.json", m)
     print(json.dumps(m, indent=2))
     return 0

@@ -12,6 +12,7 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 from runtime.allergens import normalize_allergies
+from runtime.recipes import RECIPE_DB, RecipeStore
 from runtime.targets import Profile
 
 MAX_BODY_BYTES = 64_000
@@ -122,11 +123,11 @@ def create_app(assistant) -> FastAPI:
     def substitutes(body: SubstitutesIn) -> dict:
         return guard(assistant.substitutes, body.food, user=body.user, allergies=body.allergies, k=body.k)
 
+    recipe_store = RecipeStore(assistant.layout.root / RECIPE_DB)    # one read-only connection, not one per request
+
     @app.get("/recipes/{recipe_id:path}")
     def recipe(recipe_id: str) -> dict:
-        from runtime.recipes import RecipeStore
-
-        return guard(RecipeStore(assistant.layout.root / "recipes.duckdb").show, recipe_id)
+        return guard(recipe_store.show, recipe_id)
 
     @app.get("/users/{user}/preferences")
     def get_preferences(user: str) -> dict:

@@ -128,8 +128,8 @@ class FoodCatalog:
             """).fetchall())
             snack = set(r[0] for r in con.execute(
                 f"select food_id from foods where regexp_matches(lower(coalesce(category, '')), '{SNACK_CATEGORY}')").fetchall())
-        meal = np.array([f in ok for f in self.ids])
-        return meal, meal & np.array([f in snack for f in self.ids])
+        meal = self.mask(ok)
+        return meal, meal & self.mask(snack)
 
     def _nutrient_vectors(self, layout: HomeLayout) -> dict[str, np.ndarray]:
         from runtime.grounding import NUTRIENTS
@@ -212,10 +212,9 @@ class FoodCatalog:
         out, families = [], set()
         for j in np.argsort(-total):
             i = int(pool[j])
-            fam = self.names[i].split(",")[0].strip().lower()
-            if fam in families:
+            if self.family[i] in families:
                 continue
-            families.add(fam)
+            families.add(self.family[i])
             out.append(self.food_dict(i) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
                                             "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)})
             if len(out) == k:

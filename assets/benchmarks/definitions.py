@@ -123,15 +123,13 @@ def patient_study(context: AssetExecutionContext, config: PatientStudyConfig, da
 def recommend_latency(context: AssetExecutionContext, store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
     import time
 
-    from evaluation.latency import run_latency
+    from evaluation.latency import run_latency_report
     from runtime.artifacts import write_json
     from runtime.assistant import Assistant
 
     t0 = time.perf_counter()
     assistant = Assistant(layout=store.layout)
-    load_s = time.perf_counter() - t0
-    metrics = {"load_s": load_s, **{f"cold.{k}": v for k, v in run_latency(assistant, query_cache=False).items()},
-               **{f"cached.{k}": v for k, v in run_latency(assistant, query_cache=True).items()}}
+    metrics = run_latency_report(assistant, load_s=time.perf_counter() - t0)
     write_json(store.layout.reports / "latency.json", metrics)
     with tracker.run(context) as mlflow:
         mlflow.log_metrics(metrics)
