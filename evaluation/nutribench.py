@@ -147,11 +147,11 @@ def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = 
     """
     from runtime.config import HomeLayout
     from runtime.estimators import DeterministicEstimator, LLMEstimator
-    from runtime.grounding import Grounder
+    from runtime.stages.ground import Grounder
 
     layout = layout or HomeLayout.default()
     df = load_nutribench(data_path, limit)
-    grounder = Grounder(layout=layout, kb_setting=kb)
+    grounder = Grounder.load(layout, kb_setting=kb)
     if estimator == "deterministic":
         est = DeterministicEstimator(grounder)
     elif estimator == "llm":

@@ -1,121 +1,80 @@
 """The assistant: one request in, one grounded JSON answer out.
 
-``Assistant.recommend`` follows a request through the stages: parse the request (what was eaten, which meal is
-wanted, emphasis such as "high-protein", whether to use what is in the kitchen) → Stage 1 grounding of the
-intake → gap analysis (``runtime/targets.py``) → Stage 2 foods → Stage 3 substitutes of the top food →
-Stage 4 recipes with the relaxation cascade → explanation. Allergies (stored and per request) are hard filters
-in every stage. Offers are written to the preference memory so ``p = chosen/offered`` learns from choices.
+``Assistant.recommend`` is the paper's pipeline: parse the request once → Stage 1 grounding of the intake →
+the meal target (gap analysis, ``runtime/targets.py``) → Stage 2 foods → Stage 3 substitutes of the top food →
+Stage 4 recipes under the relaxation cascade → the answer and its explanation. Allergies (stored and per
+request) are hard filters in every stage. Offers are written to the preference memory so
+``p = chosen/offered`` learns from choices.
 """
 from __future__ import annotations
 
 import re
 import time
+
 from runtime.allergens import normalize_allergies
+from runtime.catalog import FoodCatalog
 from runtime.config import HomeLayout
-from runtime.grounding import Grounder, totals
+from runtime.context import RequestContext
+from runtime.filters import Constraints
 from runtime.memory import MEMORY_DB, MemoryStore
 from runtime.meal_parser import parse_meal
-from runtime.stages import Constraints, FoodCatalog, RecipeCatalog
-from runtime.targets import MEAL_SHARES, Profile, llm_meal_target, meal_target
-from runtime.text_encoder import TextEncoder
-
-MAX_REQUEST_CHARS = 2000
-_MEALS = "|".join(MEAL_SHARES)
-ASK = re.compile(r"\b(?:suggest|recommend|what (?:should|can|could) i (?:eat|have|make|cook)|give me|ideas? for|"
-                 r"plan)\b", re.IGNORECASE)
-WANTED_MEAL = re.compile(rf"\b({_MEALS})\b", re.IGNORECASE)
-ATE_MEAL = re.compile(rf"\bfor ({_MEALS})\b", re.IGNORECASE)
-ATE_LEAD = re.compile(r"^\s*(?:today\s+)?(?:i(?:'ve| have)?\s+(?:had|ate|eaten|just had|just ate)|i had|"
-                      r"this morning i had|earlier i had)\s+", re.IGNORECASE)
-EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|more protein", "low-carb": r"low[- ]carb",
-            "high-fiber": r"high[- ]fib(?:er|re)", "low-fat": r"low[- ]fat", "light": r"\blight\b|low[- ]cal"}
-FROM_HOME = re.compile(r"\b(?:kitchen|fridge|pantry|at home|i have|we have|in the house|grab)\b", re.IGNORECASE)
-
-
-def parse_request(text: str) -> dict:
-    """Split a request into the eaten part, the eaten meal, the wanted meal, emphasis and the home flag."""
-    if not text or not text.strip():
-        raise ValueError("Empty request: say what you ate and what to suggest, e.g. 'I had oatmeal, suggest a lunch'.")
-    if len(text) > MAX_REQUEST_CHARS:
-        raise ValueError(f"Request too long ({len(text)} characters; at most {MAX_REQUEST_CHARS}).")
-    m = ASK.search(text)
-    eaten_part, ask_part = (text[: m.start()], text[m.start():]) if m else ("", text)
-    if not m and ATE_LEAD.search(text):
-        eaten_part, ask_part = text, ""
-    ate = ATE_MEAL.search(eaten_part)
-    wanted = WANTED_MEAL.search(ask_part)
-    eaten = ATE_LEAD.sub("", eaten_part)
-    eaten = ATE_MEAL.sub(" ", eaten).strip(" ,.;:and")
-    return {"eaten_text": eaten, "eaten_meal": ate.group(1).lower() if ate else None,
-            "meal": wanted.group(1).lower() if wanted else None,
-            "emphasis": [k for k, rx in EMPHASIS.items() if re.search(rx, ask_part or text, re.IGNORECASE)],
-            "from_home": bool(FROM_HOME.search(ask_part or text))}
-
-
-def adjust_for_emphasis(target, emphasis: list[str]):
-    """Requested emphasis moves the target (documented multipliers; the diet's carbohydrate band stays)."""
-    if "high-protein" in emphasis:
-        target.protein_g *= 1.5
-        target.reasons.append("high-protein request: protein target × 1.5")
-    if "low-carb" in emphasis and target.diet != "low_carb":
-        target.carb_g *= 0.6
-        target.reasons.append("low-carb request: carbohydrate target × 0.6")
-    if "high-fiber" in emphasis:
-        target.fiber_g *= 1.5
-        target.reasons.append("high-fiber request: fibre target × 1.5")
-    if "low-fat" in emphasis:
-        target.fat_g *= 0.6
-        target.reasons.append("low-fat request: fat target × 0.6")
-    if "light" in emphasis:
-        target.energy_kcal *= 0.75
-        target.reasons.append("light request: energy target × 0.75")
-    return target
+from runtime.recipe_catalog import RecipeCatalog
+from runtime.request import adjust_for_emphasis, parse_request
+from runtime.stages.foods import rank_foods
+from runtime.stages.ground import DEFAULT_ALPHA, Grounder, totals
+from runtime.stages.recipes import rank_recipes
+from runtime.stages.substitutes import find_substitutes
+from runtime.targets import Profile, llm_meal_target, meal_target
+from runtime.text_encoder import TextEncoder, get_encoder
 
 
 class Assistant:
     """Loads every artifact once (read-only) and serves requests; thread-safe for concurrent readers."""
 
     def __init__(self, layout: HomeLayout | None = None, encoder: TextEncoder | None = None, llm=None,
-                 memory: MemoryStore | None = None, alpha: float = 0.5) -> None:
+                 memory: MemoryStore | None = None, alpha: float = DEFAULT_ALPHA) -> None:
         self.layout = layout or HomeLayout.default()
-        self.grounder = Grounder(layout=self.layout, encoder=encoder, alpha=alpha)
-        self.encoder = self.grounder.encoder
-        self.foods = FoodCatalog(self.grounder)
+        self.foods = FoodCatalog.load(self.layout)
+        self.encoder = encoder or get_encoder(self.foods.model)
+        self.grounder = Grounder(self.foods, self.encoder, alpha)
         self.recipes = RecipeCatalog(self.layout, self.foods)
         self.memory = memory or MemoryStore(self.layout.root / MEMORY_DB)
         self.llm = llm
         self.alpha = alpha
 
-    # ------------------------------------------------------------------ building blocks
-
-    def constraints(self, user: str | None, allergies=(), restrictions=(), dislikes=(), likes=()) -> tuple[Constraints, dict]:
-        """Stored and per-request constraints merged; per-request allergies are validated."""
+    def context(self, user: str | None, allergies=(), restrictions=(), dislikes=(), likes=()) -> tuple[RequestContext, dict]:
+        """The request context: stored and per-request constraints merged (per-request allergies validated),
+        the home's available foods; also the stored profile."""
         prefs = self.memory.user(user) if user else None
-        allergies_set = normalize_allergies(allergies) | (prefs.allergies if prefs else set())
-        cons = Constraints(allergies=allergies_set,
+        cons = Constraints(allergies=normalize_allergies(allergies) | (prefs.allergies if prefs else set()),
                            restrictions={r.lower() for r in restrictions} | (prefs.restrictions if prefs else set()),
                            dislikes={d.lower() for d in dislikes} | (prefs.dislikes if prefs else set()),
-                           likes={x.lower() for x in likes} | (prefs.likes if prefs else set()))
-        return cons, (prefs.profile if prefs else {})
+                           likes={x.lower() for x in likes} | (prefs.likes if prefs else set()),
+                           preference=self.memory.preferences(user) if user else {})
+        ctx = RequestContext(self.foods, self.recipes, self.encoder, self.alpha, cons,
+                             available=self.memory.available_food_ids())
+        return ctx, (prefs.profile if prefs else {})
 
     def ground(self, text: str) -> list[dict]:
         """Stage 1 for a free-text food list."""
         return [it.to_dict() for it in self.grounder.ground([parse_meal(text)])[0]]
 
-    def substitutes(self, food: str, user: str | None = None, allergies=(), k: int = 5) -> dict:
-        """Stage 3 for a food id or a food name (grounded first)."""
-        cons, _ = self.constraints(user, allergies)
+    def food_id(self, food: str) -> str:
+        """A food id as given, or the Stage 1 grounding of a food name."""
         if re.fullmatch(r"(?:sr|fdn|fndds):[\w@.]+", food.strip()):
             if food.strip() not in self.foods.pos:
                 raise KeyError(f"Unknown food id {food!r}")
-            food_id = food.strip()
-        else:
-            items = self.grounder.ground([parse_meal(food)])[0]
-            if not items:
-                raise KeyError(f"No food matches {food!r}")
-            food_id = items[0].food_id
-        available = self.memory.available_food_ids()
-        subs, scope = self.foods.substitutes(food_id, cons, k, available, self.alpha)
+            return food.strip()
+        items = self.grounder.ground([parse_meal(food)])[0]
+        if not items:
+            raise KeyError(f"No food matches {food!r}")
+        return items[0].food_id
+
+    def substitutes(self, food: str, user: str | None = None, allergies=(), k: int = 5) -> dict:
+        """Stage 3 for a food id or a food name (grounded first)."""
+        ctx, _ = self.context(user, allergies)
+        food_id = self.food_id(food)
+        subs, scope = find_substitutes(ctx, food_id, k)
         return {"seed": self.foods.food_dict(self.foods.pos[food_id]), "scope": scope, "substitutes": subs}
 
     def observe(self, name: str, location: str | None = None, source: str = "user") -> dict:
@@ -128,62 +87,41 @@ class Assistant:
                 "food_name": best.name if best else None, "confidence": round(best.confidence, 4) if best else None,
                 "location": location, "source": source}
 
-    # ------------------------------------------------------------------ the full request
-
     def recommend(self, request: str, user: str | None = None, allergies=(), restrictions=(), dislikes=(), likes=(),
-                  profile: Profile | None = None, k_foods: int = 5, k_recipes: int = 3,
-                  record: bool = True) -> dict:
+                  profile: Profile | None = None, k_foods: int = 5, k_recipes: int = 3, record: bool = True) -> dict:
         """Answer one request. Returns the JSON-ready answer (intake, target, foods, substitutes, recipes, tier)."""
         t0 = time.perf_counter()
         req = parse_request(request)
-        cons, stored_profile = self.constraints(user, allergies, restrictions, dislikes, likes)
-        if profile is None:
-            profile = Profile(**{k: v for k, v in stored_profile.items() if k in Profile.__dataclass_fields__})
-        profile.restrictions = sorted(set(profile.restrictions) | (cons.restrictions & {"low_sodium", "low_sugar"}))
-        grounded = []
-        if req["eaten_text"]:
-            try:
-                grounded = self.grounder.ground([parse_meal(req["eaten_text"])])[0]
-            except ValueError:
-                grounded = []
-        items = [it.to_dict() for it in grounded]
+        ctx, stored_profile = self.context(user, allergies, restrictions, dislikes, likes)
+        ctx.emphasis, ctx.from_home = req.emphasis, req.from_home
+        profile = profile or Profile(**{k: v for k, v in stored_profile.items() if k in Profile.__dataclass_fields__})
+        profile.restrictions = sorted(set(profile.restrictions) | (ctx.cons.restrictions & {"low_sodium", "low_sugar"}))
+        grounded = self.grounder.ground([req.mentions])[0]                                    # Stage 1
         intake_now = totals(grounded) if grounded else {}
         stored_intake, stored_meals = self.memory.intake_on(user) if user else ({}, [])
         intake = {k: stored_intake.get(k, 0.0) + intake_now.get(k, 0.0) for k in set(stored_intake) | set(intake_now)}
-        eaten_meals = stored_meals + ([req["eaten_meal"]] if req["eaten_meal"] else [])
-        if self.llm is not None:
-            target = llm_meal_target(self.llm, profile, intake, eaten_meals, req["meal"])
-        else:
-            target = meal_target(profile, intake, eaten_meals, req["meal"])
-        target = adjust_for_emphasis(target, req["emphasis"])
-        if user:
-            cons.preference = self.memory.preferences(user)
-        available = self.memory.available_food_ids()
+        eaten_meals = stored_meals + ([req.eaten_meal] if req.eaten_meal else [])
+        target = (llm_meal_target(self.llm, profile, intake, eaten_meals, req.meal) if self.llm is not None
+                  else meal_target(profile, intake, eaten_meals, req.meal))                  # gap analysis
+        target = adjust_for_emphasis(target, req.emphasis)
         t1 = time.perf_counter()
-        foods = self.foods.recommend(target, self.encoder, cons, k_foods, req["emphasis"],
-                                     available if req["from_home"] else None, self.alpha)
-        subs, scope = ([], "none")
-        if foods:
-            subs, scope = self.foods.substitutes(foods[0]["food_id"], cons, 3, available, self.alpha)
-        rows = [self.foods.pos[f["food_id"]] for f in foods]
-        comp = self.recipes.compose(self.foods, rows, target, cons, available, k_recipes, self.alpha) if rows else \
-            {"recipes": [], "tier": None, "relaxed": [], "reason": "no food passed the hard constraints"}
+        foods = rank_foods(ctx, target, k_foods)                                              # Stage 2
+        subs, scope = find_substitutes(ctx, foods[0]["food_id"], 3) if foods else ([], "none")  # Stage 3
+        comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes)  # Stage 4
         t2 = time.perf_counter()
+        items = [it.to_dict() for it in grounded]
         if user and record:
-            if items and req["eaten_meal"]:
-                self.memory.record_intake(user, req["eaten_meal"], items)
+            if items and req.eaten_meal:
+                self.memory.record_intake(user, req.eaten_meal, items)
             self.memory.record_offers(user, [f["food_id"] for f in foods])
-        answer = {"request": request, "parsed": req, "user": user,
-                  "constraints": {"allergies": sorted(cons.allergies), "restrictions": sorted(cons.restrictions),
-                                  "dislikes": sorted(cons.dislikes), "likes": sorted(cons.likes)},
+        answer = {"request": request, "parsed": req.to_dict(), "user": user, "constraints": ctx.cons.to_dict(),
                   "intake": {"items": items, "totals": {k: round(v, 1) for k, v in intake_now.items()},
                              "today_totals": {k: round(v, 1) for k, v in intake.items()}},
                   "target": target.to_dict(), "foods": foods,
                   "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
                   "recipes": comp["recipes"], "tier": comp.get("tier"), "tier_index": comp.get("tier_index"),
-                  "relaxed": comp.get("relaxed", []), "retrieval": self.grounder.mode,
-                  "timing_ms": {"parse_ground_target": round(1000 * (t1 - t0), 2),
-                                "stages": round(1000 * (t2 - t1), 2)}}
+                  "relaxed": comp.get("relaxed", []), "retrieval": self.foods.mode,
+                  "timing_ms": {"parse_ground_target": round(1000 * (t1 - t0), 2), "stages": round(1000 * (t2 - t1), 2)}}
         answer["explanation"] = explain(answer)
         answer["timing_ms"]["total"] = round(1000 * (time.perf_counter() - t0), 2)
         return answer

@@ -1,20 +1,28 @@
-"""The ``nutri-atlas`` command line."""
+"""The ``nutri-atlas`` command line.
+
+The runtime's own commands live here (foods, recipes, recommend, serve, pantry); commands of the layers above
+it (``data fetch`` from ``assets.ingest``, ``bench …`` from ``evaluation``) register themselves through the
+``nutri_atlas.commands`` entry points, so ``runtime/`` imports neither.
+"""
 from __future__ import annotations
 
 import argparse
 import json
 import sys
-import time
+from importlib.metadata import entry_points
 
 from runtime.config import MissingInputError
 
+COMMAND_GROUP = "nutri_atlas.commands"   # entry points: ``register(subparsers)`` adding a command
+
 
 def _foods_search(args: argparse.Namespace) -> int:
-    from runtime.foods import FoodSearch
+    from runtime.stages.ground import Grounder
 
-    hits = FoodSearch().search(args.query, k=args.k)
+    g = Grounder.load(use_gat=False)
+    hits = [g.catalog.record(i) | {"score": round(score, 4)} for i, score in g.search(args.query, k=args.k)]
     if args.json:
-        print(json.dumps([h.to_dict() for h in hits], indent=2))
+        print(json.dumps(hits, indent=2))
         return 0
     from rich.console import Console
     from rich.table import Table
@@ -22,49 +30,19 @@ def _foods_search(args: argparse.Namespace) -> int:
     table = Table(title=f"Foods matching {args.query!r} (per 100 g)")
     for col in ("score", "food", "source", "kcal", "protein g", "fat g", "carb g", "portions"):
         table.add_column(col)
-    for h in hits:
-        f = h.food
-        por = "; ".join(f"{p.amount:g} {p.measure} = {p.gram_weight:g} g" for p in f.portions[:4])
-        table.add_row(f"{h.score:.3f}", f"{f.name}\n[dim]{f.food_id}[/dim]", f.source, f"{f.energy_kcal:g}",
-                      f"{f.protein_g:g}", f"{f.fat_g:g}", f"{f.carb_g:g}", por)
+    for f in hits:
+        por = "; ".join(f"{p['amount']:g} {p['measure']} = {p['gram_weight']:g} g" for p in f["portions"][:4])
+        table.add_row(f"{f['score']:.3f}", f"{f['name']}\n[dim]{f['food_id']}[/dim]", f["source"], f"{f['energy_kcal']:g}",
+                      f"{f['protein_g']:g}", f"{f['fat_g']:g}", f"{f['carb_g']:g}", por)
     Console().print(table)
     return 0
 
 
-def _data_fetch(args: argparse.Namespace) -> int:
-    from assets.ingest.fetch import fetch_all, load_manifest
-    from runtime.config import data_dir
-
-    manifest = load_manifest(args.manifest)
-    target = args.data_dir or data_dir()
-    for line in fetch_all(manifest, target, base_url=args.base_url, only=args.only):
-        print(line)
-    return 0
-
-
-def _bench_nutribench(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from evaluation.nutribench import run_nutribench, summary_table
-    from runtime.config import data_dir
-
-    data = Path(args.data) if args.data else data_dir() / "nutribench" / "nutribench_v2_dev.csv.gz"
-    _, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm)
-    print(summary_table(metrics))
-    extra = ""
-    if args.estimator == "llm":
-        extra = (f"; LLM {config['llm']}: valid {100 * metrics['llm_valid_share']:.1f} %, p50 "
-                 f"{metrics['llm_latency_p50_s']:.2f} s, p95 {metrics['llm_latency_p95_s']:.2f} s, "
-                 f"{metrics['llm_tokens_per_s']:.1f} tokens/s")
-    print(f"{metrics['meals_per_s']:.1f} meals/s; retrieval {config['retrieval']}{extra}; report {paths['report']}")
-    return 0
-
-
 def _recipes_show(args: argparse.Namespace) -> int:
-    from runtime.recipes import RecipeStore
+    from runtime.recipe_catalog import open_recipe_db, show_recipe
 
     try:
-        r = RecipeStore().show(args.recipe_id)
+        r = show_recipe(open_recipe_db(), args.recipe_id)
     except KeyError as exc:
         print(f"error: {exc.args[0]}", file=sys.stderr)
         return 2
@@ -162,43 +140,6 @@ def _pantry(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench_patients(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from evaluation.patients import run_patient_study
-    from runtime.artifacts import write_json
-    from runtime.assistant import Assistant
-    from runtime.config import HomeLayout, data_dir
-
-    path = Path(args.data) if args.data else data_dir() / "patients" / "diet_recommendations_dataset.csv"
-    report = run_patient_study(Assistant(), path, limit=args.limit, progress=not args.check)
-    name = "patients.json" if args.limit is None else f"patients_first{args.limit}.json"
-    out = HomeLayout.default().reports / name
-    write_json(out, report)
-    print(json.dumps(report["metrics"], indent=2))
-    print(report["table"])
-    print(f"report: {out}")
-    if args.check and report["metrics"]["allergen_free"] < 1.0:
-        print(f"FAILED: {len(report['allergen_misses'])} allergen misses: {report['allergen_misses'][:5]}", file=sys.stderr)
-        return 1
-    return 0
-
-
-def _bench_latency(args: argparse.Namespace) -> int:
-    from evaluation.latency import run_latency_report
-    from runtime.artifacts import write_json
-    from runtime.assistant import Assistant
-    from runtime.config import HomeLayout
-
-    t0 = time.perf_counter()
-    a = Assistant()
-    load_s = time.perf_counter() - t0
-    m = run_latency_report(a, n=args.n, load_s=load_s)
-    write_json(HomeLayout.default().reports / "latency.json", m)
-    print(json.dumps(m, indent=2))
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -210,37 +151,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print JSON")
     s.set_defaults(func=_foods_search)
 
-    data = sub.add_parser("data", help="data sets").add_subparsers(dest="action", required=True)
-    f = data.add_parser("fetch", help="download the official USDA archives, verify and unpack them")
-    f.add_argument("--data-dir", default=None, help="target data directory (default NUTRI_ATLAS_DATA_DIR)")
-    f.add_argument("--manifest", default=None, help="JSON manifest of archives (default: the built-in USDA list)")
-    f.add_argument("--base-url", default=None, help="replace each archive URL's host and folder (mirrors, tests)")
-    f.add_argument("--only", action="append", default=None, help="fetch only this archive name (repeatable)")
-    f.set_defaults(func=_data_fetch)
     rec = sub.add_parser("recipes", help="the recipe knowledge").add_subparsers(dest="action", required=True)
     rs = rec.add_parser("show", help="a recipe's parsed lines, grounded foods, grams, nutrition and labels")
     rs.add_argument("recipe_id")
     rs.add_argument("--json", action="store_true")
     rs.set_defaults(func=_recipes_show)
 
-    bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
-    nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
-    nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
-    nb.add_argument("--estimator", choices=["deterministic", "llm"], default="deterministic")
-    nb.add_argument("--kb", choices=["paper", "full"], default="full",
-                    help="paper: SR Legacy + Foundation only; full: adds FNDDS")
-    nb.add_argument("--limit", type=int, default=None, help="first N rows only")
-    nb.add_argument("--llm", default="tiny", help="for --estimator llm: 'tiny', a .gguf path, or an "
-                    "OpenAI-compatible base URL (http://host:port/v1#model)")
-    nb.set_defaults(func=_bench_nutribench)
-    bp = bench.add_parser("patients", help="lunch for every patient profile; allergen, carb, sodium, energy checks")
-    bp.add_argument("--data", default=None, help="patients CSV (default: the data directory's copy)")
-    bp.add_argument("--limit", type=int, default=None, help="first N patients (report patients_firstN.json)")
-    bp.add_argument("--check", action="store_true", help="exit 1 unless every answer is allergen-free (make run)")
-    bp.set_defaults(func=_bench_patients)
-    bl = bench.add_parser("latency", help="end-to-end recommend latency (no LLM) and resident memory")
-    bl.add_argument("-n", type=int, default=200, help="requests (default 200)")
-    bl.set_defaults(func=_bench_latency)
+    for ep in entry_points(group=COMMAND_GROUP):     # commands owned by other layers (data fetch, bench …)
+        ep.load()(sub)
 
     r = sub.add_parser("recommend", help="answer a request: intake, target, foods, substitutes, recipes")
     r.add_argument("request", help="e.g. \"I had oatmeal and an apple for breakfast, suggest a lunch\"")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+RECIPE_DB = "recipes.duckdb"
 
 
 class MissingInputError(FileNotFoundError):
@@ -62,8 +63,8 @@ class HomeLayout:
         return self.root / "mlflow"
 
     @property
-    def dagster_home(self) -> Path:
-        return self.root / "dagster"
+    def recipe_db(self) -> Path:
+        return self.root / RECIPE_DB
 
     def index_dir(self, name: str) -> Path:
         return self.artifacts / name

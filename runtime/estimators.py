@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from runtime.grounding import Grounder, GroundedItem, totals
+from runtime.stages.ground import GroundedItem, Grounder, totals
 from runtime.meal_parser import parse_meal
 
 OUTPUT_KEYS = ("carb_g", "protein_g", "fat_g", "energy_kcal")

@@ -85,9 +85,3 @@ class KnowledgeBase:
         by_id = {r[0]: FoodRecord(*r[:7], *[float(x) if x is not None else 0.0 for x in r[7:]],
                                   portions=portions.get(r[0], [])) for r in rows}
         return [by_id[f] for f in food_ids if f in by_id]
-
-    def resolve_ndb(self, ndb: str) -> str | None:
-        """Canonical food id of an SR NDB number (zero-padded to 5 digits)."""
-        row = self.con.execute("select food_id from source_records where source='sr28' and source_key=?",
-                               [str(ndb).zfill(5)]).fetchone()
-        return row[0] if row else None

@@ -12,7 +12,6 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 from runtime.allergens import normalize_allergies
-from runtime.recipes import RECIPE_DB, RecipeStore
 from runtime.targets import Profile
 
 MAX_BODY_BYTES = 64_000
@@ -105,7 +104,7 @@ def create_app(assistant) -> FastAPI:
 
     @app.get("/health")
     def health() -> dict:
-        return {"status": "ok", "retrieval": assistant.grounder.mode, "foods": len(assistant.foods.ids),
+        return {"status": "ok", "retrieval": assistant.foods.mode, "foods": len(assistant.foods.ids),
                 "recipes": len(assistant.recipes.ids)}
 
     @app.post("/recommend")
@@ -123,11 +122,9 @@ def create_app(assistant) -> FastAPI:
     def substitutes(body: SubstitutesIn) -> dict:
         return guard(assistant.substitutes, body.food, user=body.user, allergies=body.allergies, k=body.k)
 
-    recipe_store = RecipeStore(assistant.layout.root / RECIPE_DB)    # one read-only connection, not one per request
-
     @app.get("/recipes/{recipe_id:path}")
     def recipe(recipe_id: str) -> dict:
-        return guard(recipe_store.show, recipe_id)
+        return guard(assistant.recipes.show, recipe_id)   # one read-only connection, a cursor per call
 
     @app.get("/users/{user}/preferences")
     def get_preferences(user: str) -> dict:

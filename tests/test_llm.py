@@ -11,7 +11,7 @@ import pytest
 from evaluation.nutribench import run_benchmark
 from runtime.config import HomeLayout
 from runtime.estimators import ANSWER_SCHEMA, DeterministicEstimator, LLMEstimator, parse_answer
-from runtime.grounding import Grounder
+from runtime.stages.ground import Grounder
 from runtime.llm import LLMCall, OpenAICompatClient, make_client
 
 MEALS = ["For breakfast, I had 120 g of bananas and a cup of whole milk.",
@@ -20,7 +20,7 @@ MEALS = ["For breakfast, I had 120 g of bananas and a cup of whole milk.",
 
 @pytest.fixture(scope="module")
 def grounder(mini_home, encoder):
-    return Grounder(layout=HomeLayout(mini_home), encoder=encoder)
+    return Grounder.load(HomeLayout(mini_home), encoder=encoder)
 
 
 @pytest.fixture(scope="module")

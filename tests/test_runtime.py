@@ -14,7 +14,11 @@ from runtime.allergens import ALIASES, food_allergen_status, line_allergens, nor
 from runtime.config import HomeLayout, MissingInputError
 from runtime.memory import MemoryStore
 from runtime.retrieval import hybrid_scores
-from runtime.stages import TIERS, Constraints
+from runtime.context import RequestContext
+from runtime.filters import Constraints
+from runtime.stages.foods import rank_foods, target_prose, target_queries
+from runtime.stages.recipes import TIERS, rank_recipes
+from runtime.stages.substitutes import find_substitutes
 from runtime.targets import Profile, TargetAnswer, daily_energy, llm_meal_target, meal_target
 from tests.runtime_fixture import write_runtime_home
 
@@ -29,6 +33,11 @@ def assistant(runtime_home, encoder):
     from runtime.assistant import Assistant
 
     return Assistant(layout=HomeLayout(runtime_home), encoder=encoder)
+
+
+def _ctx(assistant, cons=None, available=(), emphasis=(), from_home=False) -> RequestContext:
+    return RequestContext(assistant.foods, assistant.recipes, assistant.encoder, assistant.alpha, cons or Constraints(),
+                          available=set(available), emphasis=list(emphasis), from_home=from_home)
 
 
 # --------------------------------------------------------------------------- the primitive
@@ -59,7 +68,7 @@ def test_stage1_grounds_mentions_with_grams_sources_and_confidence(assistant):
     assert items[1]["grams"] == 120 and items[1]["grams_method"]
     assert items[0]["grams"] == pytest.approx(244, rel=0.05)
     assert items[0]["source_ids"]["sr_ndb"] == "01077" and 0 < items[0]["confidence"] <= 1.01
-    assert assistant.grounder.mode == "hybrid"
+    assert assistant.foods.mode == "hybrid"
 
 
 def test_gap_analysis_uses_eer_amdr_and_the_days_intake():
@@ -105,23 +114,24 @@ def test_llm_target_is_validated_and_falls_back_on_invalid_output():
 def test_stage2_ranks_allowed_meal_foods_and_respects_allergy_and_diet(assistant):
     foods = assistant.foods
     t = meal_target(Profile(), meal="lunch")
-    recs = foods.recommend(t, assistant.encoder, Constraints(), k=5)
+    recs = rank_foods(_ctx(assistant), t, k=5)
     assert 3 <= len(recs) <= 5 and all(foods.meal_ok[foods.pos[r["food_id"]]] for r in recs)
     assert all({"hybrid", "macro_match", "preference"} <= set(r) for r in recs)
-    veg = foods.recommend(t, assistant.encoder, Constraints(restrictions={"vegetarian"}, allergies={"peanuts"}), k=10)
+    veg = rank_foods(_ctx(assistant, Constraints(restrictions={"vegetarian"}, allergies={"peanuts"})), t, k=10)
     names = " ".join(r["name"] for r in veg).lower()
     assert "chicken" not in names and "salmon" not in names and "shrimp" not in names and "peanut" not in names
     # the graph side of the target query is a blend of nutrient-node embeddings
-    _, q_gat, prose = foods.target_queries(t, assistant.encoder, [])
+    _, q_gat = target_queries(_ctx(assistant), t)
+    prose = target_prose(t, [])
     assert q_gat is not None and q_gat.shape == (64,) and "kcal" in prose
 
 
 def test_stage3_substitutes_exclude_the_seed_and_use_the_pantry(assistant, tmp_path):
     foods = assistant.foods
-    subs, scope = foods.substitutes("sr:20037", Constraints(), k=5)
+    subs, scope = find_substitutes(_ctx(assistant), "sr:20037", k=5)
     assert scope == "all_foods" and "sr:20037" not in [s["food_id"] for s in subs] and len(subs) == 5
     avail = {"sr:20137", "sr:20421", "sr:11091"}
-    subs2, scope2 = foods.substitutes("sr:20037", Constraints(), k=5, available=avail)
+    subs2, scope2 = find_substitutes(_ctx(assistant, available=avail), "sr:20037", k=5)
     assert scope2 == "available_foods" and {s["food_id"] for s in subs2} <= avail
 
 
@@ -129,18 +139,18 @@ def test_stage4_cascade_order_and_tier_reporting(assistant):
     foods, recipes = assistant.foods, assistant.recipes
     chicken, rice = foods.pos["sr:05064"], foods.pos["sr:20037"]
     t = meal_target(Profile(daily_energy_kcal=2000), meal="lunch")
-    strict = recipes.compose(foods, [chicken, rice], t, Constraints(), k=1)
+    strict = rank_recipes(_ctx(assistant), [chicken, rice], t, k=1)
     assert strict["tier"] == "strict" and strict["relaxed"] == []
     assert all(r["meets_macros"] and r["overlap"] > 0 for r in strict["recipes"])
     # the chicken bowl (43 % carbohydrate) misses the balanced band; it leads once macros are dropped
-    more = recipes.compose(foods, [chicken, rice], t, Constraints(), k=2)
+    more = rank_recipes(_ctx(assistant), [chicken, rice], t, k=2)
     assert more["tier"] in ("drop_macros", "loosen_overlap") and more["recipes"][0]["recipe_id"] == "t/chicken-rice-bowl"
     tiny = meal_target(Profile(daily_energy_kcal=900), meal="snack")        # no recipe fits a 90 kcal snack
-    r2 = recipes.compose(foods, [chicken], tiny, Constraints(), k=1)
+    r2 = rank_recipes(_ctx(assistant), [chicken], tiny, k=1)
     assert r2["tier"] == "drop_macros" and r2["relaxed"] == ["macros"]
     dislike_all = Constraints(dislikes={"chicken", "rice", "lentils", "beans", "quinoa", "spinach", "carrots",
                                         "avocados", "hummus", "pasta", "broccoli"})
-    r3 = recipes.compose(foods, [chicken], t, dislike_all, k=1)
+    r3 = rank_recipes(_ctx(assistant, dislike_all), [chicken], t, k=1)
     assert r3["tier"] == "drop_dislikes" and r3["tier_index"] == len(TIERS)
     counts = list(r3["tier_counts"].values())
     assert counts[:4] == [0, 0, 0, 0] and counts[4] > 0
@@ -150,11 +160,11 @@ def test_stage4_never_relaxes_allergies_and_excludes_uncertain_labels(assistant)
     foods, recipes = assistant.foods, assistant.recipes
     t = meal_target(Profile(), meal="lunch")
     rows = [foods.pos["sr:16015"], foods.pos["sr:20137"]]      # the foods of the "uncertain" grain bowl
-    free = recipes.compose(foods, rows, t, Constraints(), k=10)
+    free = rank_recipes(_ctx(assistant), rows, t, k=10)
     assert "t/mystery-bowl" in [r["recipe_id"] for r in free["recipes"]]
     for allergen in ("peanuts", "sesame", "tree_nuts"):
-        out = recipes.compose(foods, rows, t, Constraints(allergies={allergen},
-                                                          dislikes={"beans", "quinoa", "lentil", "chicken"}), k=20)
+        out = rank_recipes(_ctx(assistant, Constraints(allergies={allergen},
+                                                           dislikes={"beans", "quinoa", "lentil", "chicken"})), rows, t, k=20)
         ids = [r["recipe_id"] for r in out["recipes"]]
         assert "t/mystery-bowl" not in ids and all(r["allergens"][allergen] == "free" for r in out["recipes"])
 
@@ -227,15 +237,12 @@ def test_preference_memory_p_is_chosen_over_offered(tmp_path):
 
 
 def test_preferences_rerank_stage2(assistant, tmp_path):
-    from runtime.assistant import Assistant
-
     t = meal_target(Profile(), meal="lunch")
-    base = assistant.foods.recommend(t, assistant.encoder, Constraints(), k=3)
+    base = rank_foods(_ctx(assistant), t, k=3)
     loser = base[0]["food_id"]
     cons = Constraints(preference={loser: 0.0})
-    after = assistant.foods.recommend(t, assistant.encoder, cons, k=3)
+    after = rank_foods(_ctx(assistant, cons), t, k=3)
     assert after[0]["food_id"] != loser or after[0]["score"] < base[0]["score"]
-    assert isinstance(Assistant, type)
 
 
 def _hammer(path: str, user: str, n_threads: int, n: int) -> None:

@@ -8,7 +8,7 @@ from assets.graph import build, gat
 from evaluation.healthyfoodsubs import SubsConfig, file_checksum, load_categories, make_vocabulary, run_splits
 from runtime.artifacts import FOOD_INDEX_NAME, EmbeddingIndex, write_json
 from runtime.config import HomeLayout
-from runtime.recipes import RECIPE_DB
+from runtime.config import RECIPE_DB
 
 REPORT = "healthyfoodsubs.json"
 

@@ -8,7 +8,7 @@ from pydantic import Field
 from assets.graph import build, gat
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker
 from runtime.artifacts import GRAPH_NAME, atomic_path
-from runtime.recipes import RECIPE_DB
+from runtime.config import RECIPE_DB
 
 SUBS_FILE = "healthyfoodsubs/final_substitution_2023.csv"
 

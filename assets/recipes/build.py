@@ -1,7 +1,7 @@
 """Recipe knowledge: ingest, parse, ground, grams, servings, nutrition, tags, allergens.
 
 Plain functions; the recipe assets call them. Grounding and grams reuse the runtime's Stage 1 code
-(``runtime.grounding.Grounder`` and ``runtime.portions.grams_for``), so recipes and meals are matched the same way.
+(``runtime.stages.ground.Grounder`` and ``runtime.portions.grams_for``), so recipes and meals are matched the same way.
 """
 from __future__ import annotations
 
@@ -77,11 +77,11 @@ def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True) -> pd.Dat
     out["confidence"] = np.nan
     out.loc[food, "confidence"] = score[idx]
     out["food_id"] = None
-    out.loc[food, "food_id"] = [grounder.ids[i] for i in best[idx]]
+    out.loc[food, "food_id"] = [grounder.catalog.ids[i] for i in best[idx]]
     out["food_name"] = None
-    out.loc[food, "food_name"] = [grounder.names[i] for i in best[idx]]
+    out.loc[food, "food_name"] = [grounder.catalog.names[i] for i in best[idx]]
     out["food_category"] = None
-    out.loc[food, "food_category"] = [grounder.categories[i] for i in best[idx]]
+    out.loc[food, "food_category"] = [grounder.catalog.categories[i] for i in best[idx]]
     out["grounded"] = food & (out.confidence >= GROUNDING_THRESHOLD)
     grams, methods = [], []
     for r in out.itertuples(index=False):
@@ -96,7 +96,7 @@ def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True) -> pd.Dat
             methods.append("unquantified (trace, 0 g)")
             continue
         row = int(r.food_row)
-        g, how = grams_for(m, grounder.portions.get(row, []), grounder.categories[row], grounder.names[row])
+        g, how = grams_for(m, grounder.catalog.portions.get(row, []), grounder.catalog.categories[row], grounder.catalog.names[row])
         grams.append(g)
         methods.append(how)
     out["grams"] = grams
@@ -128,8 +128,8 @@ def stated_servings(text: str) -> int | None:
 
 def recipe_nutrition(recipes: pd.DataFrame, lines: pd.DataFrame, grounder) -> pd.DataFrame:
     """Per-recipe and per-serving nutrition, grounded mass share, servings and how they were obtained."""
-    per100 = grounder.per100
-    keys = grounder.nutrient_keys
+    per100 = grounder.catalog.per100
+    keys = grounder.catalog.nutrient_keys
     g = lines[lines.grounded & lines.grams.notna()]
     contrib = per100[g.food_row.to_numpy()] * (g.grams.to_numpy()[:, None] / 100.0)
     sums = pd.DataFrame(contrib, columns=keys).assign(recipe_id=g.recipe_id.to_numpy()).groupby("recipe_id").sum()

@@ -8,8 +8,8 @@ from pydantic import Field
 from assets.recipes import build
 from resources import ArtifactStore, DataSources, MlflowTracker, TextEncoderResource
 from runtime.artifacts import write_json
-from runtime.grounding import Grounder
-from runtime.recipes import RECIPE_DB
+from runtime.stages.ground import Grounder
+from runtime.config import RECIPE_DB
 
 
 
@@ -26,7 +26,7 @@ def recipe_knowledge(context: AssetExecutionContext, config: RecipeConfig, data:
                      text_encoder: TextEncoderResource, tracker: MlflowTracker) -> MaterializeResult:
     recipes, lines = build.load_corpus(data.root, config.limit)
     lines = build.parse_lines(lines)
-    grounder = Grounder(layout=store.layout, encoder=text_encoder.get(), use_gat=False)   # upstream of the GAT
+    grounder = Grounder.load(store.layout, text_encoder.get(), use_gat=False)   # upstream of the GAT
     lines = build.ground_lines(lines, grounder, progress=False)
     nutrition = build.recipe_nutrition(recipes, lines, grounder)
     tags, tag_metrics = build.build_tags(recipes, lines, data.root)

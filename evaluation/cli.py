@@ -1,0 +1,84 @@
+"""``nutri-atlas bench …``: the benchmark commands, registered by the ``nutri_atlas.commands`` entry point."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+
+def _bench_nutribench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.nutribench import run_nutribench, summary_table
+    from runtime.config import data_dir
+
+    data = Path(args.data) if args.data else data_dir() / "nutribench" / "nutribench_v2_dev.csv.gz"
+    _, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm)
+    print(summary_table(metrics))
+    extra = ""
+    if args.estimator == "llm":
+        extra = (f"; LLM {config['llm']}: valid {100 * metrics['llm_valid_share']:.1f} %, p50 "
+                 f"{metrics['llm_latency_p50_s']:.2f} s, p95 {metrics['llm_latency_p95_s']:.2f} s, "
+                 f"{metrics['llm_tokens_per_s']:.1f} tokens/s")
+    print(f"{metrics['meals_per_s']:.1f} meals/s; retrieval {config['retrieval']}{extra}; report {paths['report']}")
+    return 0
+
+
+def _bench_patients(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.patients import run_patient_study
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout, data_dir
+
+    path = Path(args.data) if args.data else data_dir() / "patients" / "diet_recommendations_dataset.csv"
+    report = run_patient_study(Assistant(), path, limit=args.limit, progress=not args.check)
+    name = "patients.json" if args.limit is None else f"patients_first{args.limit}.json"
+    out = HomeLayout.default().reports / name
+    write_json(out, report)
+    print(json.dumps(report["metrics"], indent=2))
+    print(report["table"])
+    print(f"report: {out}")
+    if args.check and report["metrics"]["allergen_free"] < 1.0:
+        print(f"FAILED: {len(report['allergen_misses'])} allergen misses: {report['allergen_misses'][:5]}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _bench_latency(args: argparse.Namespace) -> int:
+    from evaluation.latency import run_latency_report
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout
+
+    t0 = time.perf_counter()
+    a = Assistant()
+    load_s = time.perf_counter() - t0
+    m = run_latency_report(a, n=args.n, load_s=load_s)
+    write_json(HomeLayout.default().reports / "latency.json", m)
+    print(json.dumps(m, indent=2))
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``bench nutribench|patients|latency`` to the ``nutri-atlas`` subcommands."""
+    bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
+    nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
+    nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
+    nb.add_argument("--estimator", choices=["deterministic", "llm"], default="deterministic")
+    nb.add_argument("--kb", choices=["paper", "full"], default="full",
+                    help="paper: SR Legacy + Foundation only; full: adds FNDDS")
+    nb.add_argument("--limit", type=int, default=None, help="first N rows only")
+    nb.add_argument("--llm", default="tiny", help="for --estimator llm: 'tiny', a .gguf path, or an "
+                    "OpenAI-compatible base URL (http://host:port/v1#model)")
+    nb.set_defaults(func=_bench_nutribench)
+    bp = bench.add_parser("patients", help="lunch for every patient profile; allergen, carb, sodium, energy checks")
+    bp.add_argument("--data", default=None, help="patients CSV (default: the data directory's copy)")
+    bp.add_argument("--limit", type=int, default=None, help="first N patients (report patients_firstN.json)")
+    bp.add_argument("--check", action="store_true", help="exit 1 unless every answer is allergen-free (make run)")
+    bp.set_defaults(func=_bench_patients)
+    bl = bench.add_parser("latency", help="end-to-end recommend latency (no LLM) and resident memory")
+    bl.add_argument("-n", type=int, default=200, help="requests (default 200)")
+    bl.set_defaults(func=_bench_latency)

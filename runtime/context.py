@@ -1,0 +1,45 @@
+"""The request context: built once per request, read by every stage.
+
+It carries the loaded catalogs, the text encoder, α of the hybrid primitive, the user's constraints
+(stored and per request, merged) and what the home has, so no stage takes them as loose arguments.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from runtime.catalog import FoodCatalog
+from runtime.filters import FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G, Constraints, hard_filter, without_words
+from runtime.recipe_catalog import RecipeCatalog
+from runtime.text_encoder import TextEncoder
+
+
+@dataclass
+class RequestContext:
+    """Everything a stage needs besides its own inputs."""
+
+    foods: FoodCatalog
+    recipes: RecipeCatalog | None
+    encoder: TextEncoder
+    alpha: float
+    cons: Constraints = field(default_factory=Constraints)
+    available: set[str] = field(default_factory=set)      # food ids present in the home
+    emphasis: list[str] = field(default_factory=list)     # "high-protein", "light", …
+    from_home: bool = False                               # the request asks for what the home has
+
+    def allowed_foods(self) -> np.ndarray:
+        """Foods that pass the hard filter and name no disliked word (Stages 2 and 3)."""
+        f = self.foods
+        c = f.col
+        ok = hard_filter(f.allergen, f.meat, f.fish, f.animal, f.per100[:, c["sodium_mg"]], f.per100[:, c["sugars_g"]],
+                         self.cons, FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G)
+        return ok & without_words(f.names, self.cons.dislikes)
+
+    def preference_row(self) -> np.ndarray:
+        """``p = chosen/offered`` per food (0.5 where never offered)."""
+        pref = np.full(len(self.foods.ids), 0.5)
+        for fid, p in self.cons.preference.items():
+            if fid in self.foods.pos:
+                pref[self.foods.pos[fid]] = p
+        return pref

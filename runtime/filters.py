@@ -1,0 +1,66 @@
+"""The user's constraints and the one hard filter every stage applies before it ranks anything.
+
+Allergies (an allergen labelled anything but *free*, so *uncertain* is excluded) and stated restrictions
+(vegetarian, vegan, pescatarian, low sodium, low sugar) are hard: no stage and no tier of the recipe cascade
+relaxes them. Foods and recipes expose the same arrays (allergen codes, meat / fish / animal flags, sodium and
+sugars), so one function filters both.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from runtime.catalog import ALLERGEN_KEYS
+
+FOOD_LOW_SODIUM_MG_100G = 400.0     # FDA "low sodium" is 140 mg/serving; per 100 g the pool keeps ≤ 400 mg
+FOOD_LOW_SUGAR_G_100G = 10.0
+
+
+@dataclass
+class Constraints:
+    """Hard filters (never relaxed) and soft preferences for one request."""
+
+    allergies: set[str] = field(default_factory=set)       # canonical allergen keys
+    restrictions: set[str] = field(default_factory=set)    # vegetarian, vegan, pescatarian, low_sodium, low_sugar
+    dislikes: set[str] = field(default_factory=set)
+    likes: set[str] = field(default_factory=set)
+    preference: dict[str, float] = field(default_factory=dict)   # food_id -> p
+
+    def to_dict(self) -> dict:
+        return {"allergies": sorted(self.allergies), "restrictions": sorted(self.restrictions),
+                "dislikes": sorted(self.dislikes), "likes": sorted(self.likes)}
+
+
+def hard_filter(allergen: np.ndarray, meat: np.ndarray, fish: np.ndarray, animal: np.ndarray,
+                sodium: np.ndarray, sugars: np.ndarray, cons: Constraints, sodium_max: float,
+                sugars_max: float) -> np.ndarray:
+    """Rows that pass every hard constraint: each allergy *free*, each diet, and the sodium and sugar limits
+    (``sodium_max`` / ``sugars_max`` in the rows' own unit: per 100 g for foods, per serving for recipes)."""
+    ok = np.ones(len(allergen), dtype=bool)
+    for a in cons.allergies:
+        ok &= allergen[:, ALLERGEN_KEYS.index(a)] == 0
+    r = cons.restrictions
+    if r & {"vegetarian", "vegan", "pescatarian"}:
+        ok &= ~meat
+    if r & {"vegetarian", "vegan"}:
+        ok &= ~fish
+    if "vegan" in r:
+        ok &= ~animal
+    if "low_sodium" in r:
+        ok &= sodium <= sodium_max
+    if "low_sugar" in r:
+        ok &= sugars <= sugars_max
+    return ok
+
+
+def words_rx(words: set[str]) -> re.Pattern | None:
+    """A word-boundary pattern matching any of ``words`` (plural-tolerant); ``None`` for no words."""
+    return re.compile(r"\b(?:" + "|".join(re.escape(w) for w in sorted(words)) + r")s?\b", re.IGNORECASE) if words else None
+
+
+def without_words(texts: list[str], words: set[str]) -> np.ndarray:
+    """Mask of the texts that name none of ``words`` (the dislike filter)."""
+    rx = words_rx(words)
+    return np.ones(len(texts), bool) if rx is None else np.array([not rx.search(t) for t in texts])

@@ -1,0 +1,149 @@
+"""The recipe catalog, loaded once: per-serving nutrition, meal-type and cuisine tags, allergen labels, the
+recipe × food ingredient matrix and the text / GAT vectors, plus the read-only database for full records.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import duckdb
+import numpy as np
+from scipy import sparse
+
+from runtime.artifacts import GAT_RECIPE_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex
+from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FoodCatalog
+from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
+from runtime.filters import Constraints, hard_filter
+
+MEAL_TAGS = {"breakfast": ("breakfast", "brunch"), "lunch": ("lunch", "dinner", "brunch"),
+             "dinner": ("dinner", "lunch"), "snack": ("snack", "appetizer", "side")}
+PER_SERVING = ("energy_kcal", "protein_g", "fat_g", "carb_g", "sodium_mg", "sugars_g", "fiber_g")
+
+
+def open_recipe_db(path: Path | None = None) -> duckdb.DuckDBPyConnection:
+    """A read-only connection to ``recipes.duckdb``; names what to materialize when it is absent."""
+    path = Path(path) if path else HomeLayout.default().recipe_db
+    if not path.exists():
+        raise MissingInputError(f"Recipe database {path} not found: materialize it with `make run` "
+                                "(or `dagster asset materialize -m pipelines.definitions --select recipe_knowledge`).")
+    return duckdb.connect(str(path), read_only=True)
+
+
+def show_recipe(con: duckdb.DuckDBPyConnection, recipe_id: str) -> dict:
+    """Everything known about one recipe; ``KeyError`` naming the id when absent (thread-safe: each call uses
+    its own cursor on the shared read-only connection)."""
+    con = con.cursor()
+    rec = con.execute("select recipe_id, title, source, url from recipes where recipe_id = ?", [recipe_id]).fetchone()
+    if rec is None:
+        hint = con.execute("select recipe_id from recipes where recipe_id ilike ? limit 3",
+                           [f"%{recipe_id.split('/')[-1][:20]}%"]).fetchall()
+        raise KeyError(f"No recipe {recipe_id!r}" + (f"; did you mean {', '.join(h[0] for h in hint)}?" if hint else "."))
+    lines = con.execute("""select position, raw, kind, quantity, unit, food, prep, food_id, food_name,
+        confidence, grounded, grams, grams_method from recipe_ingredient_lines where recipe_id = ? order by position""",
+                        [recipe_id]).df()
+    nut = con.execute("select * from recipe_nutrition where recipe_id = ?", [recipe_id]).df().iloc[0].to_dict()
+    tags = con.execute("select tag_type, tag, origin from recipe_tags where recipe_id = ? order by 1, 2",
+                       [recipe_id]).fetchall()
+    allergens = con.execute("select * exclude (recipe_id) from recipe_allergens where recipe_id = ?",
+                            [recipe_id]).df().iloc[0].to_dict()
+    return {"recipe_id": rec[0], "title": rec[1], "source": rec[2], "url": rec[3],
+            "lines": lines.to_dict(orient="records"), "nutrition": nut,
+            "tags": [{"type": t, "tag": g, "origin": o} for t, g, o in tags], "allergens": allergens}
+
+
+class RecipeCatalog:
+    """Recipes as row-aligned arrays over the recipe database (row ``i`` is ``ids[i]``)."""
+
+    def __init__(self, layout: HomeLayout, foods: FoodCatalog) -> None:
+        self.con = open_recipe_db(layout.recipe_db)
+        con = self.con.cursor()
+        rec = con.execute(f"""select r.recipe_id, r.title, n.servings,
+                                     {', '.join(f'n.{k}_per_serving' for k in PER_SERVING)}
+                              from recipes r join recipe_nutrition n using (recipe_id) order by r.recipe_id""").df()
+        tags = con.execute("select recipe_id, tag_type, tag from recipe_tags").df()
+        alg = con.execute(f"select recipe_id, {', '.join(ALLERGEN_KEYS)} from recipe_allergens").df()
+        lines = con.execute("""select distinct recipe_id, food_id from recipe_ingredient_lines
+                               where grounded and food_id is not null""").df()
+        names = con.execute("""select recipe_id, string_agg(coalesce(food_name, food, raw), ' | ') as text
+                               from recipe_ingredient_lines where kind not in ('heading') group by 1""").df()
+        self.ids = rec.recipe_id.tolist()
+        self.pos = {r: i for i, r in enumerate(self.ids)}
+        self.titles = rec.title.fillna("").tolist()
+        self.servings = rec.servings.fillna(1).to_numpy()
+        self.nut = {k: rec[f"{k}_per_serving"].fillna(0).to_numpy(dtype=float) for k in PER_SERVING}
+        self._read_tags(tags)
+        self._read_allergens(alg)
+        self._read_ingredients(lines, foods)
+        text_map = dict(zip(names.recipe_id, names.text))
+        self.ingredient_text = [f"{t} | {text_map.get(r, '')}" for r, t in zip(self.ids, self.titles)]
+        self.text = self._aligned(layout, RECIPE_INDEX_NAME, required=True)
+        self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
+        self.valid = self.nut["energy_kcal"] > 50
+
+    def _read_tags(self, tags) -> None:
+        n = len(self.ids)
+        self.meal = {m: np.zeros(n, bool) for m in MEAL_TAGS}
+        self.diet = {d: np.zeros(n, bool) for d in ("vegetarian", "vegan", "pescatarian")}
+        self.cuisine: dict[int, set[str]] = {}
+        for (i, tt, tag) in zip(tags.recipe_id.map(self.pos), tags.tag_type, tags.tag):
+            if np.isnan(i):
+                continue
+            if tt == "meal_type":
+                for m, allowed in MEAL_TAGS.items():
+                    if tag in allowed:
+                        self.meal[m][int(i)] = True
+            elif tt == "diet" and tag in self.diet:
+                self.diet[tag][int(i)] = True
+            elif tt == "cuisine":
+                self.cuisine.setdefault(int(i), set()).update(t.strip().lower() for t in tag.split(";"))
+
+    def _read_allergens(self, alg) -> None:
+        self.allergen = np.ones((len(self.ids), len(ALLERGEN_KEYS)), dtype=np.int8)   # unlabelled = uncertain
+        apos = alg.recipe_id.map(self.pos)
+        keep = apos.notna().to_numpy()
+        vals = alg[ALLERGEN_KEYS].to_numpy()[keep]
+        self.allergen[apos[keep].astype(int).to_numpy()] = np.vectorize(ALLERGEN_CODE.get)(vals).astype(np.int8)
+
+    def _read_ingredients(self, lines, foods: FoodCatalog) -> None:
+        lpos = lines.recipe_id.map(self.pos)
+        fpos = lines.food_id.map(foods.pos)
+        ok = lpos.notna() & fpos.notna()
+        self.ing = sparse.csr_matrix((np.ones(int(ok.sum()), np.float32),
+                                      (lpos[ok].astype(int), fpos[ok].astype(int))), shape=(len(self.ids), len(foods.ids)))
+        self.n_ing = np.asarray(self.ing.sum(axis=1)).ravel()
+        self.meat = np.asarray(self.ing[:, np.flatnonzero(foods.meat)].sum(axis=1)).ravel() > 0
+        self.fish = np.asarray(self.ing[:, np.flatnonzero(foods.fish)].sum(axis=1)).ravel() > 0
+        self.animal = np.asarray(self.ing[:, np.flatnonzero(foods.animal)].sum(axis=1)).ravel() > 0
+
+    def _aligned(self, layout: HomeLayout, name: str, required: bool) -> np.ndarray | None:
+        folder = layout.index_dir(name)
+        if not (folder / "manifest.json").exists():
+            if required:
+                raise MissingInputError(f"{folder} is missing: materialize `{name}` with `make run`.")
+            return None
+        idx = EmbeddingIndex.load(folder)
+        if idx.ids == self.ids:
+            return idx.vectors               # already row-aligned: no copy
+        out = np.zeros((len(self.ids), idx.vectors.shape[1]), dtype=np.float32)
+        ipos = {r: j for j, r in enumerate(idx.ids)}
+        rows = [(i, ipos[r]) for i, r in enumerate(self.ids) if r in ipos]
+        if required and len(rows) < len(self.ids):
+            raise MissingInputError(f"{folder} is stale: {len(self.ids) - len(rows)} recipes have no vector; "
+                                    f"rematerialize `{name}` (or `make run`).")
+        # GAT recipe vectors are absent only for recipes without a grounded ingredient: they score 0 there
+        a = np.array(rows, dtype=np.int64)
+        out[a[:, 0]] = idx.vectors[a[:, 1]]
+        return out
+
+    # ------------------------------------------------------------------ filters and records
+
+    def allowed(self, cons: Constraints, sodium_mg_max: float, sugars_g_max: float) -> np.ndarray:
+        """Recipes with usable nutrition that pass the hard filter (per-serving sodium and sugar limits)."""
+        return self.valid & hard_filter(self.allergen, self.meat, self.fish, self.animal, self.nut["sodium_mg"],
+                                        self.nut["sugars_g"], cons, sodium_mg_max, sugars_g_max)
+
+    def ingredients(self, i: int, foods: FoodCatalog) -> list[dict]:
+        """The grounded ingredient foods of recipe row ``i``."""
+        return [{"food_id": foods.ids[j], "name": foods.names[j]} for j in self.ing[i].indices]
+
+    def show(self, recipe_id: str) -> dict:
+        return show_recipe(self.con, recipe_id)

@@ -1,0 +1,90 @@
+"""Stage 2, nutrient gap → foods: rank a meal-appropriate pool against the meal target.
+
+The text query is a prose description of the target; the graph query is the magnitude-weighted blend of the
+nutrient nodes' GAT vectors. Score = hybrid + γ·macro_match (γ = 0.5) + β·(p − 0.5) from the preference memory
+(+ a small bonus for liked words); one food per family, so the list is not five kinds of chicken.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.context import RequestContext
+from runtime.filters import words_rx
+from runtime.retrieval import hybrid_scores
+from runtime.targets import MealTarget
+
+GAMMA = 0.5          # macro-match weight (the paper's γ)
+BETA = 0.2           # preference weight on p − 0.5
+LIKE_BONUS = 0.05
+DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
+
+
+def macro_match(p: np.ndarray, f: np.ndarray, c: np.ndarray, target: tuple[float, float, float]) -> np.ndarray:
+    """1 − ½·L1 distance between each item's protein/fat/carb energy shares and the target's (0..1)."""
+    e = 4 * p + 9 * f + 4 * c
+    safe = np.where(e > 0, e, 1.0)
+    shares = np.stack([4 * p / safe, 9 * f / safe, 4 * c / safe], axis=1)
+    d = np.abs(shares - np.asarray(target)[None, :]).sum(axis=1)
+    return np.where(e > 0, 1.0 - 0.5 * d, 0.0)
+
+
+def target_prose(target: MealTarget, emphasis: list[str]) -> str:
+    """The target as text; amounts rounded (kcal to 50, grams to 5): the text side needs magnitudes, not digits,
+    and rounded prose repeats across requests, so the encoder's query cache serves it."""
+    r5 = lambda v: 5 * round(v / 5)  # noqa: E731
+    parts = [f"{target.meal} food", *emphasis, f"about {50 * round(target.energy_kcal / 50)} kcal",
+             f"{r5(target.protein_g)} g protein", f"{r5(target.carb_g)} g carbohydrate", f"{r5(target.fiber_g)} g fiber"]
+    if target.diet == "low_carb":
+        parts.append("low carbohydrate")
+    return ", ".join(parts)
+
+
+def target_queries(ctx: RequestContext, target: MealTarget) -> tuple[np.ndarray, np.ndarray | None]:
+    """The target encoded twice: prose for the text side, nutrient-node blend for the graph side."""
+    q_text = ctx.encoder.encode([target_prose(target, ctx.emphasis)], query=True)[0]
+    nv = ctx.foods.nutrient_vectors
+    if not nv or ctx.foods.gat is None:
+        return q_text, None
+    w = {k: getattr(target, k) / DAILY_VALUES[k] for k in DAILY_VALUES if k in nv}
+    blend = sum(w[k] * nv[k] for k in w)
+    return q_text, blend / max(np.linalg.norm(blend), 1e-9)
+
+
+def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
+    """Rows Stage 2 may suggest: the meal (or snack) pool under the hard filter, narrowed to what the home has
+    when the request asks for it and the home has any such food."""
+    f = ctx.foods
+    base = (f.snack_ok if target.meal == "snack" else f.meal_ok) & ctx.allowed_foods()
+    if ctx.from_home and ctx.available:
+        avail = f.mask(ctx.available)
+        if (base & avail).any():
+            base = base & avail
+    return np.flatnonzero(base)
+
+
+def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict]:
+    """Stage 2: the top-k foods for ``target`` (one per food family)."""
+    f = ctx.foods
+    pool = food_pool(ctx, target)
+    if len(pool) == 0:
+        return []
+    q_text, q_gat = target_queries(ctx, target)
+    s = hybrid_scores(q_text, f.text, q_gat, f.gat if q_gat is not None else None, ctx.alpha, pool=pool)
+    c = f.col
+    mm = macro_match(f.per100[pool, c["protein_g"]], f.per100[pool, c["fat_g"]], f.per100[pool, c["carb_g"]],
+                     target.macro_fractions())
+    pref = ctx.preference_row()[pool]
+    like_rx = words_rx(ctx.cons.likes)
+    like = np.array([LIKE_BONUS if like_rx.search(f.names[i]) else 0.0 for i in pool]) if like_rx else 0.0
+    total = s + GAMMA * mm + BETA * (pref - 0.5) + like
+    out, families = [], set()
+    for j in np.argsort(-total):
+        i = int(pool[j])
+        if f.family[i] in families:
+            continue
+        families.add(f.family[i])
+        out.append(f.food_dict(i) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
+                                     "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)})
+        if len(out) == k:
+            break
+    return out

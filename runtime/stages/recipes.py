@@ -1,0 +1,119 @@
+"""Stage 4, foods → recipes under the five-tier relaxation cascade.
+
+The recommended foods' vectors are pooled into a mean query; recipes are narrowed by meal-type tag and the hard
+filter, hybrid-ranked, and re-scored with ingredient overlap, pantry share, missing share, macro share, energy
+fit and liked cuisine. The cascade (strict → drop_macros → loosen_overlap → drop_overlap → drop_dislikes) takes
+the first tier that yields k recipes, else the first with the most; allergies and restrictions are never in it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.catalog import ALLERGEN_KEYS
+from runtime.context import RequestContext
+from runtime.filters import without_words
+from runtime.retrieval import hybrid_scores
+from runtime.stages.foods import macro_match
+from runtime.targets import MealTarget
+
+W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.20
+W_CUISINE = 0.15
+# liked cuisines (what users say) -> recipe cuisine tags (CulinaryDB regions); a soft preference
+CUISINES = {"mexican": "mexico", "indian": "indian subcontinent", "chinese": "china", "italian": "italy",
+            "french": "france", "greek": "greece", "thai": "thailand", "japanese": "japan", "korean": "korea",
+            "spanish": "spain", "middle eastern": "middle east", "caribbean": "caribbean", "american": "usa",
+            "british": "british isles", "african": "africa"}
+TIERS = ["strict", "drop_macros", "loosen_overlap", "drop_overlap", "drop_dislikes"]
+TIER_RELAXES = {"strict": [], "drop_macros": ["macros"],
+                "loosen_overlap": ["macros", "overlap loosened to food category"],
+                "drop_overlap": ["macros", "overlap"], "drop_dislikes": ["macros", "overlap", "dislikes"]}
+NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
+
+
+def macro_ok(ctx: RequestContext, target: MealTarget) -> np.ndarray:
+    """Recipes within 50–150 % of the target energy, inside the diet's carbohydrate band and the sodium limit."""
+    nut = ctx.recipes.nut
+    e = nut["energy_kcal"]
+    carb_pct = np.where(e > 0, 4 * nut["carb_g"] / np.maximum(e, 1e-9), 0)
+    lo, hi = target.carb_pct_range
+    return ((e >= 0.5 * target.energy_kcal) & (e <= 1.5 * target.energy_kcal) & (carb_pct >= lo) &
+            (carb_pct <= hi) & (nut["sodium_mg"] <= target.sodium_mg_max))
+
+
+def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
+    """Hard-compliant recipes of the meal type (any meal type when none of that type passes)."""
+    hard = ctx.recipes.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max)
+    meal = ctx.recipes.meal[target.meal]
+    return np.flatnonzero(hard & meal if (hard & meal).any() else hard)
+
+
+def mean_query(vectors: np.ndarray | None, rows: np.ndarray) -> np.ndarray | None:
+    if vectors is None:
+        return None
+    q = vectors[rows].mean(axis=0)
+    return q / max(np.linalg.norm(q), 1e-9)
+
+
+def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: MealTarget, s: np.ndarray) -> dict:
+    """The re-scoring terms over ``pool`` for the recommended food ``rows``; returns the score and the terms the
+    cascade's tiers read."""
+    f, r = ctx.foods, ctx.recipes
+    ing = r.ing[pool]
+    # overlap counts ingredients of the same food family as a recommended food ("yogurt", "chicken"); the
+    # loosened overlap accepts any ingredient of a recommended food's category
+    overlap = ing @ np.isin(f.family, f.family[rows]).astype(np.float32)
+    loose_overlap = ing @ np.isin(f.category_code, f.category_code[rows]).astype(np.float32)
+    n_ing = np.maximum(r.n_ing[pool], 1)
+    pantry, missing = np.zeros(len(pool)), np.zeros(len(pool))
+    if ctx.available:
+        have = ing @ f.mask(ctx.available).astype(np.float32)
+        pantry, missing = have / n_ing, (r.n_ing[pool] - have) / n_ing
+    mm = macro_match(r.nut["protein_g"][pool], r.nut["fat_g"][pool], r.nut["carb_g"][pool], target.macro_fractions())
+    liked = {CUISINES[x] for x in ctx.cons.likes if x in CUISINES}
+    cuisine = np.array([W_CUISINE if liked & r.cuisine.get(int(i), set()) else 0.0 for i in pool]) if liked \
+        else np.zeros(len(pool))
+    energy_fit = np.clip(1.0 - np.abs(r.nut["energy_kcal"][pool] / max(target.energy_kcal, 1.0) - 1.0), 0.0, 1.0)
+    score = (s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
+             + W_ENERGY * energy_fit + cuisine)
+    return {"score": score, "overlap": overlap, "loose_overlap": loose_overlap, "pantry": pantry}
+
+
+def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, k: int = 3) -> dict:
+    """Stage 4: up to ``k`` recipes for the recommended foods, the tier that gave them and what was relaxed."""
+    r = ctx.recipes
+    pool = recipe_pool(ctx, target)
+    if not len(food_rows):
+        return NO_RECIPE | {"reason": "no food passed the hard constraints"}
+    if not len(pool):
+        return dict(NO_RECIPE)
+    rows = np.array(food_rows, dtype=np.int64)
+    q_gat = mean_query(ctx.foods.gat, rows) if r.gat is not None else None
+    s = hybrid_scores(mean_query(ctx.foods.text, rows), r.text, q_gat, r.gat, ctx.alpha, pool=pool)
+    t = rescore(ctx, pool, rows, target, s)
+    no_dislike = without_words([r.ingredient_text[i] for i in pool], ctx.cons.dislikes)
+    macro = macro_ok(ctx, target)[pool]
+    masks = {"strict": macro & (t["overlap"] > 0) & no_dislike, "drop_macros": (t["overlap"] > 0) & no_dislike,
+             "loosen_overlap": (t["loose_overlap"] > 0) & no_dislike, "drop_overlap": no_dislike,
+             "drop_dislikes": np.ones(len(pool), bool)}
+    counts = [int(masks[name].sum()) for name in TIERS]
+    # the last tier holds every hard-compliant recipe, so it is empty only when the pool is
+    pick = next((i for i, c in enumerate(counts) if c >= k), counts.index(max(counts)))
+    name = TIERS[pick]
+    cand = np.flatnonzero(masks[name])
+    best = cand[np.argsort(-t["score"][cand])[:k]]
+    return {"recipes": [recipe_dict(ctx, int(pool[j]), float(t["score"][j]), float(s[j]), int(t["overlap"][j]),
+                                    float(t["pantry"][j]), bool(macro[j])) for j in best],
+            "tier": name, "tier_index": pick + 1, "relaxed": TIER_RELAXES[name], "candidates": counts[pick],
+            "tier_counts": dict(zip(TIERS, counts))}
+
+
+def recipe_dict(ctx: RequestContext, i: int, score: float, hybrid: float, overlap: int, pantry: float,
+                meets_macros: bool) -> dict:
+    """The JSON-ready record of recipe row ``i`` in an answer."""
+    r = ctx.recipes
+    return {"recipe_id": r.ids[i], "title": r.titles[i], "servings": int(r.servings[i]),
+            "per_serving": {k: round(float(v[i]), 1) for k, v in r.nut.items()},
+            "allergens": {a: ["free", "uncertain", "contains"][int(r.allergen[i, j])] for j, a in enumerate(ALLERGEN_KEYS)},
+            "ingredients": r.ingredients(i, ctx.foods),
+            "score": round(score, 4), "hybrid": round(hybrid, 4), "overlap": overlap,
+            "pantry_share": round(pantry, 3), "meets_macros": meets_macros}
