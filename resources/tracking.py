@@ -1,7 +1,12 @@
-"""A thin MLflow tracker: sets the tracking URI and opens runs tagged with the Dagster run and asset."""
+"""A thin MLflow tracker: sets the tracking URI and opens runs tagged with the Dagster run and asset.
+
+Every experiment it creates gets an explicit artifact location beside its store, so MLflow never falls back
+to ``./mlruns`` in whatever directory the process happens to run in.
+"""
 from __future__ import annotations
 
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Iterator, Optional
 
 from dagster import ConfigurableResource
@@ -9,23 +14,38 @@ from pydantic import Field
 
 from runtime.config import HomeLayout
 
+SQLITE_FILE = "sqlite:///"
+
+
+def artifact_location(tracking_uri: Optional[str], mlflow_dir: Path) -> Path:
+    """Where an experiment's artifacts go: beside the store file for a ``sqlite:///`` URI
+    (``<dir>/<db stem>-artifacts``), else ``<mlflow_dir>/artifacts`` (the default store's folder)."""
+    if tracking_uri and tracking_uri.startswith(SQLITE_FILE):
+        db = Path(tracking_uri.removeprefix(SQLITE_FILE).split("?", 1)[0])
+        if db.name:
+            db = db.expanduser().resolve()
+            return db.with_name(f"{db.stem}-artifacts")
+    return mlflow_dir / "artifacts"
+
 
 class MlflowTracker(ConfigurableResource):
     """MLflow tracking; default a sqlite store and artifact folder under the project home."""
 
-    tracking_uri: Optional[str] = Field(default=None, description="Any MLflow tracking URI; default sqlite under <home>/mlflow.")
+    tracking_uri: Optional[str] = Field(default=None, description="Any MLflow tracking URI; default sqlite under "
+                                                                  "<home>/mlflow. Artifacts go beside a sqlite "
+                                                                  "file, else under <home>/mlflow/artifacts.")
     experiment: str = Field(default="nutri-atlas", description="Experiment name.")
 
     def _setup(self):
         import mlflow
 
         root = HomeLayout.default().mlflow_dir
-        root.mkdir(parents=True, exist_ok=True)
-        uri = self.tracking_uri or f"sqlite:///{root / 'mlflow.db'}"
+        uri = self.tracking_uri or f"{SQLITE_FILE}{root / 'mlflow.db'}"
+        artifacts = artifact_location(self.tracking_uri, root)
+        artifacts.mkdir(parents=True, exist_ok=True)       # also creates the sqlite file's folder
         mlflow.set_tracking_uri(uri)
         if mlflow.get_experiment_by_name(self.experiment) is None:
-            artifacts = None if self.tracking_uri else (root / "artifacts").as_uri()
-            mlflow.create_experiment(self.experiment, artifact_location=artifacts)
+            mlflow.create_experiment(self.experiment, artifact_location=artifacts.as_uri())
         mlflow.set_experiment(self.experiment)
         return mlflow
 
