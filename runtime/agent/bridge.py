@@ -62,7 +62,7 @@ import itertools
 import json
 import re
 import threading
-from typing import Any
+from typing import Any, Sequence
 
 import zmq
 
@@ -270,16 +270,18 @@ class FakeRobotServer:
     """Serves a :class:`SimulatedHome` over REP on 127.0.0.1 in a background thread (tests, demos).
 
     ``with FakeRobotServer(home) as server: ZmqRobot(server.endpoint)``; ``server.port`` is the bound port.
-    A repeat of the last request (same id, op and args, as the client's retry sends) gets the cached reply.
-    ``delay_s`` holds every reply back (to provoke client timeouts)."""
+    A repeat of the last request (same id, op and args, as the client's retry sends) gets the cached reply
+    instead of running again. ``delays`` holds the first replies back, the i-th by ``delays[i]`` seconds (to
+    provoke client timeouts); ``received`` and ``handled`` count messages and executed requests."""
 
     def __init__(self, home: Home, endpoint: str = "tcp://127.0.0.1:*", seed: int | None = None,
-                 delay_s: float = 0.0) -> None:
+                 delays: Sequence[float] = ()) -> None:
         check_local_endpoint(endpoint, bind=True)
         self.robot = SimulatedHome(home, seed=seed)
         self.requested_endpoint = endpoint
-        self.delay_s = delay_s
+        self.delays = list(delays)
         self.port: int | None = None
+        self.received = 0
         self.handled = 0
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -342,7 +344,9 @@ class FakeRobotServer:
                 if not sock.poll(50, zmq.POLLIN):
                     continue
                 raw = sock.recv()
-                if self._stop.wait(self.delay_s):
+                delay = self.delays[self.received] if self.received < len(self.delays) else 0.0
+                self.received += 1
+                if delay and self._stop.wait(delay):
                     break
                 if last is not None and last[0] == raw:
                     reply = last[1]
