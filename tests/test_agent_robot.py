@@ -11,7 +11,7 @@ import pytest
 import zmq
 
 from runtime.agent.bridge import FakeRobotServer, RobotError, RobotUnavailable, ZmqRobot, handle_request
-from runtime.agent.home import HomeFileError, load_home, parse_home
+from runtime.agent.home import HomeFileError, load_home
 from runtime.agent.landmarks import LandmarkStore, UnknownLandmark
 from runtime.agent.robot import DISTRACTORS, NAVIGATION_FAILED, Robot, SimulatedHome
 from runtime.agent.trace import Episode, FoodAccessChange

@@ -62,7 +62,8 @@ import itertools
 import json
 import re
 import threading
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import zmq
 
@@ -173,7 +174,7 @@ class ZmqRobot:
             self._drop()
             self._ctx.term()
 
-    def __enter__(self) -> "ZmqRobot":
+    def __enter__(self) -> ZmqRobot:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -295,7 +296,7 @@ class FakeRobotServer:
             raise RuntimeError("FakeRobotServer is not started; call start() or use it as a context manager.")
         return f"tcp://127.0.0.1:{self.port}"
 
-    def start(self) -> "FakeRobotServer":
+    def start(self) -> FakeRobotServer:
         """Bind and start serving; returns when the socket is bound (``port`` set)."""
         if self._thread is not None:
             raise RuntimeError("FakeRobotServer already started")
@@ -318,7 +319,7 @@ class FakeRobotServer:
         self._thread.join(10.0)
         self._thread = None
 
-    def __enter__(self) -> "FakeRobotServer":
+    def __enter__(self) -> FakeRobotServer:
         return self.start()
 
     def __exit__(self, *exc) -> None:

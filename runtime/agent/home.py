@@ -74,7 +74,7 @@ class Home(BaseModel):
     faults: Faults = Field(default_factory=Faults)
 
     @model_validator(mode="after")
-    def _references_known(self) -> "Home":
+    def _references_known(self) -> Home:
         seen: dict[str, str] = {}
         for lm in self.landmarks:
             for key in lm.keys():

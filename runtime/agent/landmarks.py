@@ -15,9 +15,10 @@ from __future__ import annotations
 import json
 import re
 import sqlite3
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterator
+from typing import TYPE_CHECKING
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -101,7 +102,7 @@ class LandmarkStore:
             con.execute("create table if not exists landmark_keys(key text primary key, name text not null)")
 
     @classmethod
-    def from_home(cls, home: "Home", path: Path | str, reset: bool = False) -> "LandmarkStore":
+    def from_home(cls, home: Home, path: Path | str, reset: bool = False) -> LandmarkStore:
         """A store seeded with the home's landmarks when it is empty (or always, with ``reset``).
 
         Seeding only an empty store keeps the user's additions and removals across runs; ``reset`` replaces

@@ -121,9 +121,11 @@ class Answer(BaseModel):
 
 
 class Episode(BaseModel):
-    """A request, its trace and its answer; ``fallback`` names why the planner fell back, if it did."""
+    """A request, its trace and its answer; ``fallback`` names why the planner fell back, if it did.
 
-    model_config = ConfigDict(extra="forbid")
+    Assignments are validated, so ``episode.answer = {...}`` builds (and checks) an :class:`Answer`."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
     request: str
     planner: str
@@ -158,6 +160,6 @@ class Episode(BaseModel):
         return path
 
     @classmethod
-    def load(cls, path: Path | str) -> "Episode":
+    def load(cls, path: Path | str) -> Episode:
         """Read an episode saved by :meth:`save`."""
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
