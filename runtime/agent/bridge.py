@@ -55,6 +55,8 @@ meaning of a field bumps ``v``.
 Reliability (client side, the "lazy pirate" pattern). The client waits ``timeout_s`` for a reply; on a timeout
 it closes its REQ socket (linger 0), opens a new one, and resends the same request, at most ``retries`` times;
 then it raises :class:`RobotUnavailable`. So one call waits at most ``timeout_s * (retries + 1)`` seconds.
+A reply whose ``v`` or ``id`` does not match the request is rejected (``RobotError`` with code ``bad_reply``);
+an ``ok: false`` reply raises ``RobotError`` with the server's code (``UnknownLandmark`` for ``unknown_landmark``).
 """
 from __future__ import annotations
 
