@@ -19,13 +19,17 @@ from runtime.filters import Constraints
 from runtime.memory import MEMORY_DB, MemoryStore
 from runtime.meal_parser import parse_meal
 from runtime.recipe_catalog import RecipeCatalog
-from runtime.request import adjust_for_emphasis, parse_request
+from runtime.request import ParsedRequest, adjust_for_emphasis, apply_limits, llm_parse_request, parse_request
 from runtime.stages.foods import rank_foods
-from runtime.stages.ground import DEFAULT_ALPHA, Grounder, totals
+from runtime.stages.ground import DEFAULT_ALPHA, GroundedItem, Grounder, totals
 from runtime.stages.recipes import rank_recipes
 from runtime.stages.substitutes import find_substitutes
-from runtime.targets import Profile, llm_meal_target, meal_target
+from runtime.targets import MEAL_ORDER, Profile, llm_meal_target, meal_by_clock, meal_target
 from runtime.text_encoder import TextEncoder, get_encoder
+
+# Food-ness gate: a mention grounded below this confidence is "not understood" rather than a food eaten
+# (calibrated on food and non-food phrases: `nutri-atlas bench foodness`, evaluation/results/foodness.json).
+MIN_FOOD_CONFIDENCE = 0.62
 
 
 class Assistant:
@@ -42,18 +46,38 @@ class Assistant:
         self.llm = llm
         self.alpha = alpha
 
-    def context(self, user: str | None, allergies=(), restrictions=(), dislikes=(), likes=()) -> tuple[RequestContext, dict]:
-        """The request context: stored and per-request constraints merged (per-request allergies validated),
+    def context(self, user: str | None, allergies=(), restrictions=(), dislikes=(), likes=(),
+                req: ParsedRequest | None = None) -> tuple[RequestContext, dict]:
+        """The request context: stored, per-request and stated constraints merged (allergy names validated),
         the home's available foods; also the stored profile."""
         prefs = self.memory.user(user) if user else None
-        cons = Constraints(allergies=normalize_allergies(allergies) | (prefs.allergies if prefs else set()),
-                           restrictions={r.lower() for r in restrictions} | (prefs.restrictions if prefs else set()),
-                           dislikes={d.lower() for d in dislikes} | (prefs.dislikes if prefs else set()),
-                           likes={x.lower() for x in likes} | (prefs.likes if prefs else set()),
-                           preference=self.memory.preferences(user) if user else {})
+        said = req or ParsedRequest(text="")
+        cons = Constraints(
+            allergies=normalize_allergies([*allergies, *said.allergies]) | (prefs.allergies if prefs else set()),
+            restrictions={r.lower() for r in [*restrictions, *said.diets]} | (prefs.restrictions if prefs else set()),
+            dislikes={d.lower() for d in [*dislikes, *said.dislikes]} | (prefs.dislikes if prefs else set()),
+            likes={x.lower() for x in [*likes, *said.likes]} | (prefs.likes if prefs else set()),
+            preference=self.memory.preferences(user) if user else {},
+            conditions=set(said.conditions), limits=dict(said.limits))
+        if "hypertension" in cons.conditions:
+            cons.restrictions.add("low_sodium")
         ctx = RequestContext(self.foods, self.recipes, self.encoder, self.alpha, cons,
-                             available=self.memory.available_food_ids())
+                             available=self.memory.available_food_ids(), emphasis=list(said.emphasis),
+                             from_home=said.from_home)
         return ctx, (prefs.profile if prefs else {})
+
+    def parse(self, request: str) -> ParsedRequest:
+        """The request parsed once: by the LLM under a schema when one is configured, else deterministically."""
+        return llm_parse_request(self.llm, request) if self.llm is not None else parse_request(request)
+
+    def ground_intake(self, req: ParsedRequest) -> tuple[list[GroundedItem], list[str]]:
+        """Stage 1 over the parsed intake, behind the food-ness gate: a mention grounded below
+        ``MIN_FOOD_CONFIDENCE`` is reported as not understood instead of being logged as a random food."""
+        items = self.grounder.ground([req.mentions])[0]
+        for it, im in zip(items, req.intake):
+            it.mention.phrase, it.meal = im.mention.phrase, im.meal      # report what the person wrote
+        kept = [it for it in items if it.confidence >= MIN_FOOD_CONFIDENCE]
+        return kept, [it.mention.phrase for it in items if it.confidence < MIN_FOOD_CONFIDENCE]
 
     def ground(self, text: str) -> list[dict]:
         """Stage 1 for a free-text food list."""
@@ -88,63 +112,130 @@ class Assistant:
                 "location": location, "source": source}
 
     def recommend(self, request: str, user: str | None = None, allergies=(), restrictions=(), dislikes=(), likes=(),
-                  profile: Profile | None = None, k_foods: int = 5, k_recipes: int = 3, record: bool = True) -> dict:
-        """Answer one request. Returns the JSON-ready answer (intake, target, foods, substitutes, recipes, tier)."""
+                  profile: Profile | None = None, k_foods: int = 5, k_recipes: int = 3, record: bool = True,
+                  hour: float | None = None) -> dict:
+        """Answer one request: every meal it asks for (the second conditioned on the first), as JSON."""
         t0 = time.perf_counter()
-        req = parse_request(request)
-        ctx, stored_profile = self.context(user, allergies, restrictions, dislikes, likes)
-        ctx.emphasis, ctx.from_home = req.emphasis, req.from_home
-        profile = profile or Profile(**{k: v for k, v in stored_profile.items() if k in Profile.__dataclass_fields__})
-        profile.restrictions = sorted(set(profile.restrictions) | (ctx.cons.restrictions & {"low_sodium", "low_sugar"}))
-        grounded = self.grounder.ground([req.mentions])[0]                                    # Stage 1
+        req = self.parse(request)
+        ctx, stored = self.context(user, allergies, restrictions, dislikes, likes, req)
+        profile = self.profile(profile, stored, ctx.cons)
+        grounded, unknown = self.ground_intake(req)                                           # Stage 1
         intake_now = totals(grounded) if grounded else {}
         stored_intake, stored_meals = self.memory.intake_on(user) if user else ({}, [])
         intake = {k: stored_intake.get(k, 0.0) + intake_now.get(k, 0.0) for k in set(stored_intake) | set(intake_now)}
-        eaten_meals = stored_meals + ([req.eaten_meal] if req.eaten_meal else [])
-        target = (llm_meal_target(self.llm, profile, intake, eaten_meals, req.meal) if self.llm is not None
-                  else meal_target(profile, intake, eaten_meals, req.meal))                  # gap analysis
-        target = adjust_for_emphasis(target, req.emphasis)
-        t1 = time.perf_counter()
-        foods = rank_foods(ctx, target, k_foods)                                              # Stage 2
-        subs, scope = find_substitutes(ctx, foods[0]["food_id"], 3) if foods else ([], "none")  # Stage 3
-        comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes)  # Stage 4
-        t2 = time.perf_counter()
-        items = [it.to_dict() for it in grounded]
+        eaten = list(dict.fromkeys(stored_meals + req.eaten_meals + self.unlabelled_meal(req, grounded, hour)))
+        meals = []
+        for wanted in req.meals or [None]:
+            target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None
+                      else meal_target(profile, intake, eaten, wanted, hour))                   # gap analysis
+            target = apply_limits(adjust_for_emphasis(target, req.emphasis), req.limits)
+            foods = rank_foods(ctx, target, k_foods)                                          # Stage 2
+            subs, scope = find_substitutes(ctx, foods[0]["food_id"], 3) if foods else ([], "none")  # Stage 3
+            comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes)  # Stage 4
+            meals.append({"meal": target.meal, "target": target.to_dict(), "foods": foods,
+                          "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
+                          **{k: comp.get(k) for k in ("recipes", "tier", "tier_index", "relaxed", "reason")}})
+            intake = plus_meal(intake, comp["recipes"])          # the next meal is conditioned on this one
+            eaten.append(target.meal)
         if user and record:
-            if items and req.eaten_meal:
-                self.memory.record_intake(user, req.eaten_meal, items)
-            self.memory.record_offers(user, [f["food_id"] for f in foods])
-        answer = {"request": request, "parsed": req.to_dict(), "user": user, "constraints": ctx.cons.to_dict(),
-                  "intake": {"items": items, "totals": {k: round(v, 1) for k, v in intake_now.items()},
+            self.remember(user, req, grounded, meals, eaten)
+        answer = {"request": request, "user": user, "language": req.language, "parsed": req.to_dict(),
+                  "constraints": ctx.cons.to_dict(),
+                  "intake": {"items": [it.to_dict() | {"meal": it.meal} for it in grounded], "not_understood": unknown,
+                             "totals": {k: round(v, 1) for k, v in intake_now.items()},
                              "today_totals": {k: round(v, 1) for k, v in intake.items()}},
-                  "target": target.to_dict(), "foods": foods,
-                  "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
-                  "recipes": comp["recipes"], "tier": comp.get("tier"), "tier_index": comp.get("tier_index"),
-                  "relaxed": comp.get("relaxed", []), "retrieval": self.foods.mode,
-                  "timing_ms": {"parse_ground_target": round(1000 * (t1 - t0), 2), "stages": round(1000 * (t2 - t1), 2)}}
+                  "meals": meals, **{k: meals[0][k] for k in ("target", "foods", "substitutes", "recipes", "tier",
+                                                               "tier_index")},
+                  "relaxed": meals[0]["relaxed"] or [], "not_understood": req.not_understood + unknown,
+                  "notes": req.notes, "retrieval": self.foods.mode,
+                  "timing_ms": {"total": round(1000 * (time.perf_counter() - t0), 2)}}
         answer["explanation"] = explain(answer)
-        answer["timing_ms"]["total"] = round(1000 * (time.perf_counter() - t0), 2)
         return answer
+
+    def profile(self, given: Profile | None, stored: dict, cons: Constraints) -> Profile:
+        """The profile for the gap analysis: given, else stored; stated conditions and diets added to it."""
+        profile = given or Profile(**{k: v for k, v in stored.items() if k in Profile.__dataclass_fields__})
+        for cond in ("diabetes", "hypertension", "obesity"):          # one condition shapes the energy split
+            if cond in cons.conditions and profile.condition == "none":
+                profile.condition = cond
+        extra = cons.restrictions & {"low_sodium", "low_sugar"}
+        profile.restrictions = sorted(set(profile.restrictions) | extra)
+        return profile
+
+    @staticmethod
+    def unlabelled_meal(req: ParsedRequest, grounded: list[GroundedItem], hour: float | None) -> list[str]:
+        """Food eaten with no meal named belongs to the meal before the one asked for (or before the clock's)."""
+        if not any(it.meal is None for it in grounded):
+            return []
+        asked = req.meals[0] if req.meals else meal_by_clock(hour if hour is not None else _hour_now())
+        before = MEAL_ORDER.index(asked) - 1 if asked in MEAL_ORDER[:3] else 2
+        meal = MEAL_ORDER[before] if before >= 0 else None
+        for it in grounded:
+            it.meal = it.meal or meal
+        return [meal] if meal else []
+
+    def remember(self, user: str, req: ParsedRequest, grounded: list[GroundedItem], meals: list[dict],
+                 eaten: list[str]) -> None:
+        """What a named user said about themselves is stored; what they ate is logged for the day."""
+        for kind, values in (("allergy", req.allergies), ("restriction", req.diets), ("like", req.likes),
+                             ("dislike", req.dislikes)):
+            if values:
+                self.memory.add(user, kind, values)
+        if req.conditions:
+            self.memory.set_profile(user, condition=req.conditions[0])
+        by_meal: dict[str | None, list[dict]] = {}
+        for it in grounded:
+            by_meal.setdefault(it.meal, []).append(it.to_dict())
+        for meal, items in by_meal.items():
+            self.memory.record_intake(user, meal, items)
+        for m in meals:
+            self.memory.record_offers(user, [f["food_id"] for f in m["foods"]])
+
+
+def _hour_now() -> float:
+    import datetime
+
+    now = datetime.datetime.now()
+    return now.hour + now.minute / 60
+
+
+def plus_meal(intake: dict[str, float], recipes: list[dict]) -> dict[str, float]:
+    """Today's intake plus one serving of the top recipe (how a second asked meal sees the first)."""
+    if not recipes:
+        return intake
+    per = recipes[0]["per_serving"]
+    return {k: intake.get(k, 0.0) + float(per.get(k, 0.0)) for k in set(intake) | set(per)}
 
 
 def explain(answer: dict) -> str:
     """A short explanation built only from the answer's own fields."""
-    t = answer["target"]
     parts = []
     if answer["intake"]["items"]:
         eaten = ", ".join(f"{it['name']} ({it['grams']:.0f} g)" for it in answer["intake"]["items"])
         parts.append(f"You ate {eaten}: about {answer['intake']['totals'].get('energy_kcal', 0):.0f} kcal.")
-    parts.append(f"For {t['meal']} the target is about {t['energy_kcal']:.0f} kcal with {t['protein_g']:.0f} g protein "
-                 f"and {t['carb_g']:.0f} g carbohydrate ({t['diet'].replace('_', '-')}; sodium at most "
-                 f"{t['sodium_mg_max']:.0f} mg).")
-    if answer["foods"]:
-        parts.append("Good fits: " + ", ".join(f["name"] for f in answer["foods"][:3]) + ".")
-    if answer["recipes"]:
-        r = answer["recipes"][0]
-        parts.append(f"Try '{r['title']}' ({r['per_serving']['energy_kcal']:.0f} kcal per serving).")
-        if answer["relaxed"]:
-            parts.append(f"To find recipes, relaxed: {', '.join(answer['relaxed'])} (tier {answer['tier']}).")
-    if answer["constraints"]["allergies"]:
-        parts.append(f"Everything shown is free of {', '.join(answer['constraints']['allergies'])} "
+    if answer["not_understood"]:
+        parts.append("Not understood: " + "; ".join(f"'{x}'" for x in answer["not_understood"][:5]) + ".")
+    parts += answer["notes"]
+    c = answer["constraints"]
+    said = [f"allergic to {', '.join(answer['parsed']['allergies'])}"] if answer["parsed"]["allergies"] else []
+    said += [x.replace("_", " ") for x in answer["parsed"]["conditions"] + answer["parsed"]["diets"]]
+    if said:
+        parts.append("Noted: " + "; ".join(said) + ".")
+    for m in answer["meals"]:
+        t = m["target"]
+        parts.append(f"For {t['meal']} the target is about {t['energy_kcal']:.0f} kcal with {t['protein_g']:.0f} g "
+                     f"protein and {t['carb_g']:.0f} g carbohydrate ({t['diet'].replace('_', '-')}; sodium at most "
+                     f"{t['sodium_mg_max']:.0f} mg).")
+        if m["foods"]:
+            parts.append("Good fits: " + ", ".join(f["name"] for f in m["foods"][:3]) + ".")
+        if m["recipes"]:
+            r = m["recipes"][0]
+            parts.append(f"Try '{r['title']}' ({r['per_serving']['energy_kcal']:.0f} kcal per serving).")
+            if m["relaxed"]:
+                parts.append(f"To find recipes, relaxed: {', '.join(m['relaxed'])} (tier {m['tier']}).")
+        else:
+            parts.append(f"No recipe for {t['meal']}: {m.get('reason') or 'none passed the constraints'}.")
+    if c["allergies"]:
+        parts.append(f"Everything shown is free of {', '.join(c['allergies']).replace('_', ' ')} "
                      "(uncertain labels excluded).")
     return " ".join(parts)

@@ -103,19 +103,23 @@ def _recommend(args: argparse.Namespace) -> int:
         return 0
     con = Console()
     con.print(f"[bold]{ans['explanation']}[/bold]")
-    t = ans["target"]
-    con.print(f"Target ({t['meal']}, {t['diet']}): {t['energy_kcal']:.0f} kcal, P {t['protein_g']:.0f} g, "
-              f"F {t['fat_g']:.0f} g, C {t['carb_g']:.0f} g, sodium <= {t['sodium_mg_max']:.0f} mg")
-    for f in ans["foods"]:
-        con.print(f"  food  {f['name']}  [{f['food_id']}]  score {f['score']:.3f}")
-    for s in ans["substitutes"]["items"]:
-        con.print(f"  swap  {s['name']}  [{s['food_id']}]  ({ans['substitutes']['scope']})")
-    for r in ans["recipes"]:
-        p = r["per_serving"]
-        con.print(f"  recipe {r['title']}  {p['energy_kcal']:.0f} kcal/serving, P {p['protein_g']:.0f} C "
-                  f"{p['carb_g']:.0f} F {p['fat_g']:.0f}, Na {p['sodium_mg']:.0f} mg  [{r['recipe_id']}]")
-    con.print(f"tier: {ans['tier']} (relaxed: {', '.join(ans['relaxed']) or 'nothing'}); "
-              f"{ans['timing_ms']['total']:.0f} ms")
+    for it in ans["intake"]["items"]:
+        con.print(f"  ate   {it['mention']['phrase']!r} -> {it['name']} [{it['food_id']}], {it['grams']:.0f} g"
+                  f" ({it['meal'] or 'meal not said'})")
+    for m in ans["meals"]:
+        t = m["target"]
+        con.print(f"[bold]{t['meal'].capitalize()}[/bold] target ({t['diet']}): {t['energy_kcal']:.0f} kcal, "
+                  f"P {t['protein_g']:.0f} g, F {t['fat_g']:.0f} g, C {t['carb_g']:.0f} g, sodium <= {t['sodium_mg_max']:.0f} mg")
+        for f in m["foods"]:
+            con.print(f"  food  {f['name']}  [{f['food_id']}]  score {f['score']:.3f}")
+        for s in m["substitutes"]["items"]:
+            con.print(f"  swap  {s['name']}  [{s['food_id']}]  ({m['substitutes']['scope']})")
+        for r in m["recipes"]:
+            p = r["per_serving"]
+            con.print(f"  recipe {r['title']}  {p['energy_kcal']:.0f} kcal/serving, P {p['protein_g']:.0f} C "
+                      f"{p['carb_g']:.0f} F {p['fat_g']:.0f}, Na {p['sodium_mg']:.0f} mg  [{r['recipe_id']}]")
+        con.print(f"  tier: {m['tier']} (relaxed: {', '.join(m['relaxed'] or []) or 'nothing'})")
+    con.print(f"{ans['timing_ms']['total']:.0f} ms")
     return 0
 
 

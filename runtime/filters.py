@@ -27,10 +27,13 @@ class Constraints:
     dislikes: set[str] = field(default_factory=set)
     likes: set[str] = field(default_factory=set)
     preference: dict[str, float] = field(default_factory=dict)   # food_id -> p
+    conditions: set[str] = field(default_factory=set)      # diabetes, hypertension, obesity (shape the target)
+    limits: dict[str, float] = field(default_factory=dict)  # stated per-meal limits (hard filters on recipes)
 
     def to_dict(self) -> dict:
         return {"allergies": sorted(self.allergies), "restrictions": sorted(self.restrictions),
-                "dislikes": sorted(self.dislikes), "likes": sorted(self.likes)}
+                "dislikes": sorted(self.dislikes), "likes": sorted(self.likes), "conditions": sorted(self.conditions),
+                "limits": dict(self.limits)}
 
 
 def hard_filter(allergen: np.ndarray, meat: np.ndarray, fish: np.ndarray, animal: np.ndarray,
@@ -52,6 +55,21 @@ def hard_filter(allergen: np.ndarray, meat: np.ndarray, fish: np.ndarray, animal
         ok &= sodium <= sodium_max
     if "low_sugar" in r:
         ok &= sugars <= sugars_max
+    return ok
+
+
+LIMIT_COLUMNS = {"energy_kcal_max": ("energy_kcal", "max"), "carb_g_max": ("carb_g", "max"),
+                 "sodium_mg_max": ("sodium_mg", "max"), "fat_g_max": ("fat_g", "max"),
+                 "sugar_g_max": ("sugars_g", "max"), "protein_g_min": ("protein_g", "min")}
+
+
+def within_limits(per_serving: dict[str, np.ndarray], limits: dict[str, float]) -> np.ndarray:
+    """Rows whose per-serving amounts honour every stated limit ("under 600 kcal", "at least 30 g protein")."""
+    n = len(next(iter(per_serving.values())))
+    ok = np.ones(n, dtype=bool)
+    for key, value in limits.items():
+        col, kind = LIMIT_COLUMNS[key]
+        ok &= per_serving[col] <= value if kind == "max" else per_serving[col] >= value
     return ok
 
 

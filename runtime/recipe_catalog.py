@@ -12,7 +12,7 @@ from scipy import sparse
 from runtime.artifacts import GAT_RECIPE_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex
 from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FoodCatalog
 from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
-from runtime.filters import Constraints, hard_filter
+from runtime.filters import Constraints, hard_filter, within_limits
 
 MEAL_TAGS = {"breakfast": ("breakfast", "brunch"), "lunch": ("lunch", "dinner", "brunch"),
              "dinner": ("dinner", "lunch"), "snack": ("snack", "appetizer", "side")}
@@ -137,9 +137,11 @@ class RecipeCatalog:
     # ------------------------------------------------------------------ filters and records
 
     def allowed(self, cons: Constraints, sodium_mg_max: float, sugars_g_max: float) -> np.ndarray:
-        """Recipes with usable nutrition that pass the hard filter (per-serving sodium and sugar limits)."""
-        return self.valid & hard_filter(self.allergen, self.meat, self.fish, self.animal, self.nut["sodium_mg"],
-                                        self.nut["sugars_g"], cons, sodium_mg_max, sugars_g_max)
+        """Recipes with usable nutrition that pass the hard filter (per-serving sodium and sugar limits) and the
+        stated numeric limits."""
+        return self.valid & within_limits(self.nut, cons.limits) & hard_filter(
+            self.allergen, self.meat, self.fish, self.animal, self.nut["sodium_mg"], self.nut["sugars_g"], cons,
+            sodium_mg_max, sugars_g_max)
 
     def ingredients(self, i: int, foods: FoodCatalog) -> list[dict]:
         """The grounded ingredient foods of recipe row ``i``."""

@@ -122,24 +122,36 @@ def daily_energy(p: Profile) -> tuple[float, str]:
     return 2000.0, "FDA 2,000 kcal reference (no body data)"
 
 
-def next_meal(eaten: list[str], requested: str | None) -> str:
-    """The requested meal, else the first meal of the day not yet eaten."""
+def meal_by_clock(hour: float) -> str:
+    """The meal a request made at ``hour`` (0-24, local time) most likely asks for."""
+    return "breakfast" if hour < 10.5 else "lunch" if hour < 14.5 else "snack" if hour < 17 else \
+        "dinner" if hour < 21 else "snack"
+
+
+def next_meal(eaten: list[str], requested: str | None, hour: float | None = None) -> str:
+    """The requested meal; else the meal after the latest one eaten today; else the meal of the clock."""
     if requested:
         if requested not in MEAL_SHARES:
             raise ValueError(f"Unknown meal {requested!r}; use one of {MEAL_ORDER}")
         return requested
-    for m in MEAL_ORDER:
-        if m not in eaten:
-            return m
-    return "snack"
+    main = [m for m in eaten if m in ("breakfast", "lunch", "dinner")]
+    if main:
+        latest = max(MEAL_ORDER.index(m) for m in main)
+        return MEAL_ORDER[latest + 1] if latest + 1 < 3 else "snack"
+    if hour is None:
+        import datetime
+
+        now = datetime.datetime.now()
+        hour = now.hour + now.minute / 60
+    return meal_by_clock(hour)
 
 
 def meal_target(profile: Profile, intake: dict[str, float] | None = None, eaten_meals: list[str] | None = None,
-                meal: str | None = None) -> MealTarget:
+                meal: str | None = None, hour: float | None = None) -> MealTarget:
     """The deterministic target for the next meal given what was eaten today."""
     intake = intake or {}
     eaten = [m for m in (eaten_meals or []) if m in MEAL_SHARES]
-    meal = next_meal(eaten, meal)
+    meal = next_meal(eaten, meal, hour)
     day_kcal, how = daily_energy(profile)
     split = MACRO_SPLIT[profile.diet]
     daily = {"energy_kcal": day_kcal, "protein_g": split["protein"] * day_kcal / 4,
@@ -166,9 +178,19 @@ def meal_target(profile: Profile, intake: dict[str, float] | None = None, eaten_
     return MealTarget(meal=meal, diet=profile.diet, energy_kcal=target["energy_kcal"], protein_g=target["protein_g"],
                       fat_g=target["fat_g"], carb_g=target["carb_g"], fiber_g=target["fiber_g"],
                       carb_pct_range=CARB_RANGE[profile.diet],
-                      sodium_mg_max=min(sodium_left * frac, 1.5 * nominal * sodium_day) if intake else nominal * sodium_day,
+                      sodium_mg_max=_sodium_limit(sodium_left * frac, nominal, sodium_day, reasons) if intake
+                      else nominal * sodium_day,
                       sugars_g_max=sugar_pct * target["energy_kcal"] / 4,
                       sat_fat_g_max=0.10 * target["energy_kcal"] / 9, daily_energy_kcal=day_kcal, reasons=reasons)
+
+
+def _sodium_limit(left_share: float, nominal: float, sodium_day: float, reasons: list[str]) -> float:
+    """The meal's sodium limit from what is left today, clamped to 50-150 % of the meal's nominal share: a day
+    already over its sodium budget still gets a low, reachable limit, never 0 mg."""
+    lo, hi = 0.5 * nominal * sodium_day, 1.5 * nominal * sodium_day
+    if left_share < lo:
+        reasons.append(f"sodium: today's budget is nearly spent; this meal is held to {lo:.0f} mg")
+    return min(max(left_share, lo), hi)
 
 
 # --------------------------------------------------------------------------- optional LLM target

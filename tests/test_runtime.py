@@ -172,7 +172,7 @@ def test_stage4_never_relaxes_allergies_and_excludes_uncertain_labels(assistant)
 def test_recommend_end_to_end_answer_shape(assistant):
     ans = assistant.recommend("I had oatmeal and an apple for breakfast, suggest a lunch", allergies=["peanut"],
                               record=False)
-    assert ans["parsed"]["eaten_meal"] == "breakfast" and ans["parsed"]["meal"] == "lunch"
+    assert [i["meal"] for i in ans["parsed"]["intake"]] == ["breakfast", "breakfast"] and ans["parsed"]["meals"] == ["lunch"]
     assert {i["food_id"] for i in ans["intake"]["items"]} >= {"sr:09003"}
     assert ans["intake"]["totals"]["energy_kcal"] > 50 and ans["target"]["meal"] == "lunch"
     assert ans["foods"] and ans["recipes"] and ans["tier"] in TIERS and ans["explanation"]

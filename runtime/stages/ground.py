@@ -99,6 +99,7 @@ class GroundedItem:
     confidence: float
     nutrients: dict[str, float]
     candidates: list[Candidate] = field(default_factory=list)
+    meal: str | None = None            # the meal it was eaten at, when the request says or implies it
 
     def to_dict(self) -> dict:
         return {"mention": self.mention.to_dict(), "food_id": self.food_id, "name": self.name, "source": self.source,
