@@ -62,6 +62,39 @@ def _bench_latency(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_requests(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from evaluation.requests import DEFAULT_DATA, metric_rows, run_request_benchmark
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout
+
+    path = Path(args.data) if args.data else DEFAULT_DATA
+    report = run_request_benchmark(Assistant(), path, limit=args.limit)
+    name = "requests.json" if args.limit is None else f"requests_first{args.limit}.json"
+    out = HomeLayout.default().reports / name
+    write_json(out, report)
+    if args.json:
+        print(json.dumps(report, indent=2, default=str))
+        return 0
+    counts = ", ".join(f"{s} {n}" for s, n in report["config"]["n_rows"].items())
+    table = Table(title=f"Requests: {path.name} ({counts}; sha256 {report['config']['sha256'][:12]})")
+    for col, justify in (("metric", "left"), ("dev", "right"), ("test", "right"), ("target", "right"), ("met", "center")):
+        table.add_column(col, justify=justify)
+    for row in metric_rows(report):
+        table.add_row(*row)
+    console = Console()
+    console.print(table)
+    kinds = ", ".join(f"{k} {len(v)}" for k, v in sorted(report["failures"].items())) or "none"
+    console.print(f"test failure examples (at most 30 each): {kinds}")
+    console.print(f"report: {out}")
+    return 0
+
+
 def register(sub) -> None:
     """Add ``bench nutribench|patients|latency`` to the ``nutri-atlas`` subcommands."""
     bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
@@ -82,3 +115,8 @@ def register(sub) -> None:
     bl = bench.add_parser("latency", help="end-to-end recommend latency (no LLM) and resident memory")
     bl.add_argument("-n", type=int, default=200, help="requests (default 200)")
     bl.set_defaults(func=_bench_latency)
+    br = bench.add_parser("requests", help="free-text requests: intake, constraints, meals, compliance, diversity")
+    br.add_argument("--data", default=None, help="annotated requests, JSON lines (default evaluation/data/requests.jsonl)")
+    br.add_argument("--limit", type=int, default=None, help="first N requests of each split (report requests_firstN.json)")
+    br.add_argument("--json", action="store_true", help="print the whole report as JSON instead of the table")
+    br.set_defaults(func=_bench_requests)

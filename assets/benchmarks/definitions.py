@@ -135,3 +135,38 @@ def recommend_latency(context: AssetExecutionContext, store: ArtifactStore, trac
         mlflow.log_metrics(metrics)
         run_id = tracker.active_run_id()
     return MaterializeResult(metadata={**metrics, "mlflow_run_id": run_id})
+
+
+class RequestBenchmarkConfig(Config):
+    """Which annotated request file, splits and how many requests the request benchmark answers."""
+
+    data_path: Optional[str] = Field(default=None, description="Annotated requests (JSON lines); default "
+                                     "evaluation/data/requests.jsonl.")
+    splits: list[str] = Field(default=["dev", "test"], description="Splits to answer ('dev', 'test').")
+    limit: Optional[int] = Field(default=None, description="First N requests of each split only.")
+
+
+@asset(group_name="benchmarks", deps=["gat_embeddings", "recipe_text_index", "food_text_index"],
+       description="Free-text requests: intake grounding F1, constraint extraction, asked meals, compliance of the "
+                   "suggested recipes with targets, allergies, diets and limits, not-understood handling, diversity.")
+def request_benchmark(context: AssetExecutionContext, config: RequestBenchmarkConfig, store: ArtifactStore,
+                      tracker: MlflowTracker) -> MaterializeResult:
+    from evaluation.requests import DEFAULT_DATA, TARGETS, flat_metrics, run_request_benchmark, summary_markdown
+    from runtime.artifacts import write_json
+    from runtime.assistant import Assistant
+
+    path = Path(config.data_path) if config.data_path else DEFAULT_DATA
+    report = run_request_benchmark(Assistant(layout=store.layout), path, splits=config.splits, limit=config.limit,
+                                   progress=False)
+    out = store.layout.reports / ("requests.json" if config.limit is None else f"requests_first{config.limit}.json")
+    write_json(out, report)
+    metrics = flat_metrics(report)
+    with tracker.run(context) as mlflow:
+        mlflow.log_params({"data": str(path), "data_sha256": report["config"]["sha256"], "limit": str(config.limit)})
+        mlflow.log_metrics(metrics)
+        mlflow.log_artifact(str(out))
+        run_id = tracker.active_run_id()
+    headline = {k: report[k] for k in TARGETS if report[k] is not None}
+    return MaterializeResult(metadata={**headline, "dagster/row_count": sum(report["config"]["n_rows"].values()),
+                                       "data_sha256": report["config"]["sha256"], "report": str(out),
+                                       "mlflow_run_id": run_id, "table": MetadataValue.md(summary_markdown(report))})
