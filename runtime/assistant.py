@@ -124,6 +124,7 @@ class Assistant:
         stored_intake, stored_meals = self.memory.intake_on(user) if user else ({}, [])
         intake = {k: stored_intake.get(k, 0.0) + intake_now.get(k, 0.0) for k in set(stored_intake) | set(intake_now)}
         eaten = list(dict.fromkeys(stored_meals + req.eaten_meals + self.unlabelled_meal(req, grounded, hour)))
+        ctx.eaten_families = {int(self.foods.family[self.foods.pos[it.food_id]]) for it in grounded}
         meals = []
         for wanted in req.meals or [None]:
             target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None
@@ -136,6 +137,7 @@ class Assistant:
                           "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
                           **{k: comp.get(k) for k in ("recipes", "tier", "tier_index", "relaxed", "reason")}})
             intake = plus_meal(intake, comp["recipes"])          # the next meal is conditioned on this one
+            ctx.eaten_families |= {int(self.foods.family[self.foods.pos[f["food_id"]]]) for f in foods}
             eaten.append(target.meal)
         if user and record:
             self.remember(user, req, grounded, meals, eaten)

@@ -32,7 +32,10 @@ NOT_MEAL_CATEGORY = (r"baby|formula|spices|fats and oils|butter|margarine|sugar 
                      r"dressings|mayonnaise|dips, gravies|sport and energy|diet |nutritional beverages|alaska native|"
                      r"cream and cream substitutes|leavening")
 NOT_MEAL_NAME = (r"\b(?:raw|dry|dried|uncooked|unprepared|powder|flour|mix|concentrate|dehydrated|frozen|"
-                 r"infant|supplement|imitation|with added|fortified|industrial|commercial)\b")
+                 r"infant|supplement|imitation|with added|fortified|industrial|commercial|"
+                 # condensed soups and bare condiments are not something one eats as part of a meal
+                 r"condensed|sauce|gravy|syrup|dressing|seasoning|spread|extract|vinegar|ketchup|catsup|relish|"
+                 r"jelly|jams?|topping|frosting|icing|bouillon|broth|stock|gelatin|shortening|lard|margarine)\b")
 RAW_OK = r"(fruit|vegetable|nut|seed)"   # raw is fine for fruit, vegetables, nuts
 SNACK_CATEGORY = r"fruit|nut|seed|snack|yogurt|cheese|dairy|cereal bars|nutrition bars|vegetables|popcorn|crackers"
 MEAT_CATEGORY = re.compile(r"beef|pork|poultry|chicken|turkey|lamb|veal|game|sausage|luncheon|meat|bacon|frankfurter|"

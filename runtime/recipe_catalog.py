@@ -3,6 +3,7 @@ recipe × food ingredient matrix and the text / GAT vectors, plus the read-only 
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import duckdb
@@ -14,8 +15,18 @@ from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FoodCatalog
 from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
 from runtime.filters import Constraints, hard_filter, within_limits
 
-MEAL_TAGS = {"breakfast": ("breakfast", "brunch"), "lunch": ("lunch", "dinner", "brunch"),
+# recipe meal-type tags each meal may draw from ("brunch" is breakfast food: cinnamon rolls are not lunch)
+MEAL_TAGS = {"breakfast": ("breakfast", "brunch"), "lunch": ("lunch", "dinner"),
              "dinner": ("dinner", "lunch"), "snack": ("snack", "appetizer", "side")}
+# recipes implausible for a main meal: desserts and sweet bakes are not lunch (they stay fine for a snack)
+DESSERT_TAGS = ("dessert",)
+DESSERT_TITLE = re.compile(r"\b(?:cakes?|cupcakes?|cookies?|brownies?|blondies?|fudge|candy|candies|truffles?|"
+                           r"frosting|icing|cinnamon rolls?|sweet rolls?|pies?|tarts?|cobbler|crisp|crumble|pudding|"
+                           r"custard|mousse|ice cream|sorbet|sherbet|gelato|cheesecake|muffins?|scones?|donuts?|"
+                           r"doughnuts?|danish|pastr(?:y|ies)|macaroons?|meringues?|brittle|toffee|bars?|"
+                           r"frappe|milkshake|shake|smoothie|punch|cocktail|martini|margarita|liqueur|sangria)\b",
+                           re.IGNORECASE)
+PRIOR_SMOOTHING = 5.0    # pseudo-recipes pulling a food's meal shares toward the corpus-wide shares
 PER_SERVING = ("energy_kcal", "protein_g", "fat_g", "carb_g", "sodium_mg", "sugars_g", "fiber_g")
 
 
@@ -78,16 +89,21 @@ class RecipeCatalog:
         self.text = self._aligned(layout, RECIPE_INDEX_NAME, required=True)
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50
+        self.dessert = np.array([bool(DESSERT_TITLE.search(t)) for t in self.titles])
+        for tag in DESSERT_TAGS:
+            self.dessert |= self.meal_tag.get(tag, np.zeros(len(self.ids), bool))
 
     def _read_tags(self, tags) -> None:
         n = len(self.ids)
         self.meal = {m: np.zeros(n, bool) for m in MEAL_TAGS}
+        self.meal_tag: dict[str, np.ndarray] = {}            # every meal_type tag as its own mask
         self.diet = {d: np.zeros(n, bool) for d in ("vegetarian", "vegan", "pescatarian")}
         self.cuisine: dict[int, set[str]] = {}
         for (i, tt, tag) in zip(tags.recipe_id.map(self.pos), tags.tag_type, tags.tag):
             if np.isnan(i):
                 continue
             if tt == "meal_type":
+                self.meal_tag.setdefault(tag, np.zeros(n, bool))[int(i)] = True
                 for m, allowed in MEAL_TAGS.items():
                     if tag in allowed:
                         self.meal[m][int(i)] = True
@@ -113,6 +129,23 @@ class RecipeCatalog:
         self.meat = np.asarray(self.ing[:, np.flatnonzero(foods.meat)].sum(axis=1)).ravel() > 0
         self.fish = np.asarray(self.ing[:, np.flatnonzero(foods.fish)].sum(axis=1)).ravel() > 0
         self.animal = np.asarray(self.ing[:, np.flatnonzero(foods.animal)].sum(axis=1)).ravel() > 0
+        self._food_priors()
+
+    def _food_priors(self) -> None:
+        """What the corpus says about each food: ``food_popularity`` (log recipes using it, 0..1) and
+        ``food_meal_lift[meal]`` (how much more often than average its recipes carry that meal's tags)."""
+        uses = np.asarray(self.ing.sum(axis=0)).ravel()
+        self.food_popularity = np.log1p(uses) / np.log1p(max(float(uses.max()), 1.0))
+        tagged = np.zeros(len(self.ids), bool)
+        for m in MEAL_TAGS:
+            tagged |= self.meal[m]
+        n_tagged = np.asarray(self.ing[np.flatnonzero(tagged)].sum(axis=0)).ravel()
+        self.food_meal_lift = {}
+        for m in MEAL_TAGS:
+            base = max(self.meal[m].sum() / max(tagged.sum(), 1), 1e-3)
+            n_meal = np.asarray(self.ing[np.flatnonzero(self.meal[m])].sum(axis=0)).ravel()
+            share = (n_meal + PRIOR_SMOOTHING * base) / (n_tagged + PRIOR_SMOOTHING)
+            self.food_meal_lift[m] = np.log(share / base)
 
     def _aligned(self, layout: HomeLayout, name: str, required: bool) -> np.ndarray | None:
         folder = layout.index_dir(name)

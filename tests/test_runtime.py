@@ -138,7 +138,7 @@ def test_stage3_substitutes_exclude_the_seed_and_use_the_pantry(assistant, tmp_p
 def test_stage4_cascade_order_and_tier_reporting(assistant):
     foods, recipes = assistant.foods, assistant.recipes
     chicken, rice = foods.pos["sr:05064"], foods.pos["sr:20037"]
-    t = meal_target(Profile(daily_energy_kcal=2000), meal="lunch")
+    t = meal_target(Profile(daily_energy_kcal=1300), meal="lunch")     # 455 kcal: the strict window is ±20 %
     strict = rank_recipes(_ctx(assistant), [chicken, rice], t, k=1)
     assert strict["tier"] == "strict" and strict["relaxed"] == []
     assert all(r["meets_macros"] and r["overlap"] > 0 for r in strict["recipes"])

@@ -16,6 +16,10 @@ from runtime.targets import MealTarget
 GAMMA = 0.5          # macro-match weight (the paper's γ)
 BETA = 0.2           # preference weight on p − 0.5
 LIKE_BONUS = 0.05
+W_MEAL = 0.08        # × log-lift of the food's recipes carrying the meal's tags (clipped to ±1): meal plausibility
+W_POPULAR = 0.10     # × how many recipes use the food (0..1): foods people cook with over obscure entries
+MMR_LAMBDA = 0.7     # diversity re-rank: λ·score − (1 − λ)·max cosine to the foods already chosen
+MMR_POOL = 60        # candidates the diversity re-rank chooses from
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
 
 
@@ -63,7 +67,8 @@ def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
 
 
 def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict]:
-    """Stage 2: the top-k foods for ``target`` (one per food family)."""
+    """Stage 2: the top-k foods for ``target``: one per food family, none of a family already eaten today,
+    chosen by maximal marginal relevance so the list is varied."""
     f = ctx.foods
     pool = food_pool(ctx, target)
     if len(pool) == 0:
@@ -76,15 +81,37 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
     pref = ctx.preference_row()[pool]
     like_rx = words_rx(ctx.cons.likes)
     like = np.array([LIKE_BONUS if like_rx.search(f.names[i]) else 0.0 for i in pool]) if like_rx else 0.0
-    total = s + GAMMA * mm + BETA * (pref - 0.5) + like
-    out, families = [], set()
-    for j in np.argsort(-total):
-        i = int(pool[j])
-        if f.family[i] in families:
-            continue
-        families.add(f.family[i])
-        out.append(f.food_dict(i) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
-                                     "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)})
-        if len(out) == k:
+    prior = 0.0
+    if ctx.recipes is not None:
+        prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)
+                 + W_POPULAR * ctx.recipes.food_popularity[pool])
+    total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior
+    chosen = mmr_select(ctx, pool, total, k)
+    return [f.food_dict(int(pool[j])) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
+                                         "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)}
+            for j in chosen]
+
+
+def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int) -> list[int]:
+    """Positions in ``pool`` chosen greedily by maximal marginal relevance over the best ``MMR_POOL``, one per
+    food family and none of the families eaten today."""
+    f = ctx.foods
+    order = [int(j) for j in np.argsort(-total)]
+    families, cand = set(ctx.eaten_families), []
+    for j in order:                      # the best candidate of each new family
+        fam = f.family[pool[j]]
+        if fam not in families:
+            families.add(fam)
+            cand.append(j)
+        if len(cand) == MMR_POOL:
             break
-    return out
+    chosen: list[int] = []
+    while cand and len(chosen) < k:
+        if chosen:
+            sim = f.text[pool[cand]] @ f.text[pool[chosen]].T
+            value = MMR_LAMBDA * total[cand] - (1 - MMR_LAMBDA) * sim.max(axis=1)
+            best = int(np.argmax(value))
+        else:
+            best = 0
+        chosen.append(cand.pop(best))
+    return chosen

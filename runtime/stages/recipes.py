@@ -27,23 +27,29 @@ TIERS = ["strict", "drop_macros", "loosen_overlap", "drop_overlap", "drop_dislik
 TIER_RELAXES = {"strict": [], "drop_macros": ["macros"],
                 "loosen_overlap": ["macros", "overlap loosened to food category"],
                 "drop_overlap": ["macros", "overlap"], "drop_dislikes": ["macros", "overlap", "dislikes"]}
+ENERGY_WINDOW = 0.20   # strict tier: per-serving energy within ±20 % of the meal's target
 NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
 
 
 def macro_ok(ctx: RequestContext, target: MealTarget) -> np.ndarray:
-    """Recipes within 50–150 % of the target energy, inside the diet's carbohydrate band and the sodium limit."""
+    """Recipes within ±``ENERGY_WINDOW`` of the target energy, inside the diet's carbohydrate band and the sodium
+    limit."""
     nut = ctx.recipes.nut
     e = nut["energy_kcal"]
     carb_pct = np.where(e > 0, 4 * nut["carb_g"] / np.maximum(e, 1e-9), 0)
     lo, hi = target.carb_pct_range
-    return ((e >= 0.5 * target.energy_kcal) & (e <= 1.5 * target.energy_kcal) & (carb_pct >= lo) &
+    return ((e >= (1 - ENERGY_WINDOW) * target.energy_kcal) & (e <= (1 + ENERGY_WINDOW) * target.energy_kcal) & (carb_pct >= lo) &
             (carb_pct <= hi) & (nut["sodium_mg"] <= target.sodium_mg_max))
 
 
 def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
-    """Hard-compliant recipes of the meal type (any meal type when none of that type passes)."""
-    hard = ctx.recipes.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max)
-    meal = ctx.recipes.meal[target.meal]
+    """Hard-compliant recipes of the meal type (any meal type when none of that type passes); desserts only
+    for a snack."""
+    r = ctx.recipes
+    hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max)
+    if target.meal != "snack":
+        hard &= ~r.dessert
+    meal = r.meal[target.meal]
     return np.flatnonzero(hard & meal if (hard & meal).any() else hard)
 
 
