@@ -12,6 +12,7 @@ from pathlib import Path
 import duckdb
 import pandas as pd
 
+from assets.duckdb_tables import create_tables
 from assets.knowledge_base.checks import CheckOutcome, run_all
 from assets.knowledge_base.dedup import DedupResult
 from runtime.artifacts import atomic_path
@@ -47,10 +48,7 @@ def write_tables(con: duckdb.DuckDBPyConnection, result: DedupResult, nutrient_d
     frames = {"foods": foods, "food_categories": cats, "nutrients": nutrients,
               "food_nutrients": result.food_nutrients, "food_portions": result.food_portions,
               "source_records": result.crosswalk}
-    for name, df in frames.items():
-        con.register("_df", df)
-        con.execute(f"create table {name} as select * from _df")
-        con.unregister("_df")
+    create_tables(con, frames)
     con.execute("create table build_info (key varchar primary key, value varchar)")
     for k, v in info.items():
         con.execute("insert into build_info values (?, ?)", [k, json.dumps(v, default=str)])
