@@ -1,13 +1,19 @@
 """Ingredient-line parser cases, grounding of common foods, servings, allergen labels (the uncertain case),
-and a materialization of the recipe assets on the miniature data."""
+the recipe text index and its progress lines, and a materialization of the recipe assets on the miniature data."""
 from __future__ import annotations
 
 import duckdb
+import numpy as np
 import pandas as pd
 import pytest
 
-from assets.recipes import build
+from assets.embeddings.recipe_index import RECIPE_MAX_TOKENS, build_recipe_text_index, recipe_index_texts
+from assets.progress import ProgressLog, duration
+from assets.recipes.allergens import recipe_allergens
 from assets.recipes.lines import parse_line
+from assets.recipes.nutrition import stated_servings
+from runtime.allergens import ALLERGENS, line_allergens
+from runtime.artifacts import EmbeddingIndex
 
 
 @pytest.mark.parametrize("raw,kind,qty,unit,food", [
@@ -43,10 +49,10 @@ def test_package_size_and_prep():
 
 
 def test_stated_servings():
-    assert build.stated_servings("Preheat. Serves 4.") == 4
-    assert build.stated_servings("Makes 12 cookies") == 12
-    assert build.stated_servings("Yield: 6 to 8 servings") == 7
-    assert build.stated_servings("Bake 25 minutes") is None
+    assert stated_servings("Preheat. Serves 4.") == 4
+    assert stated_servings("Makes 12 cookies") == 12
+    assert stated_servings("Yield: 6 to 8 servings") == 7
+    assert stated_servings("Bake 25 minutes") is None
 
 
 def test_allergen_rule_uncertain_never_free():
@@ -57,7 +63,7 @@ def test_allergen_rule_uncertain_never_free():
         {"recipe_id": "r2", "raw": "1 packet zorblax", "kind": "food", "food_name": "Pralines", "grounded": False},
         {"recipe_id": "r3", "raw": "1 cup coconut milk", "kind": "food", "food_name": "Coconut milk", "grounded": True},
     ])
-    al = build.recipe_allergens(lines).set_index("recipe_id")
+    al = recipe_allergens(lines).set_index("recipe_id")
     assert al.loc["r1", "milk"] == "contains" and al.loc["r1", "peanuts"] == "free"
     # an ungrounded line: nothing found is "uncertain", never "free"
     assert al.loc["r2", "peanuts"] == "uncertain" and al.loc["r2", "milk"] == "uncertain"
@@ -73,19 +79,52 @@ def test_prepared_foods_carry_allergens_or_uncertainty():
         {"recipe_id": "fruit", "raw": "2 bananas", "kind": "food", "food_name": "Bananas, raw",
          "food_category": "Fruits and Fruit Juices", "grounded": True},
     ])
-    al = build.recipe_allergens(lines).set_index("recipe_id")
-    assert {a for a in build.ALLERGENS if al.loc["cake", a] == "contains"} == {"wheat", "gluten", "egg", "milk"}
+    al = recipe_allergens(lines).set_index("recipe_id")
+    assert {a for a in ALLERGENS if al.loc["cake", a] == "contains"} == {"wheat", "gluten", "egg", "milk"}
     assert al.loc["cake", "peanuts"] == "uncertain"          # a prepared food is never proof of "free"
     assert (al.loc["jello"] == "uncertain").all()            # branded, prepared: nothing is "free"
     assert (al.loc["fruit"] == "free").all()
 
 
 def test_line_allergens_look_alikes():
-    assert build.line_allergens("1 cup peanut butter") == {"peanuts"}
-    assert "egg" not in build.line_allergens("1 eggplant, cubed")
-    assert "tree_nuts" not in build.line_allergens("1 tsp nutmeg")
-    assert {"wheat", "gluten"} <= build.line_allergens("2 cups all-purpose flour")
-    assert "wheat" not in build.line_allergens("1 cup rice flour")
+    assert line_allergens("1 cup peanut butter") == {"peanuts"}
+    assert "egg" not in line_allergens("1 eggplant, cubed")
+    assert "tree_nuts" not in line_allergens("1 tsp nutmeg")
+    assert {"wheat", "gluten"} <= line_allergens("2 cups all-purpose flour")
+    assert "wheat" not in line_allergens("1 cup rice flour")
+
+
+def test_progress_log_every_tenth_with_rate_and_eta():
+    lines = []
+    report = ProgressLog(1000, "grounding phrases", lines.append, unit="phrases")
+    for _ in range(250):
+        report.advance(4)
+    assert len(lines) == 10
+    assert lines[0].startswith("grounding phrases: 100/1,000 phrases (10 %),") and "phrases/s" in lines[0]
+    assert lines[-1].startswith("grounding phrases: 1,000/1,000 phrases (100 %)") and "ETA 0s" in lines[-1]
+    ProgressLog(10, "quiet", None).advance(10)          # no log: nothing to call
+    assert (duration(59), duration(75), duration(4000)) == ("59s", "1m15s", "1h06m")
+
+
+def test_recipe_text_index_logs_progress_and_equals_one_plain_encode(tmp_path, encoder):
+    db = tmp_path / "recipes.duckdb"
+    with duckdb.connect(str(db)) as con:
+        con.execute("create table recipes as select 'r' || lpad(i::varchar, 3, '0') as recipe_id, "
+                    "'Dish ' || i as title from range(300) t(i)")
+        con.execute("create table recipe_ingredient_lines as select * from (values ('r001', 'bananas', true), "
+                    "('r001', 'whole milk', true), ('r001', 'zorblax', false)) t(recipe_id, food, grounded)")
+    ids, texts = recipe_index_texts(db)
+    assert ids[:2] == ["r000", "r001"] and texts[0] == "Dish 0: " and texts[1].startswith("Dish 1: ")
+    assert {"bananas", "whole milk"} == set(texts[1].removeprefix("Dish 1: ").split(", "))
+    lines = []
+    index = build_recipe_text_index(db, encoder, progress=False, log=lines.append)
+    assert index.ids == ids and index.manifest["max_tokens"] == RECIPE_MAX_TOKENS
+    # the progress hook only observes: the same bits as one plain encode call
+    plain = EmbeddingIndex.build(ids, encoder.encode(texts, max_tokens=RECIPE_MAX_TOKENS))
+    assert np.array_equal(index.vectors, plain.vectors)
+    assert len(lines) >= 3 and lines[-1].startswith("recipe text index: 300/300 recipes (100 %)")
+    assert all("recipes/s" in line and "ETA" in line for line in lines)
+    assert not encoder._model._forward_hooks            # the hook is removed afterwards
 
 
 def test_recipe_assets_materialize(mini_home, tmp_path, monkeypatch):

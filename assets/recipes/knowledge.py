@@ -1,0 +1,46 @@
+"""The recipe knowledge build, start to end: corpus -> parsed, grounded lines -> nutrition, tags, allergens ->
+checks and validation figures -> ``recipes.duckdb``. The ``recipe_knowledge`` asset calls :func:`build_recipe_knowledge`."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from assets.progress import Log
+from assets.recipes.allergens import allergen_validation, recipe_allergens
+from assets.recipes.checks import recipe_checks
+from assets.recipes.corpus import load_corpus, parse_lines
+from assets.recipes.grounding import ground_lines
+from assets.recipes.nutrition import epicurious_validation, recipe_nutrition
+from assets.recipes.store import write_recipe_db
+from assets.recipes.tags import build_tags
+
+
+@dataclass
+class RecipeKnowledge:
+    """What a build reports: headline figures, the 20 worst Epicurious disagreements, a markdown preview."""
+
+    figures: dict[str, float]
+    worst_20: list[dict]
+    preview: str
+
+
+def build_recipe_knowledge(data_dir: Path, grounder, db_path: Path, limit: int | None = None,
+                           progress: bool = False, log: Log | None = None) -> RecipeKnowledge:
+    """Build every recipe table from the corpus in ``data_dir`` with ``grounder`` and write ``db_path``.
+
+    ``limit`` keeps the first N recipes; ``progress`` shows tqdm bars; ``log`` receives progress lines."""
+    recipes, lines = load_corpus(data_dir, limit)
+    lines = parse_lines(lines)
+    lines = ground_lines(lines, grounder, progress=progress, log=log)
+    nutrition = recipe_nutrition(recipes, lines, grounder)
+    tags, tag_metrics = build_tags(recipes, lines, data_dir)
+    allergens = recipe_allergens(lines)
+    checks = recipe_checks(lines, nutrition)
+    validation = epicurious_validation(nutrition, data_dir)
+    allergen_metrics = allergen_validation(allergens, recipes)
+    write_recipe_db(db_path, recipes, lines, nutrition, tags, allergens)
+    figures = {**{k: v for k, v in validation.items() if k != "worst_20"}, **tag_metrics, **allergen_metrics,
+               **{k: v[1] for k, v in checks.items()}, "recipes": len(recipes), "ingredient_lines": len(lines),
+               "servings_stated_share": float((nutrition.servings_method == "stated").mean())}
+    preview = nutrition.head(5)[["recipe_id", "servings", "energy_kcal_per_serving"]].to_markdown(index=False)
+    return RecipeKnowledge(figures, validation["worst_20"], preview)
