@@ -55,10 +55,40 @@ def test_tiny_graph_trains_and_its_loss_falls():
     assert last < 0.7 * first
     assert gat.finite(res)
     assert res.embeddings["food"].shape == (40, 64) and res.embeddings["nutrient"].shape == (5, 64)
-    assert 0.0 <= res.metrics["test_existence_auc"] <= 1.0 and np.isfinite(res.metrics["test_rmse_log"])
     z = res.embeddings["food"] / np.linalg.norm(res.embeddings["food"], axis=1, keepdims=True)
     pos = np.mean([z[2 * i] @ z[2 * i + 1] for i in range(15)])
     assert pos > np.mean(z @ z.T)     # trained substitution pairs end up closer than average
+
+
+def block_tables(n_food: int = 60, n_nut: int = 6, seed: int = 0) -> build.GraphTables:
+    """A learnable graph: even foods carry the first half of the nutrients, odd foods the second, and every
+    amount is food scale × nutrient scale, so a withheld edge is predictable from the food's other edges."""
+    t = tiny_tables(n_food=n_food, n_nut=n_nut, seed=seed)
+    rng = np.random.default_rng(seed)
+    food_scale, nutrient_scale = np.exp(rng.normal(0, 1, n_food)), np.exp(rng.normal(0, 1, n_nut))
+    half = n_nut // 2
+    rows = [(f, t.nutrients[j], float(10 * food_scale[i] * nutrient_scale[j])) for i, f in enumerate(t.foods)
+            for j in (range(half) if i % 2 == 0 else range(half, n_nut))]
+    t.food_nutrient = pd.DataFrame(rows, columns=["food_id", "nutrient_id", "amount"])
+    return t
+
+
+def test_gat_generalizes_to_withheld_edges_of_a_learnable_graph():
+    t = block_tables()
+    g = build.build_graph(t)
+    log_amount = np.log1p(t.food_nutrient.amount)
+    mean_rmse = float(np.sqrt((log_amount - log_amount.groupby(t.food_nutrient.nutrient_id).transform("mean"))
+                              .pow(2).mean()))       # predicting each nutrient's mean amount
+    lines = []
+    res = gat.train_gat(g, gat.GATConfig(epochs=60, seed=0, threads=1), progress=False, device="cpu",
+                        log=lines.append)
+    assert res.metrics["test_rmse_log"] < 0.5 * mean_rmse
+    assert len(lines) == 12 and lines[-1].startswith("GATv2 epoch 60/60: loss ") and "val RMSE" in lines[-1]
+    assert all("elapsed" in line and "ETA" in line for line in lines)
+    # weighted towards existence, held-out edges rank above non-edges (same group vs. the other group)
+    res = gat.train_gat(g, gat.GATConfig(epochs=60, seed=0, threads=1, existence_weight=2.0), progress=False,
+                        device="cpu")
+    assert res.metrics["test_existence_auc"] > 0.9
 
 
 def test_leak_guard_no_test_pair_is_a_training_edge():

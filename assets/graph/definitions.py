@@ -82,7 +82,7 @@ def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: K
         mlflow.log_params({k: str(v) for k, v in cfg.__dict__.items()})
         result = gat.train_gat(graph, cfg, food_category=build.food_categories(kb.kb_path, graph["food"].ids),
                                on_epoch=lambda e, row: mlflow.log_metrics(row, step=e), progress=False,
-                               device=config.device)
+                               device=config.device, log=context.log.info)
         mlflow.log_metrics({f"final_{k}": float(v) for k, v in result.metrics.items()})
         run_id = tracker.active_run_id()
         paths = gat.export(result, graph, tables, store.layout.artifacts, {"mlflow_run_id": run_id})
