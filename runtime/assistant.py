@@ -19,12 +19,14 @@ from runtime.filters import Constraints
 from runtime.memory import MEMORY_DB, MemoryStore
 from runtime.meal_parser import parse_meal
 from runtime.recipe_catalog import RecipeCatalog
-from runtime.request import ParsedRequest, adjust_for_emphasis, apply_limits, llm_parse_request, parse_request
+from runtime.request import ParsedRequest, parse_request
+from runtime.request_llm import llm_parse_request
 from runtime.stages.foods import rank_foods
 from runtime.stages.ground import DEFAULT_ALPHA, GroundedItem, Grounder, totals
 from runtime.stages.recipes import rank_recipes
 from runtime.stages.substitutes import find_substitutes
-from runtime.targets import MEAL_ORDER, Profile, llm_meal_target, meal_by_clock, meal_target
+from runtime.targets import (MEAL_ORDER, Profile, adjust_for_emphasis, apply_limits, llm_meal_target, meal_by_clock,
+                             meal_target)
 from runtime.text_encoder import TextEncoder, get_encoder
 
 # Food-ness gate: a mention grounded below this confidence is "not understood" rather than a food eaten

@@ -193,6 +193,47 @@ def _sodium_limit(left_share: float, nominal: float, sodium_day: float, reasons:
     return min(max(left_share, lo), hi)
 
 
+def adjust_for_emphasis(target: MealTarget, emphasis: list[str]) -> MealTarget:
+    """Requested emphasis moves the target (documented multipliers; the diet's carbohydrate band stays)."""
+    if "high-protein" in emphasis:
+        target.protein_g *= 1.5
+        target.reasons.append("high-protein request: protein target × 1.5")
+    if "low-carb" in emphasis and target.diet != "low_carb":
+        target.carb_g *= 0.6
+        target.reasons.append("low-carb request: carbohydrate target × 0.6")
+    if "high-fiber" in emphasis:
+        target.fiber_g *= 1.5
+        target.reasons.append("high-fiber request: fibre target × 1.5")
+    if "low-fat" in emphasis:
+        target.fat_g *= 0.6
+        target.reasons.append("low-fat request: fat target × 0.6")
+    if "light" in emphasis:
+        target.energy_kcal *= 0.75
+        target.reasons.append("light request: energy target × 0.75")
+    return target
+
+
+def apply_limits(target: MealTarget, limits: dict[str, float]) -> MealTarget:
+    """Stated numeric limits cap the target (and Stage 4 enforces them as hard filters)."""
+    if "energy_kcal_max" in limits and target.energy_kcal > limits["energy_kcal_max"]:
+        target.energy_kcal = limits["energy_kcal_max"] * 0.9
+        target.reasons.append(f"stated limit: under {limits['energy_kcal_max']:.0f} kcal")
+    if "carb_g_max" in limits and target.carb_g > limits["carb_g_max"]:
+        target.carb_g = limits["carb_g_max"] * 0.9
+        target.reasons.append(f"stated limit: under {limits['carb_g_max']:.0f} g carbohydrate")
+    if "sodium_mg_max" in limits:
+        target.sodium_mg_max = min(target.sodium_mg_max, limits["sodium_mg_max"])
+        target.reasons.append(f"stated limit: at most {limits['sodium_mg_max']:.0f} mg sodium")
+    if "fat_g_max" in limits and target.fat_g > limits["fat_g_max"]:
+        target.fat_g = limits["fat_g_max"] * 0.9
+    if "sugar_g_max" in limits:
+        target.sugars_g_max = min(target.sugars_g_max, limits["sugar_g_max"])
+    if "protein_g_min" in limits and target.protein_g < limits["protein_g_min"]:
+        target.protein_g = limits["protein_g_min"] * 1.1
+        target.reasons.append(f"stated minimum: {limits['protein_g_min']:.0f} g protein")
+    return target
+
+
 # --------------------------------------------------------------------------- optional LLM target
 
 

@@ -1,0 +1,269 @@
+"""The parser's vocabulary: meal words, list and dish patterns, the alias table, statement, ask and limit
+patterns, and the small lexicon of other languages. Data, not logic: ``runtime/request.py`` reads it."""
+from __future__ import annotations
+
+import re
+
+MAX_REQUEST_CHARS = 2000
+MEAL_WORDS = {"breakfast": "breakfast", "brekkie": "breakfast", "brekky": "breakfast", "brunch": "lunch",
+              "lunch": "lunch", "lunchtime": "lunch", "luncheon": "lunch", "midday meal": "lunch", "dinner": "dinner",
+              "supper": "dinner", "dinnertime": "dinner", "evening meal": "dinner", "snack": "snack", "snacks": "snack",
+              "afternoon snack": "snack", "evening snack": "snack"}
+TIME_MEALS = {"this morning": "breakfast", "in the morning": "breakfast", "at noon": "lunch", "at midday": "lunch",
+              "last night": "dinner", "this evening": "dinner", "tonight": "dinner", "this afternoon": "snack"}
+# other languages: the meal words are understood, the rest is reported as not understood
+FOREIGN_MEALS = {"desayuno": "breakfast", "almuerzo": "lunch", "mediodía": "lunch", "cena": "dinner",
+                 "merienda": "snack", "petit-déjeuner": "breakfast", "petit déjeuner": "breakfast", "déjeuner": "lunch",
+                 "midi": "lunch", "dîner": "dinner", "goûter": "snack", "frühstück": "breakfast", "mittagessen": "lunch",
+                 "mittag": "lunch", "abendessen": "dinner", "abendbrot": "dinner", "colazione": "breakfast",
+                 "pranzo": "lunch", "café da manhã": "breakfast", "almoço": "lunch", "jantar": "dinner",
+                 "lanche": "snack", "spuntino": "snack"}
+FOREIGN_WORDS = {
+    "es": {"de", "la", "el", "y", "para", "que", "una", "un", "comí", "tomé", "desayuno", "almuerzo", "cena", "qué",
+           "por", "con", "me", "puedes", "recomienda", "recomiendas", "sugiere", "soy", "alérgico", "alérgica", "nada",
+           "tengo", "desayuné", "almorcé", "cené", "quiero", "algo", "sin", "como", "al", "mediodía", "huevos"},
+    "fr": {"le", "la", "les", "et", "pour", "que", "un", "une", "j'ai", "mangé", "déjeuner", "dîner", "avec", "du",
+           "des", "au", "je", "suis", "propose", "proposez", "quoi", "midi", "ce", "soir", "bu", "idée", "aux",
+           "léger", "légère", "allergique", "sans", "petit-déjeuner"},
+    "de": {"ich", "und", "zum", "habe", "gegessen", "frühstück", "mittagessen", "abendessen", "was", "soll",
+           "einen", "eine", "mit", "bin", "empfiehl", "empfehlen", "heute", "ein", "zu", "getrunken", "bitte", "hatte",
+           "viel", "keine", "mag", "fürs", "vorschlag", "mittag", "essen", "zwei", "scheiben"},
+    "it": {"ho", "mangiato", "per", "colazione", "pranzo", "cena", "che", "una", "con", "il", "cosa", "mi",
+           "consigli", "sono", "della", "di", "bevuto", "idee", "leggera", "leggero", "quello", "frigo", "senza"},
+    "pt": {"eu", "comi", "da", "manhã", "almoço", "jantar", "para", "que", "uma", "com", "o", "sugira", "sou",
+           "tomei", "no", "um", "recomende", "devo", "comer", "algo", "pouco", "tenho", "pressão", "alta", "menos",
+           "pão", "manteiga", "sem"},
+}
+# what a request in another language can still say, read by pattern: (pattern, field, value)
+FOREIGN_FACTS = [
+    (r"végétalien\w*|vegan[oa]s?|veganer\w*", "diets", "vegan"),
+    (r"végétarien\w*|vegetarian[oa]s?|vegetarier\w*", "diets", "vegetarian"),
+    (r"c[eé]l[ií]ac[oa]|coeliaque|cœliaque|zöliakie|celiachia|sin gluten|sans gluten|glutenfrei|senza glutine|"
+     r"sem gl[uú]ten", "allergies", "gluten"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa]|intoleran\w*)\b[^.?!]*?\b(?:arachides?|cacahuetes?|"
+     r"cacahuates?|man[ií]|erdn[üu]ss\w*|arachidi|amendoim)", "allergies", "peanuts"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:noix|nueces|n[üu]ss\w*|noci|nozes)",
+     "allergies", "tree_nuts"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa]|intoleran\w*)\b[^.?!]*?\b(?:lait|leche|milch|latte|"
+     r"leite|lactose|lactosa|laktose|lattosio)", "allergies", "milk"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:mariscos|fruits de mer|meeresfrüchte|"
+     r"frutti di mare|frutos do mar)", "allergies", "shellfish"),
+    (r"diab[eé]t\w*", "conditions", "diabetes"),
+    (r"hipertens\w*|hypertens\w*|ipertens\w*|bluthochdruck|hoher blutdruck|press[ãa]o alta|presi[oó]n alta|"
+     r"tensi[oó]n alta|pressione alta", "conditions", "hypertension"),
+    (r"liger[oa]|l[ée]g[eè]re?|leicht\w*|legger[oa]|leve", "emphasis", "light"),
+    (r"(?:viel|mucha|rica? en|riche en|molte|muita|ricco di|alto en|alta em)\s+(?:prote[ií]nas?|prot[ée]ines?|"
+     r"eiweiß|eiweiss|proteine?)", "emphasis", "high-protein"),
+    (r"(?:pocos?|peu de|wenig|pochi|pouco|bajo en|baixo em)\s+(?:carbohidratos|glucides|kohlenhydrate\w*|"
+     r"carboidrat\w*)", "emphasis", "low-carb"),
+    (r"nevera|frigo(?:rífico)?|réfrigérateur|kühlschrank|geladeira|en casa|à la maison|zu hause|a casa|em casa|"
+     r"despensa|garde-manger|vorratskammer|dispensa", "from_home", True),
+]
+FOREIGN_LIMIT = re.compile(r"(?:menos de|moins de|unter|weniger als|meno di|menos que|máximo|maximum|höchstens)\s*"
+                           r"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>kcal|calor[ií]as?|calories|kalorien|mg|g)\b\s*(?:de|di|an)?\s*"
+                           r"(?P<what>sodio|s[óo]dio|sodium|natrium|carbohidratos|glucides|kohlenhydrate|carboidrati|"
+                           r"carboidratos|az[úu]car|sucre|zucker|zucchero|a[çc][úu]car|grasa|graisses|fett|grassi|gordura)?",
+                           re.IGNORECASE)
+FOREIGN_NUTRIENT = {"sodio": "sodium", "sódio": "sodium", "sodium": "sodium", "natrium": "sodium", "sodio ": "sodium",
+                    "carbohidratos": "carbs", "glucides": "carbs", "kohlenhydrate": "carbs", "carboidrati": "carbs",
+                    "carboidratos": "carbs", "azúcar": "sugar", "azucar": "sugar", "sucre": "sugar", "zucker": "sugar",
+                    "zucchero": "sugar", "açúcar": "sugar", "acucar": "sugar", "grasa": "fat", "graisses": "fat",
+                    "fett": "fat", "grassi": "fat", "gordura": "fat"}
+FOREIGN_EAT = re.compile(r"\b(?:com[ií]|desayun[ée]|almorc[ée]|cen[ée]|tom[ée]i?|beb[ií]|hatte|habe|gegessen|getrunken|aß|"
+                         r"mang[ée]|bu|pris|mangiato|bevuto|preso|bebi|almocei|jantei)\b", re.IGNORECASE)
+LANGUAGE_NAMES = {"es": "Spanish", "fr": "French", "de": "German", "it": "Italian", "pt": "Portuguese"}
+ENGLISH_WORDS = {"i", "had", "a", "an", "the", "and", "for", "what", "should", "suggest", "lunch", "dinner",
+                 "breakfast", "snack", "with", "some", "of", "my", "me", "ate", "have", "to", "is", "am", "i'm",
+                 "please", "recommend", "eat", "cup", "two", "can", "you", "today"}
+
+# Informal and plain names -> the text the food is grounded by (a plain name maps to the plain food).
+ALIASES = {
+    "toast": "bread, white, toasted", "toasts": "bread, white, toasted", "slice of toast": "bread, white, toasted",
+    "white toast": "bread, white, toasted", "wheat toast": "bread, whole-wheat, toasted",
+    "whole wheat toast": "bread, whole-wheat, toasted", "brown toast": "bread, whole-wheat, toasted",
+    "milk": "milk, whole", "a glass of milk": "milk, whole", "oj": "orange juice", "o.j.": "orange juice",
+    "coffee": "coffee, brewed", "a coffee": "coffee, brewed", "black coffee": "coffee, brewed", "cup of joe": "coffee, brewed",
+    "joe": "coffee, brewed", "latte": "coffee, latte", "cafe latte": "coffee, latte", "flat white": "coffee, latte",
+    "cappuccino": "coffee, cappuccino", "espresso": "coffee, espresso", "americano": "coffee, brewed",
+    "cuppa": "tea, brewed", "tea": "tea, brewed", "cup of tea": "tea, brewed", "brew": "tea, brewed",
+    "pb&j": "peanut butter and jelly sandwich", "pbj": "peanut butter and jelly sandwich",
+    "pb and j": "peanut butter and jelly sandwich", "pb": "peanut butter", "mac n cheese": "macaroni and cheese",
+    "mac and cheese": "macaroni and cheese", "mac & cheese": "macaroni and cheese", "spag bol": "spaghetti with meat sauce",
+    "spaghetti bolognese": "spaghetti with meat sauce", "fries": "french fries", "chips and salsa": "tortilla chips",
+    "egg": "egg, whole, cooked", "eggs": "egg, whole, cooked", "boiled egg": "egg, whole, hard-boiled",
+    "boiled eggs": "egg, whole, hard-boiled", "hard boiled egg": "egg, whole, hard-boiled",
+    "apple": "apples, raw, with skin", "apples": "apples, raw, with skin", "banana": "bananas, raw",
+    "bananas": "bananas, raw", "orange": "oranges, raw", "oranges": "oranges, raw", "pear": "pears, raw",
+    "yogurt": "yogurt, plain, whole milk", "yoghurt": "yogurt, plain, whole milk", "greek yogurt": "yogurt, greek, plain",
+    "rice": "rice, white, cooked", "white rice": "rice, white, cooked", "brown rice": "rice, brown, cooked",
+    "oatmeal": "oatmeal, cooked", "porridge": "oatmeal, cooked", "oats": "oatmeal, cooked",
+    "chicken": "chicken breast, roasted", "salmon": "salmon, cooked", "grilled salmon": "salmon, cooked, dry heat",
+    "bagel": "bagel, plain", "cereal": "cereal, ready-to-eat", "granola": "granola", "smoothie": "fruit smoothie",
+    "a salad": "salad, green, mixed", "salad": "salad, green, mixed", "green salad": "salad, green, mixed",
+    "soda": "soft drink, cola", "coke": "soft drink, cola", "pop": "soft drink, cola", "brekkie": "",
+}
+# dish names that contain a list word but are one food
+COMPOUND_DISHES = re.compile(
+    r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
+    r"(?:and|&) jelly|sweet and sour|surf and turf|franks and beans|biscuits and gravy|chicken and waffles|"
+    r"spaghetti and meatballs|bangers and mash|cookies and cream|salt and (?:vinegar|pepper)|half and half|"
+    r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
+    r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
+DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|bagel|burrito|quesadilla|roll|casserole|stew|curry|bowl)"
+LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
+                        r"\bon\b(?! the side)|\bover\b|\bn\b)\s*", re.IGNORECASE)
+GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
+                   r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
+                   r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b", re.IGNORECASE)
+
+FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|plz|ok|okay|hmm+|um+|uh+|so|well|"
+                    r"nvm|never ?mind|are you there|you there|i'm (?:so |really )?(?:stuffed|full)|stuffed|"
+                    r"i (?:don't|do not) have (?:it|that|one|any)|not that hungry|not very hungry|"
+                    r"help|help me|please help|what now|now what|anyway|good morning|good evening|oh|ah|lol|"
+                    r"any ideas|ideas|thoughts|cheers|yes|no|sure|right|hm+|erm|quick question|question)"
+                    r"(?:[\s,!.?]+(?:hi|hello|hey|thanks|please|ok|okay|hmm+|so|help|now|what now|well|anyway|there|"
+                    r"assistant|me|guys))*[\s!.?,]*$", re.IGNORECASE)
+EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
+                      r"consumed|finished|munched|breakfast was|lunch was|dinner was|snack was|i'm having|"
+                      r"just had|got|devoured|nibbled on|tried)\b", re.IGNORECASE)
+ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
+                 r"what(?:'s| is) (?:good|best|a good)|give me|ideas? for|any ideas|plan|what about|what for|"
+                 r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
+                 r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"
+                 r"something (?:for|to|light|healthy|quick|with|high|low|filling)|make me|"
+                 r"looking for|need (?:a|an|some)|want (?:a|an|some)|ideas|what should|what can|what could|"
+                 r"what do you|tell me)\b", re.IGNORECASE)
+NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|didn'?t have|did not have|didn'?t eat|did not eat|haven'?t had|"
+                          r"not eating|not having|no time for|"
+                          r"have not had|no|without|forgot|never had)\s+(?:my\s+|any\s+|a\s+|the\s+)?"
+                          r"(?:(?:usual|morning|afternoon|evening|late|early|mid-morning)\s+)?"
+                          r"(?:(?:breakfast|brekkie|lunch|dinner|supper|snack|brunch)\s*(?:,|and|&|or)\s*(?:my\s+)?)*"
+                          r"(breakfast|brekkie|lunch|dinner|supper|snacks?|brunch)\b", re.IGNORECASE)
+NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didnt)\s+(?:eat(?:en)?|had)\s+"
+                           r"(?:anything|a thing|yet|today)|nothing\s+(?:yet|today|so far|at all|since)|(?:i've|i have)?"
+                           r"\s*eaten nothing|ate nothing|had nothing|not eaten (?:yet|today)|empty stomach|"
+                           r"haven't eaten|have not eaten|nothing)\b", re.IGNORECASE)
+NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|"
+                         r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch)\b|"
+                         r"\bgoing to have\b.*\bbut (?:didn'?t|did not)\b", re.IGNORECASE)
+EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for)\b\s+"
+                    r"(?!didn|did not|not|never|no\b)(?:had\s+|a\s+bit\s+of\s+)?",
+                    re.IGNORECASE)
+# chit-chat that carries nothing to act on (a clause of only these words is filler)
+CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "gym", "day", "week", "late", "early",
+              "rough", "long", "sick", "full", "stuffed", "been", "too", "pretty", "kinda", "honestly", "lol", "haha",
+              "ugh", "whatever", "anyway", "yesterday", "morning", "afternoon", "evening", "night", "tonight",
+              "ago", "hours", "hour", "bit", "little", "lot", "much", "more", "less", "though", "tho", "quite", "oops",
+              "light", "heavy", "small", "filling", "greasy", "so", "was", "were",
+              "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops"}
+NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
+                        re.IGNORECASE)
+
+# allergies
+ALLERGY_CUE = re.compile(r"\ballerg(?:ic|y|ies)\b|\bintoleran(?:t|ce)\b|\bceliac\b|\bcoeliac\b|\banaphyla|\bswell|"
+                         r"\bhives\b|\breaction\b|\bepipen\b|\bbreaks? me out\b|\bmakes? me sick\b|"
+                         r"\bcan(?:'t|not| not) (?:have|eat|tolerate)\b|\bsensitive to\b|\bsensitivity\b",
+                         re.IGNORECASE)
+ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
+    (r"tree[- ]?nuts?|almonds?|walnuts?|cashews?|pecans?|pistachios?|hazelnuts?|macadamias?|brazil nuts?", "tree_nuts"),
+    (r"peanuts?|peanut butter|groundnuts?", "peanuts"),
+    (r"shellfish|seafood", "shellfish"),
+    (r"crustaceans?|shrimps?|prawns?|crabs?|lobsters?|crayfish|crawfish", "crustacean_shellfish"),
+    (r"nuts?", "nuts"),
+    (r"dairy|milk|lactose|cheese|casein|whey", "milk"),
+    (r"eggs?", "egg"),
+    (r"fish|salmon|tuna|cod", "fish"),
+    (r"wheat", "wheat"),
+    (r"gluten|celiac|coeliac", "gluten"),
+    (r"soy|soya|soybeans?|tofu", "soybeans"),
+    (r"sesame|tahini", "sesame"),
+]
+ALLERGEN_RX = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), k) for p, k in ALLERGEN_WORDS]
+CONDITION_RX = {"diabetes": re.compile(r"\bdiabet(?:es|ic)\b|\bprediabet|\bblood sugar\b|\bt2d\b", re.IGNORECASE),
+                "hypertension": re.compile(r"\bhypertensi(?:on|ve)\b|\bhigh blood pressure\b|\bhigh bp\b|\bhbp\b|"
+                                           r"\b(?:blood pressure|bp)(?:'s| is| has been| was| been)*\s+(?:been\s+)?"
+                                           r"(?:high|up|elevated|through the roof)\b", re.IGNORECASE),
+                "obesity": re.compile(r"\bobes(?:e|ity)\b", re.IGNORECASE)}
+DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal products\b", re.IGNORECASE),
+           "vegetarian": re.compile(r"\bvegetarian\b|\bveggie\b(?!\s+(?:burger|wrap|pizza|sandwich|omelet|stir))|"
+                                    r"\bno meat\b|\bdon'?t eat meat\b|\bmeat-free\b|\bmeatless\b", re.IGNORECASE),
+           "pescatarian": re.compile(r"\bpesc[ae]tarian\b", re.IGNORECASE),
+           "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\bless (?:salt|sodium)\b|\b(?:cut|cutting|reduce|"
+                                    r"reducing|watch|watching|limit|limiting|avoid|avoiding) (?:back on |down on )?"
+                                    r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b", re.IGNORECASE),
+           "low_sugar": re.compile(r"\blow[- ]sugar\b|\bless sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
+                                   r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
+                                   r"quit|quitting) (?:back on |down on )?(?:my )?sugar\b", re.IGNORECASE)}
+NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without)\s+(?:\w+\s+){0,2}$",
+                             re.IGNORECASE)
+LIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+|\bi\s+(?:really\s+|do\s+|also\s+|just\s+|absolutely\s+)?)(?:love|adore|enjoy)\s+"
+                     r"(?P<x>[^.,;!?]+)|\bi\s+(?:really\s+|do\s+|also\s+|just\s+)?(?:like|prefer|fancy|dig)\s+"
+                     r"(?P<y>[^.,;!?]+)|\b(?:(?:i'm|i am|im)\s+)?(?:a\s+)?(?:big\s+|huge\s+)?(?:fan of|sucker for|into|"
+                     r"crazy about)\s+(?P<z>[^.,;!?]+)", re.IGNORECASE)
+DISLIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+|\bi\s+(?:really\s+|just\s+|also\s+|kinda\s+)?)(?:hate|dislike|detest|loathe|"
+                        r"can't stand|cannot stand)\s+(?P<x>[^.,;!?]+)|\bi\s+(?:don't|do not|won't|never|dont)\s+"
+                        r"(?:like|want|eat|do)\s+(?P<y>[^.,;!?]+)|\bnot (?:a (?:big |huge )?fan of|into)\s+"
+                        r"(?P<z>[^.,;!?]+)|\b(?:sick|tired) of\s+(?P<w>[^.,;!?]+)|^(?:and\s+|also\s+|please\s+|but\s+)?(?:no|without|"
+                        r"hold the|skip the|nothing with|avoid|avoiding)\s+(?P<v>[a-z][a-z ]{1,30})", re.IGNORECASE)
+NOT_DISLIKE = re.compile(r"^(?:idea|ideas|time|cooking|more|less|rush|problem|problems|worries|thanks|way|money|"
+                         r"energy|appetite|pressure|clue|plans?|preference|preferences|restrictions?|allerg\w*|"
+                         r"big deal|hurry|fuss|oven|stove|kitchen|one|thing|things|matter)\b", re.IGNORECASE)
+FREE_OF = re.compile(r"\b(?:gluten|dairy|nut|peanut|egg|soy|wheat|lactose|shellfish|fish|sesame|milk)[- ]free\b",
+                     re.IGNORECASE)
+SOMEONE_ELSE = re.compile(r"\bruns in (?:my|the) family|\bfamily history|\bmy (?:mom|mum|mother|dad|father|wife|husband|"
+                          r"son|daughter|brother|sister|friend|grandma|grandpa|grandmother|grandfather|parents?|kids?|"
+                          r"partner|boss|aunt|uncle|roommate)(?:'s)?\s+(?:has|have|is|had|was)\b", re.IGNORECASE)
+ENERGY_UNIT = r"(?:k?cals?|kilocalories|calories|cal)"
+_UNIT = rf"(?:{ENERGY_UNIT}|grams?|g|milligrams?|mg)\b"
+_NUTRIENT = r"(?:carbs?|carbohydrates?|sodium|salt|fat|sugars?|protein|calories|kcal)"
+_BELOW = (r"(?:under|below|less than|fewer than|at most|no more than|max(?:imum)?(?: of)?|up to|not more than|within|<|"
+          r"≤|tops|lower than|not over|under about|around|about)")
+LIMIT_MAX = re.compile(rf"{_BELOW}\s*(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})?\s*(?:of\s+)?(?P<what>{_NUTRIENT})?",
+                       re.IGNORECASE)
+LIMIT_PRE = re.compile(rf"(?P<what>{_NUTRIENT})\s+(?:intake\s+|content\s+)?(?:to\s+|at\s+|is\s+)?{_BELOW}\s*"
+                       rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})?", re.IGNORECASE)
+LIMIT_POST = re.compile(rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})\s*(?:of\s+)?(?P<what>{_NUTRIENT})?\s*(?:or less|max(?:imum)?|"
+                        rf"tops|or under|or fewer|at most|limit)\b", re.IGNORECASE)
+CALORIE_MEAL = re.compile(rf"\b(?P<n>\d{{3,4}})[- ]?{ENERGY_UNIT}\s+(?:lunch|dinner|breakfast|snack|meal)", re.IGNORECASE)
+PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no less than|>)\s*(?P<n>\d+(?:\.\d+)?)\s*"
+                         r"(?:g|grams?)\s*(?:of\s+)?protein", re.IGNORECASE)
+EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|more protein|lots of protein|"
+                            r"high in protein|plenty of protein|protein[- ]heavy",
+            "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in carbs|low[- ]carbohydrate",
+            "high-fiber": r"high[- ]fib(?:er|re)|fib(?:er|re)[- ]rich|more fib(?:er|re)|lots of fib(?:er|re)|high in fib(?:er|re)",
+            "low-fat": r"low[- ]fat|less fat|lean\b|low in fat",
+            "light": r"\blight\b|low[- ]cal(?:orie)?|something small|not too heavy|small (?:lunch|dinner|meal)"}
+_EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
+FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|grab|"
+                       r"what (?:we|i)(?:'ve| have| got)|(?:we|i) have (?:here|at home|in)|we've got|on hand|in stock|"
+                       r"available|availability|make here|cook here|here at home|from home|what's (?:here|there|around))\b",
+                       re.IGNORECASE)
+# words a short clause may hold besides meal words and still be an ask ("high fiber dinner?", "lunch ideas")
+ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "good", "big", "small", "tonight", "today",
+                  "later", "tomorrow", "next", "now", "please", "suggestions", "suggestion", "options", "option", "then",
+                  "nice", "tasty", "simple", "filling", "hearty", "decent", "proper", "real", "meal", "food", "eat"}
+FOREIGN_ASK = re.compile(r"\?|\b(?:id[ée]es?|ideas?|idee|ideias?|vorschlag|sugerencias?|suggestions?|consigli\w*|"
+                         r"sugest\w*|sugir\w*|recomiend\w*|recomend\w*|recommand\w*|empfiehl\w*|empfehl\w*|"
+                         r"propos\w*|qu[ée]|quoi|was|cosa|o que)\b", re.IGNORECASE)
+STOPWORDS = {"a", "an", "the", "and", "or", "of", "for", "to", "with", "i", "me", "my", "we", "our", "is", "am", "are",
+             "was", "it", "some", "this", "that", "today", "now", "just", "also", "so", "then", "please", "thanks",
+             "you", "can", "could", "would", "should", "what", "in", "on", "at", "but", "too", "really", "very",
+             "be", "do", "did", "have", "had", "has", "i'm", "im", "i've", "ive", "oh", "well", "yeah", "ok", "okay",
+             "hmm", "um", "hi", "hey", "hello", "as", "by", "up", "any", "all", "earlier", "later", "again", "still"}
+_WORD = re.compile(r"[a-zà-ÿ']+", re.IGNORECASE)
+CLAUSE_SPLIT = re.compile(
+    r"(?<!\d)[.!?;]+(?!\d)|\n+|"
+    r"(?:,\s*|\s+)(?:and|but|so|also|plus|then)\s+(?=(?:i|i'm|im|i've|ive|i'd|i am|my|we|we're|can you|could you|"
+    r"please|what|suggest|recommend|give|plan|any|how about|help|tell|no\b|not\b|nothing|skipped|allergic|i have)\b)|"
+    r",\s*(?=(?:i|i'm|im|i've|i'd|i am|my|we|can you|could you|please|what|suggest|recommend|give|plan|any|how about|"
+    r"help|tell|allergic|no|not|skipped|also|je|j'ai|yo|soy|tengo|ich|bin|io|sono|eu|sou|tenho|breakfast|brekkie|lunch|"
+    r"dinner|supper|snack|had|ate|just had|drank)\b)", re.IGNORECASE)
+
+ALLERGEN_WORDS_ONLY = re.compile(r"allerg\w*", re.IGNORECASE)
+_MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
+MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+)?"
+                         rf"(?:late\s+|early\s+|quick\s+)?(?P<m1>{_MEAL_ALT})|(?P<m2>{_MEAL_ALT})\s+(?:was|is|were|today)|"
+                         rf"(?P<t>{'|'.join(map(re.escape, TIME_MEALS))}))\b", re.IGNORECASE)
+EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
+                      r"grabbed|snacked on|consumed|finished|munched on|devoured|tried|got)\b|"
+                      r"\b(?:had|ate|eaten|drank|having|eating|drinking)\b", re.IGNORECASE)
