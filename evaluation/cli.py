@@ -95,8 +95,27 @@ def _bench_requests(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_foodness(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.foodness import run_foodness
+    from runtime.artifacts import write_json
+    from runtime.config import HomeLayout, data_dir
+    from runtime.stages.ground import Grounder
+
+    from evaluation.requests import DEFAULT_DATA
+
+    items = sorted((data_dir() / "nutribench").glob("nutribench_v2_dev_items_*.jsonl.gz"))
+    report = run_foodness(Grounder.load(), Path(args.data) if args.data else DEFAULT_DATA, items, n=args.n)
+    out = HomeLayout.default().reports / "foodness.json"
+    write_json(out, report)
+    print(json.dumps(report["metrics"], indent=2))
+    print(f"report: {out}")
+    return 0
+
+
 def register(sub) -> None:
-    """Add ``bench nutribench|patients|latency`` to the ``nutri-atlas`` subcommands."""
+    """Add ``bench nutribench|patients|latency|requests|foodness`` to the ``nutri-atlas`` subcommands."""
     bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
     nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
     nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
@@ -120,3 +139,7 @@ def register(sub) -> None:
     br.add_argument("--limit", type=int, default=None, help="first N requests of each split (report requests_firstN.json)")
     br.add_argument("--json", action="store_true", help="print the whole report as JSON instead of the table")
     br.set_defaults(func=_bench_requests)
+    bf = bench.add_parser("foodness", help="calibrate the food-ness gate (food vs non-food phrases through Stage 1)")
+    bf.add_argument("--data", default=None, help="annotated requests whose dev intake mentions are food phrases")
+    bf.add_argument("-n", type=int, default=600, help="food phrases to sample (default 600)")
+    bf.set_defaults(func=_bench_foodness)
