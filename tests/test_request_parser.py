@@ -1,0 +1,103 @@
+"""The request parser: one test per failure class a new user met (letters stripped, statements read as food,
+negations and filler as food, lists, plain names, half-read asks, other languages)."""
+from __future__ import annotations
+
+import pytest
+
+from runtime.request import parse_request
+from runtime.request_llm import llm_parse_request
+from runtime.targets import Profile, meal_target, next_meal
+
+
+def _phrases(text: str) -> list[str]:
+    return [m.mention.phrase for m in parse_request(text).intake]
+
+
+def test_food_names_keep_their_letters():
+    assert _phrases("I had an apple") == ["apple"]
+    assert _phrases("I had chicken salad for lunch") == ["chicken salad"]
+    assert _phrases("I ate grilled salmon and rice") == ["grilled salmon", "rice"]
+    assert _phrases("I had a banana and toast for breakfast") == ["banana", "toast"]
+
+
+@pytest.mark.parametrize("text, field, value", [
+    ("I am allergic to peanuts", "allergies", ["peanuts"]),
+    ("no shellfish for me, allergy", "allergies", ["shellfish"]),
+    ("lactose intolerant", "allergies", ["milk"]),
+    ("gluten free please", "allergies", ["gluten"]),
+    ("I have diabetes", "conditions", ["diabetes"]),
+    ("my blood pressure has been high", "conditions", ["hypertension"]),
+    ("I'm vegan", "diets", ["vegan"]),
+    ("trying to cut back on salt", "diets", ["low_sodium"]),
+    ("I hate mushrooms", "dislikes", ["mushrooms"]),
+    ("love thai food, hate tofu", "likes", ["thai"]),
+])
+def test_statements_about_the_person_are_constraints_not_intake(text, field, value):
+    req = parse_request(text)
+    assert getattr(req, field) == value and req.intake == []
+
+
+def test_someone_elses_condition_and_negated_ones_are_not_applied():
+    assert parse_request("diabetes runs in my family but I don't have it").conditions == []
+    assert parse_request("I don't have diabetes, suggest lunch").conditions == []
+
+
+@pytest.mark.parametrize("text", ["I skipped breakfast", "nothing yet today", "I didn't eat anything",
+                                  "please", "hmm", "thanks!"])
+def test_negations_and_filler_log_no_food(text):
+    assert parse_request(text).intake == []
+
+
+def test_a_request_with_nothing_to_act_on_is_reported():
+    assert parse_request("hi").not_understood == ["hi"]
+    assert parse_request("I skipped breakfast").skipped_meals == ["breakfast"]
+    assert parse_request("nothing for breakfast except black coffee").intake[0].mention.phrase == "black coffee"
+
+
+def test_plain_and_informal_names_go_through_the_alias_table():
+    req = parse_request("toast and an oj for brekkie")
+    assert [m.query for m in req.intake] == ["bread, white, toasted", "orange juice"]
+    assert {m.meal for m in req.intake} == {"breakfast"}
+
+
+def test_dish_names_with_and_stay_whole_and_meals_attach_to_their_foods():
+    req = parse_request("I ate a banana for breakfast and mac and cheese for lunch")
+    assert [(m.mention.phrase, m.meal) for m in req.intake] == [("banana", "breakfast"), ("mac and cheese", "lunch")]
+
+
+def test_the_ask_is_read_whole():
+    req = parse_request("I had eggs. Suggest a high-protein lunch and a dinner under 600 kcal from the fridge")
+    assert req.meals == ["lunch", "dinner"] and req.emphasis == ["high-protein"] and req.from_home
+    assert req.limits == {"energy_kcal_max": 600.0}
+    assert parse_request("lunch with less than 40 g of carbs and at least 25 grams of protein").limits == \
+        {"carb_g_max": 40.0, "protein_g_min": 25.0}
+    assert parse_request("dinner tonight? low sodium, under 800 mg").limits == {"sodium_mg_max": 800.0}
+    assert parse_request("I have diabetes").from_home is False          # "I have" is not "what we have"
+
+
+def test_other_languages_are_reported_with_their_meal_and_constraints():
+    req = parse_request("Comí una manzana en el desayuno, ¿qué almuerzo me recomiendas? Soy vegano.")
+    assert req.language == "es" and req.not_understood and req.meals == ["lunch"] and req.diets == ["vegan"]
+    assert req.intake == []
+
+
+def test_next_meal_follows_what_was_eaten_and_the_clock():
+    assert next_meal(["lunch"], None) == "dinner"            # not breakfast again
+    assert next_meal([], None, hour=8) == "breakfast" and next_meal([], None, hour=19) == "dinner"
+    salty = meal_target(Profile(condition="hypertension"), {"sodium_mg": 3000.0, "energy_kcal": 900}, ["lunch"])
+    assert salty.meal == "dinner" and salty.sodium_mg_max > 0            # never a 0 mg limit
+
+
+class _Garbage:
+    name = "garbage"
+
+    def chat(self, messages, schema=None, max_tokens=256, timeout_s=None):
+        from runtime.llm import LLMCall
+
+        return LLMCall(text='{"allergies": ["kryptonite"], "meals": ["elevenses"]}', prompt_tokens=1,
+                       completion_tokens=1, total_s=0.0, ttft_s=0.0, finish_reason="stop")
+
+
+def test_llm_parse_falls_back_on_invalid_output_and_never_drops_a_constraint():
+    req = llm_parse_request(_Garbage(), "I'm allergic to peanuts, lunch?")
+    assert req.source == "deterministic" and "rejected" in req.notes[-1] and req.allergies == ["peanuts"]
