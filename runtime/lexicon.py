@@ -69,6 +69,39 @@ FOREIGN_NUTRIENT = {"sodio": "sodium", "sódio": "sodium", "sodium": "sodium", "
                     "carboidratos": "carbs", "azúcar": "sugar", "azucar": "sugar", "sucre": "sugar", "zucker": "sugar",
                     "zucchero": "sugar", "açúcar": "sugar", "acucar": "sugar", "grasa": "fat", "graisses": "fat",
                     "fett": "fat", "grassi": "fat", "gordura": "fat"}
+# common foods in the five languages -> the English the food index understands (intake in another language)
+FOREIGN_FOODS = {
+    "huevo": "egg", "huevos": "eggs", "œuf": "egg", "œufs": "eggs", "oeufs": "eggs", "ei": "egg", "eier": "eggs",
+    "uovo": "egg", "uova": "eggs", "ovo": "egg", "ovos": "eggs",
+    "café": "coffee", "kaffee": "coffee", "caffè": "coffee", "caffe": "coffee", "café au lait": "coffee with milk",
+    "café con leche": "coffee with milk", "té": "tea", "thé": "tea", "tee": "tea", "tè": "tea", "chá": "tea",
+    "pan": "bread", "pain": "bread", "brot": "bread", "pane": "bread", "pão": "bread", "tostada": "toast",
+    "tostadas": "toast", "toast": "toast", "brötchen": "bread roll", "baguette": "baguette",
+    "queso": "cheese", "fromage": "cheese", "käse": "cheese", "formaggio": "cheese", "queijo": "cheese",
+    "leche": "milk", "lait": "milk", "milch": "milk", "latte": "milk", "leite": "milk",
+    "mantequilla": "butter", "beurre": "butter", "butter": "butter", "burro": "butter", "manteiga": "butter",
+    "arroz": "rice", "riz": "rice", "reis": "rice", "riso": "rice",
+    "pollo": "chicken", "poulet": "chicken", "hähnchen": "chicken", "huhn": "chicken", "frango": "chicken",
+    "carne": "beef", "bœuf": "beef", "rindfleisch": "beef", "manzo": "beef",
+    "pescado": "fish", "poisson": "fish", "fisch": "fish", "pesce": "fish", "peixe": "fish",
+    "manzana": "apple", "pomme": "apple", "apfel": "apple", "mela": "apple", "maçã": "apple",
+    "plátano": "banana", "banana": "banana", "banane": "banana", "naranja": "orange", "orange": "orange",
+    "laranja": "orange", "arancia": "orange", "yogur": "yogurt", "yaourt": "yogurt", "joghurt": "yogurt",
+    "iogurte": "yogurt", "yogurt": "yogurt", "avena": "oatmeal", "flocons d'avoine": "oatmeal",
+    "haferflocken": "oatmeal", "aveia": "oatmeal", "ensalada": "salad", "salade": "salad", "salat": "salad",
+    "insalata": "salad", "salada": "salad", "sopa": "soup", "soupe": "soup", "suppe": "soup", "zuppa": "soup",
+    "pasta": "pasta", "pâtes": "pasta", "nudeln": "noodles", "macarrão": "pasta", "patatas": "potatoes",
+    "pommes de terre": "potatoes", "kartoffeln": "potatoes", "patate": "potatoes", "batatas": "potatoes",
+    "jamón": "ham", "jambon": "ham", "schinken": "ham", "prosciutto": "ham", "presunto": "ham",
+    "croissant": "croissant", "cornetto": "croissant", "frijoles": "beans", "feijão": "beans", "lentejas": "lentils",
+    "lentilles": "lentils", "linsen": "lentils", "tomate": "tomato", "tomates": "tomatoes", "zumo de naranja":
+    "orange juice", "jus d'orange": "orange juice", "orangensaft": "orange juice", "suco de laranja": "orange juice",
+    "galletas": "cookies", "biscuits": "cookies", "kekse": "cookies", "biscotti": "cookies", "biscoitos": "cookies",
+    "miel": "honey", "honig": "honey", "mel": "honey", "miele": "honey", "pizza": "pizza", "tortilla": "tortilla",
+}
+FOREIGN_NUMBERS = {"un": 1, "una": 1, "uno": 1, "une": 1, "ein": 1, "eine": 1, "einen": 1, "um": 1, "uma": 1,
+                   "dos": 2, "deux": 2, "zwei": 2, "due": 2, "dois": 2, "duas": 2, "tres": 3, "trois": 3, "drei": 3,
+                   "tre": 3, "três": 3}
 FOREIGN_EAT = re.compile(r"\b(?:com[ií]|desayun[ée]|almorc[ée]|cen[ée]|tom[ée]i?|beb[ií]|hatte|habe|gegessen|getrunken|aß|"
                          r"mang[ée]|bu|pris|mangiato|bevuto|preso|bebi|almocei|jantei)\b", re.IGNORECASE)
 LANGUAGE_NAMES = {"es": "Spanish", "fr": "French", "de": "German", "it": "Italian", "pt": "Portuguese"}

@@ -378,6 +378,7 @@ def _foreign(text: str, req: ParsedRequest) -> None:
                     lx.FOREIGN_ASK.search(sentence) or not _words(sentence[: m.start()])):
                 _add(req.meals, [meal])
                 break
+    _foreign_intake(text, req)
     for pattern, key, value in lx.FOREIGN_FACTS:
         if re.search(rf"\b(?:{pattern})\b", text, re.IGNORECASE):
             if key == "from_home":
@@ -392,6 +393,30 @@ def _foreign(text: str, req: ParsedRequest) -> None:
             req.limits[key] = value
     req.not_understood.append(text)
     req.notes.append(f"part of the request seems to be in {lang}; only its meal words and stated constraints were read")
+
+
+def _foreign_intake(text: str, req: ParsedRequest) -> None:
+    """Foods of the small foreign lexicon named outside an ask ("Desayuné dos huevos y un café"), in English."""
+    keys = sorted(lx.FOREIGN_FOODS, key=len, reverse=True)
+    for clause in re.split(r"[.!?¿¡;,]+", text):
+        if not clause.strip() or (lx.FOREIGN_ASK.search(clause) and not lx.FOREIGN_EAT.search(clause)):
+            continue
+        meal = next((m for k, m in lx.FOREIGN_MEALS.items() if re.search(rf"(?<![\w-]){re.escape(k)}(?![\w-])",
+                                                                         clause, re.IGNORECASE)), None)
+        taken = [m.span() for k in lx.FOREIGN_MEALS for m in re.finditer(rf"(?<![\w-]){re.escape(k)}(?![\w-])",
+                                                                        clause, re.IGNORECASE)]   # "café da manhã"
+        found = []
+        for k in keys:
+            for m in re.finditer(rf"(?<![\w'-]){re.escape(k)}(?![\w-])", clause, re.IGNORECASE):
+                if any(a < m.end() and m.start() < b for a, b in taken):
+                    continue
+                taken.append((m.start(), m.end()))
+                before = _words(clause[: m.start()])[-1:]
+                qty = lx.FOREIGN_NUMBERS.get(before[0]) if before else None
+                found.append((m.start(), lx.FOREIGN_FOODS[k], qty))
+        for _, english, qty in sorted(found):
+            mention = Mention(english, float(qty) if qty else None, None, "count" if qty else "none", text=clause)
+            req.intake.append(IntakeMention(mention, lx.ALIASES.get(english, english) or english, meal))
 
 
 def _classify(clause: str, req: ParsedRequest) -> str:

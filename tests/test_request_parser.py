@@ -78,7 +78,7 @@ def test_the_ask_is_read_whole():
 def test_other_languages_are_reported_with_their_meal_and_constraints():
     req = parse_request("Comí una manzana en el desayuno, ¿qué almuerzo me recomiendas? Soy vegano.")
     assert req.language == "es" and req.not_understood and req.meals == ["lunch"] and req.diets == ["vegan"]
-    assert req.intake == []
+    assert [(m.mention.phrase, m.meal) for m in req.intake] == [("apple", "breakfast")]   # the small food lexicon
 
 
 def test_next_meal_follows_what_was_eaten_and_the_clock():
