@@ -32,7 +32,7 @@ class ProgressLog:
 
     def __init__(self, total: int, label: str, log: Log | None, every: float = 0.1, unit: str = "items") -> None:
         self.total, self.label, self.log, self.unit = total, label, log, unit
-        self.step = max(1, int(total * every))
+        self.step = max(1, -(-total // round(1 / every)))     # ceil: the last step lands on the total
         self.done = 0
         self._next = self.step
         self._t0 = time.perf_counter()

@@ -21,8 +21,8 @@ SIZES = ("small", "medium", "large", "extra large", "jumbo")
 def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True, log: Log | None = None) -> pd.DataFrame:
     """Ground each food line's phrase (unique phrases encoded once) and convert its amount to grams.
 
-    ``progress`` shows tqdm bars; ``log`` (e.g. a Dagster ``context.log.info``) gets a line every 10 % with
-    the rate and the time left."""
+    ``progress`` shows a tqdm bar; ``log`` (e.g. a Dagster ``context.log.info``) gets progress lines with the
+    rate and the time left: every 10 % of the phrases, every 25 % of the lines."""
     food = lines.kind == "food"
     phrases = lines.loc[food, "food"].str.lower().str.strip()
     uniq = sorted(set(phrases))
@@ -68,7 +68,7 @@ def _attach_matches(lines: pd.DataFrame, food: pd.Series, best: np.ndarray, scor
 def line_grams(lines: pd.DataFrame, catalog, log: Log | None = None) -> tuple[list[float], list[str]]:
     """Grams of every line and how they were obtained; a grounded line without an amount is a 0 g trace."""
     grams, methods = [], []
-    report = ProgressLog(len(lines), "grams of ingredient lines", log, unit="lines")
+    report = ProgressLog(len(lines), "grams of ingredient lines", log, every=0.25, unit="lines")
     for r in lines.itertuples(index=False):
         report.advance()
         if not r.grounded:
