@@ -4,7 +4,6 @@ from __future__ import annotations
 from dagster import AssetSelection, Definitions, ScheduleDefinition, define_asset_job, load_assets_from_modules
 
 from assets.benchmarks import definitions as bench_defs
-
 from assets.embeddings import definitions as embeddings_defs
 from assets.graph import definitions as graph_defs
 from assets.ingest import definitions as ingest_defs
@@ -16,7 +15,6 @@ all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embedd
 # the knowledge base and its food index; the recipe layer on top of it
 build_assets = [*load_assets_from_modules([ingest_defs, kb_defs]), embeddings_defs.food_text_index]
 recipe_assets = [recipe_defs.recipe_knowledge, embeddings_defs.recipe_text_index]
-graph_assets = [graph_defs.food_graph, graph_defs.gat_embeddings]
 
 main_job = define_asset_job(
     "main_job", selection=AssetSelection.groups("ingest", "knowledge_base", "recipes", "embeddings", "graph"),
@@ -37,5 +35,6 @@ resources = {
     "tracker": MlflowTracker(),
 }
 
-defs = Definitions(assets=all_assets, asset_checks=[*kb_defs.kb_checks, *recipe_defs.recipe_checks, *graph_defs.graph_checks], jobs=[main_job, benchmarks_job],
-                   schedules=[benchmarks_schedule], resources=resources)
+defs = Definitions(assets=all_assets,
+                   asset_checks=[*kb_defs.kb_checks, *recipe_defs.recipe_checks, *graph_defs.graph_checks],
+                   jobs=[main_job, benchmarks_job], schedules=[benchmarks_schedule], resources=resources)

@@ -20,11 +20,6 @@ import pandas as pd
 
 from runtime.config import MissingInputError
 
-RECORD_COLUMNS = ["record_id", "source", "source_key", "name", "category", "sr_ndb", "fdc_id", "fndds_code",
-                  "aliases"]
-NUTRIENT_COLUMNS = ["record_id", "nutrient_id", "amount"]
-PORTION_COLUMNS = ["record_id", "seq", "amount", "measure", "gram_weight"]
-
 # FDC nutrient ids used throughout the project.
 ENERGY, PROTEIN, FAT, CARB, ALCOHOL = 1008, 1003, 1004, 1005, 1018
 ATWATER_GENERAL, ATWATER_SPECIFIC = 2047, 2048
