@@ -25,8 +25,7 @@ def grounder(mini_home, encoder):
 
 @pytest.fixture(scope="module")
 def tiny():
-    pytest.importorskip("llama_cpp")
-    return make_client("tiny")
+    return make_client("tiny")      # llama-cpp-python is installed with the `llm` extra (make install)
 
 
 def _frame(meals):

@@ -1,4 +1,4 @@
-"""Materializing the asset graph UI-less: on the miniature data, and once on the real data."""
+"""Materializing the asset graph UI-less: on the miniature data, and once on the real data (``-m slow``)."""
 from __future__ import annotations
 
 import json
@@ -56,6 +56,7 @@ def test_materialize_mini(tmp_path, mini_data, monkeypatch):
     assert manifest["dim"] == 384 and manifest["rows"] == kb_meta["canonical_foods"].value
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (REAL_DATA / "usda").exists(), reason="../shared/data not present")
 def test_materialize_real_knowledge_base(tmp_path, monkeypatch):
     """One materialization of the real knowledge base (about 2-3 minutes on 2 cores)."""
