@@ -17,6 +17,9 @@ ALLERGENS = {
     "fish": r"\b(?:fish|salmon|tuna|cod|anchov(?:y|ies)|sardines?|halibut|tilapia|trout|mackerel|haddock|snapper|"
             r"bass|catfish|swordfish|mahi|flounder|sole|pollock|herring|fish sauce|worcestershire|caviar|roe|bonito)\b",
     "crustacean_shellfish": r"\b(?:shrimp|prawns?|crab|lobster|crawfish|crayfish|langoustines?|scampi)\b",
+    # molluscs are not a US major allergen, but "shellfish" from a user covers them (the safe reading)
+    "molluscs": r"\b(?:clams?|mussels?|oysters?|scallops?|squid|calamari|octopus|cuttlefish|snails?|escargots?|"
+                r"abalone|conch|whelks?|periwinkles?|cockles?|geoduck|quahogs?|oyster sauce)\b",
     "tree_nuts": r"\b(?:almonds?|walnuts?|pecans?|cashews?|pistachios?|hazelnuts?|macadamias?|brazil nuts?|"
                  r"pine nuts?|chestnuts?|praline|marzipan|nutella|almond (?:milk|extract|flour|butter)|coconut|nuts?)\b",
     "peanuts": r"\b(?:peanuts?|peanut butter|groundnuts?)\b",
@@ -106,7 +109,9 @@ ALIASES = {
     "milk": {"milk"}, "dairy": {"milk"}, "lactose": {"milk"}, "cheese": {"milk"},
     "egg": {"egg"}, "eggs": {"egg"},
     "fish": {"fish"},
-    "shellfish": {"crustacean_shellfish"}, "crustacean": {"crustacean_shellfish"}, "shrimp": {"crustacean_shellfish"},
+    "shellfish": {"crustacean_shellfish", "molluscs"}, "crustacean": {"crustacean_shellfish"},
+    "shrimp": {"crustacean_shellfish"}, "molluscs": {"molluscs"}, "mollusc": {"molluscs"}, "mollusk": {"molluscs"},
+    "mollusks": {"molluscs"}, "seafood": {"crustacean_shellfish", "molluscs", "fish"},
     "crustacean_shellfish": {"crustacean_shellfish"},
     "tree_nuts": {"tree_nuts"}, "tree nuts": {"tree_nuts"}, "tree nut": {"tree_nuts"}, "tree-nut": {"tree_nuts"},
     "nuts": {"tree_nuts", "peanuts"}, "nut": {"tree_nuts", "peanuts"},

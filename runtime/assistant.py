@@ -242,4 +242,8 @@ def explain(answer: dict) -> str:
     if c["allergies"]:
         parts.append(f"Everything shown is free of {', '.join(c['allergies']).replace('_', ' ')} "
                      "(uncertain labels excluded).")
+        if {"crustacean_shellfish", "molluscs"} <= set(c["allergies"]):
+            parts.append("Shellfish is read as crustaceans and molluscs (clams, mussels, oysters, scallops, squid).")
+        if {"peanuts", "tree_nuts"} <= set(c["allergies"]) and "nuts" in " ".join(answer["parsed"]["allergies"]):
+            parts.append("Nuts are read as tree nuts and peanuts.")
     return " ".join(parts)

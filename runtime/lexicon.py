@@ -200,7 +200,7 @@ ALLERGY_CUE = re.compile(r"\ballerg(?:ic|y|ies)\b|\bintoleran(?:t|ce)\b|\bceliac
 ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
     (r"tree[- ]?nuts?|almonds?|walnuts?|cashews?|pecans?|pistachios?|hazelnuts?|macadamias?|brazil nuts?", "tree_nuts"),
     (r"peanuts?|peanut butter|groundnuts?", "peanuts"),
-    (r"shellfish|seafood", "shellfish"),
+    (r"shellfish|seafood|clams?|mussels?|oysters?|scallops?|squid|calamari|octopus|molluscs?|mollusks?", "shellfish"),
     (r"crustaceans?|shrimps?|prawns?|crabs?|lobsters?|crayfish|crawfish", "crustacean_shellfish"),
     (r"nuts?", "nuts"),
     (r"dairy|milk|lactose|cheese|casein|whey", "milk"),

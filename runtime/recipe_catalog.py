@@ -71,7 +71,10 @@ class RecipeCatalog:
                                      {', '.join(f'n.{k}_per_serving' for k in PER_SERVING)}
                               from recipes r join recipe_nutrition n using (recipe_id) order by r.recipe_id""").df()
         tags = con.execute("select recipe_id, tag_type, tag from recipe_tags").df()
-        alg = con.execute(f"select recipe_id, {', '.join(ALLERGEN_KEYS)} from recipe_allergens").df()
+        have = {r[0] for r in con.execute("select column_name from information_schema.columns "
+                                          "where table_name = 'recipe_allergens'").fetchall()}
+        # an allergen the database predates (labelled by an older build) reads as uncertain until rebuilt
+        alg = con.execute(f"select recipe_id, {', '.join(a for a in ALLERGEN_KEYS if a in have)} from recipe_allergens").df()
         lines = con.execute("""select distinct recipe_id, food_id from recipe_ingredient_lines
                                where grounded and food_id is not null""").df()
         names = con.execute("""select recipe_id, string_agg(coalesce(food_name, food, raw), ' | ') as text
@@ -116,8 +119,10 @@ class RecipeCatalog:
         self.allergen = np.ones((len(self.ids), len(ALLERGEN_KEYS)), dtype=np.int8)   # unlabelled = uncertain
         apos = alg.recipe_id.map(self.pos)
         keep = apos.notna().to_numpy()
-        vals = alg[ALLERGEN_KEYS].to_numpy()[keep]
-        self.allergen[apos[keep].astype(int).to_numpy()] = np.vectorize(ALLERGEN_CODE.get)(vals).astype(np.int8)
+        cols = [j for j, a in enumerate(ALLERGEN_KEYS) if a in alg.columns]
+        vals = alg[[ALLERGEN_KEYS[j] for j in cols]].to_numpy()[keep]
+        rows = apos[keep].astype(int).to_numpy()
+        self.allergen[np.ix_(rows, cols)] = np.vectorize(ALLERGEN_CODE.get)(vals).astype(np.int8)
 
     def _read_ingredients(self, lines, foods: FoodCatalog) -> None:
         lpos = lines.recipe_id.map(self.pos)

@@ -228,7 +228,7 @@ def test_preference_memory_p_is_chosen_over_offered(tmp_path):
     mem.add("bob", "allergy", ["Peanuts", "shellfish"])
     mem.add("bob", "dislike", ["Kale"])
     u = mem.user("bob")
-    assert u.allergies == {"peanuts", "crustacean_shellfish"} and u.dislikes == {"kale"}
+    assert u.allergies == {"peanuts", "crustacean_shellfish", "molluscs"} and u.dislikes == {"kale"}   # shellfish: both
     with pytest.raises(ValueError):
         mem.add("bob", "allergy", ["moonrock"])
     mem.record_intake("bob", "breakfast", [{"food_id": "sr:1", "name": "x", "grams": 100, "nutrients": {"energy_kcal": 300}}])
