@@ -1,0 +1,57 @@
+"""The assistant reads plain requests end to end (fixture home: 26 foods, 14 recipes, a briefly trained GAT)."""
+from __future__ import annotations
+
+import pytest
+
+from runtime.config import HomeLayout
+from runtime.memory import MemoryStore
+from tests.runtime_fixture import write_runtime_home
+
+
+@pytest.fixture(scope="module")
+def home(tmp_path_factory, encoder):
+    return write_runtime_home(tmp_path_factory.mktemp("requests") / "home", encoder)
+
+
+@pytest.fixture(scope="module")
+def assistant(home, encoder, tmp_path_factory):
+    from runtime.assistant import Assistant
+
+    return Assistant(layout=HomeLayout(home), encoder=encoder,
+                     memory=MemoryStore(tmp_path_factory.mktemp("mem") / "memory.sqlite"))
+
+
+def test_statements_are_applied_not_eaten(assistant):
+    ans = assistant.recommend("I am allergic to peanuts and I have diabetes. Suggest a lunch", record=False)
+    assert ans["intake"]["items"] == [] and "peanuts" in ans["constraints"]["allergies"]
+    assert ans["target"]["diet"] == "low_carb" and ans["parsed"]["conditions"] == ["diabetes"]
+    assert all(r["allergens"]["peanuts"] == "free" for r in ans["recipes"])
+
+
+def test_nonsense_is_not_understood_rather_than_logged_as_food(assistant):
+    ans = assistant.recommend("I ate a zorblax and a banana, suggest a lunch", record=False)
+    assert [i["food_id"] for i in ans["intake"]["items"]] == ["sr:09040"]
+    assert "zorblax" in " ".join(ans["not_understood"]) and "Not understood" in ans["explanation"]
+
+
+def test_every_asked_meal_is_answered_the_second_after_the_first(assistant):
+    ans = assistant.recommend("I had oatmeal for breakfast. Suggest a lunch and a dinner", record=False)
+    assert [m["meal"] for m in ans["meals"]] == ["lunch", "dinner"]
+    first, second = ans["meals"]
+    assert first["recipes"] and second["recipes"]
+    assert {f["food_id"] for f in first["foods"]}.isdisjoint({f["food_id"] for f in second["foods"]})
+
+
+def test_a_stated_limit_is_a_hard_filter(assistant):
+    ans = assistant.recommend("suggest a lunch under 300 kcal", record=False)
+    assert ans["parsed"]["limits"] == {"energy_kcal_max": 300.0}
+    assert ans["recipes"] and all(r["per_serving"]["energy_kcal"] <= 300 for r in ans["recipes"])
+
+
+def test_a_named_users_statements_and_intake_persist_across_requests(assistant):
+    assistant.recommend("I'm allergic to sesame. I had a banana for breakfast", user="carol", hour=9)
+    later = assistant.recommend("and a cup of milk for lunch, what now?", user="carol", hour=13)
+    assert "sesame" in later["constraints"]["allergies"]
+    assert later["target"]["meal"] == "dinner"                   # after lunch comes dinner, not breakfast
+    assert later["intake"]["today_totals"]["energy_kcal"] > later["intake"]["totals"]["energy_kcal"]
+    assert later["target"]["sodium_mg_max"] > 0
