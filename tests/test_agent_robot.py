@@ -287,9 +287,9 @@ def test_late_reply_is_resent_and_executed_once(home):
 
 def test_episode_round_trip(tmp_path):
     ep = Episode(request="I had toast", planner="scripted", user="t7", home="demo-apartment")
-    ep.add_step("navigate", {"target": "kitchen"}, ok=True, result={"ok": True, "landmark": "kitchen"},
+    ep.add_step("navigate_to_landmark", {"landmark": "kitchen"}, ok=True, result={"ok": True, "landmark": "kitchen"},
                 duration_s=0.01, sim_time_s=8.5)
-    ep.add_step("navigate", {"target": "garage"}, ok=False, error={"code": "unknown_landmark", "message": "no",
+    ep.add_step("navigate_to_landmark", {"landmark": "garage"}, ok=False, error={"code": "unknown_landmark", "message": "no",
                                                                    "known": ["kitchen"]})
     ep.add_step("update_food_access", {}, ok=True,
                 store_changes=[FoodAccessChange(label="bread", food_id="sr:1", landmark="kitchen").model_dump()])

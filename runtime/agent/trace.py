@@ -11,6 +11,11 @@ fixed here, so skills and grader agree without per-task code:
   :class:`FoodAccessChange` dump per item; an item counts as grounded when ``food_id`` is set, and as coming
   from ``landmark`` (when empty: the landmark the robot is at).
 
+Other steps record their store changes too (:class:`PreferenceChange` for ``update_preference`` and what a
+person said at ``ask_user``, :class:`ObjectMapChange` for the session's object map at ``get_detected_objects``),
+so a trace shows every write the agent made. ``home_data`` and ``seed`` make a simulated episode replayable
+(``runtime.agent.session.replay``).
+
 The ``answer.meals[].recommendation`` is the assistant's answer dict (``runtime.assistant.Assistant.recommend``)
 for that meal, kept as it is.
 """
@@ -23,7 +28,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-NAVIGATE = "navigate"
+NAVIGATE = "navigate_to_landmark"
 DETECT = "get_detected_objects"
 UPDATE_FOOD_ACCESS = "update_food_access"
 
@@ -49,6 +54,38 @@ class FoodAccessChange(BaseModel):
     food_name: str | None = None
     landmark: str | None = None
     item_id: int | None = Field(default=None, description="Row id in the store, when the store has one.")
+    confidence: float | None = Field(default=None, description="Grounding confidence of label -> food.")
+    seen_at: str | None = Field(default=None, description="When it was seen (ISO 8601, UTC).")
+    source: str | None = Field(default=None, description="robot (in the object map) or agent (typed by a planner).")
+
+
+class PreferenceChange(BaseModel):
+    """One constraint or profile field an ``update_preference`` (or ``ask_user``) step added.
+
+    ``scope`` is ``user`` when it went to the preference memory of the episode's user, ``session`` when it
+    holds for this episode only (no user, or said by another person)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    store: str = "preferences"
+    op: str = "add"
+    kind: str = Field(description="allergy | restriction | like | dislike | condition | profile")
+    value: Any
+    scope: str = Field(default="session", description="user | session")
+    source: str = Field(default="request", description="Who said it: request, or the person asked.")
+
+
+class ObjectMapChange(BaseModel):
+    """One food-relevant object added to the session's object map (K_{t+1} = K_t ∪ filter(D_t))."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    store: str = "object_map"
+    op: str = "add"
+    label: str
+    food_id: str
+    food_name: str | None = None
+    landmark: str | None = None
 
 
 class Step(BaseModel):
@@ -134,6 +171,12 @@ class Episode(BaseModel):
     trace: list[Step] = Field(default_factory=list)
     answer: Answer | None = None
     fallback: str | None = None
+    session: str | None = Field(default=None, description="The food-access session the episode wrote to.")
+    notes: list[str] = Field(default_factory=list, description="What went wrong and how the planner went on.")
+    home_data: dict[str, Any] | None = Field(default=None, description="The simulated home (faults included), "
+                                             "for replay; None for a real robot.")
+    seed: int | None = Field(default=None, description="The simulation's seed, for replay.")
+    llm: dict[str, Any] | None = Field(default=None, description="LLM planner accounting (calls, invalid, tokens).")
 
     def add_step(self, skill: str, args: dict[str, Any], ok: bool, result: dict[str, Any] | None = None,
                  error: StepError | dict | None = None, duration_s: float = 0.0, sim_time_s: float | None = None,
