@@ -3,7 +3,12 @@
 * **Preference memory**, per user: profile, allergies, restrictions, likes and dislikes, intake history, and
   offered/chosen counts per food giving ``p = chosen / offered`` (0.5 when never offered).
 * **Food-accessibility store**: items seen in the home (a robot's detections or typed by a user) with location
-  and time, grounded to KB foods.
+  and time, grounded to KB foods. Items belong to a *session* (an agent episode, :meth:`MemoryStore.start_session`)
+  or to no session (typed by a user: ``nutri-atlas pantry add``, ``POST /food-access``). A session starts empty
+  and sees only its own items; the items of every session are kept (``history``, ``sessions``), so what the
+  robot saw in an episode can be queried later. Which session a call reads is its ``session`` argument, else the
+  session made active in this thread by ``with store.scoped(session_id):`` (how the agent makes
+  ``Assistant.recommend`` read the episode's food access), else the items of no session.
 
 Every write is one ``BEGIN IMMEDIATE`` transaction and counters are incremented in SQL
 (``offered = offered + 1``), so concurrent writers — threads or processes — lose no update. WAL journaling lets
@@ -15,6 +20,7 @@ import json
 import sqlite3
 import threading
 import time
+import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -42,7 +48,13 @@ create table if not exists pantry (item_id integer primary key autoincrement, na
                                    food_name text, confidence real, location text, seen_at text not null,
                                    source text not null, present integer not null default 1);
 create index if not exists pantry_present on pantry(present);
+create table if not exists food_access_sessions (session_id text primary key, started_at text not null,
+                                                 label text);
 """
+# added after the first release: a pantry row's session (NULL: typed by a user, outside any agent session)
+MIGRATIONS = [("pantry", "session", "alter table pantry add column session text")]
+ALL_SESSIONS = "*"          # ``history(session=ALL_SESSIONS)``: every item of every session and of none
+_ACTIVE = object()          # default ``session`` argument: the thread's active session (see ``scoped``)
 
 
 def _now() -> str:
@@ -74,7 +86,16 @@ class MemoryStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.timeout_s = timeout_s
         self._local = threading.local()
-        self._con().executescript(SCHEMA)
+        con = self._con()
+        con.executescript(SCHEMA)
+        for table, column, ddl in MIGRATIONS:
+            if column not in {r[1] for r in con.execute(f"pragma table_info({table})")}:
+                try:
+                    con.execute(ddl)
+                except sqlite3.OperationalError as exc:     # another process added it first
+                    if "duplicate column" not in str(exc):
+                        raise
+        con.execute("create index if not exists pantry_session on pantry(session, present)")
 
     def _con(self) -> sqlite3.Connection:
         con = getattr(self._local, "con", None)
@@ -204,25 +225,87 @@ class MemoryStore:
 
     # ------------------------------------------------------------------ food accessibility
 
+    def start_session(self, label: str | None = None) -> str:
+        """Open a new, empty food-access session and return its id (``label``: e.g. the home and user)."""
+        session = uuid.uuid4().hex
+        with self._tx() as con:
+            con.execute("insert into food_access_sessions(session_id, started_at, label) values (?, ?, ?)",
+                        (session, _now(), (label or "")[:200] or None))
+        return session
+
+    @contextmanager
+    def scoped(self, session: str | None) -> Iterator[None]:
+        """Within the block, calls in this thread that name no session read and write ``session``."""
+        before = getattr(self._local, "session", None)
+        self._local.session = session
+        try:
+            yield
+        finally:
+            self._local.session = before
+
+    def _session(self, session) -> str | None:
+        return getattr(self._local, "session", None) if session is _ACTIVE else session
+
+    @staticmethod
+    def _where_session(session: str | None) -> tuple[str, tuple]:
+        return ("session is null", ()) if session is None else ("session = ?", (session,))
+
+    def sessions(self) -> list[dict]:
+        """Every food-access session, newest first, with how many items it stored and how many are present."""
+        rows = self._con().execute(
+            "select s.session_id, s.started_at, s.label, count(p.item_id), coalesce(sum(p.present), 0) "
+            "from food_access_sessions s left join pantry p on p.session = s.session_id "
+            "group by s.session_id order by s.started_at desc, s.rowid desc")
+        return [{"session": sid, "started_at": at, "label": label, "items": int(n), "present": int(k)}
+                for sid, at, label, n, k in rows]
+
     def observe(self, name: str, food_id: str | None, food_name: str | None = None, confidence: float | None = None,
-                location: str | None = None, source: str = "user") -> int:
-        """Record an item seen in the home; returns its item id."""
+                location: str | None = None, source: str = "user", session=_ACTIVE,
+                seen_at: str | None = None) -> int:
+        """Record an item seen in the home (in ``session``, default the active one); returns its item id."""
         if not name or len(name) > 200:
             raise ValueError("item name must be 1-200 characters")
+        session = self._session(session)
         with self._tx() as con:
-            cur = con.execute("insert into pantry(name, food_id, food_name, confidence, location, seen_at, source) "
-                              "values (?, ?, ?, ?, ?, ?, ?)", (name, food_id, food_name, confidence, location, _now(), source))
+            cur = con.execute("insert into pantry(name, food_id, food_name, confidence, location, seen_at, source, "
+                              "session) values (?, ?, ?, ?, ?, ?, ?, ?)",
+                              (name, food_id, food_name, confidence, location, seen_at or _now(), source, session))
             return int(cur.lastrowid)
+
+    def touch(self, item_id: int, seen_at: str | None = None) -> bool:
+        """Mark a present item as seen again (now, or at ``seen_at``)."""
+        with self._tx() as con:
+            return con.execute("update pantry set seen_at=? where item_id=? and present=1",
+                               (seen_at or _now(), item_id)).rowcount > 0
 
     def remove_item(self, item_id: int) -> bool:
         with self._tx() as con:
             return con.execute("update pantry set present=0 where item_id=? and present=1", (item_id,)).rowcount > 0
 
-    def available(self) -> list[dict]:
-        """Items currently present, newest first."""
-        cols = ["item_id", "name", "food_id", "food_name", "confidence", "location", "seen_at", "source"]
-        rows = self._con().execute(f"select {', '.join(cols)} from pantry where present=1 order by seen_at desc, item_id desc")
-        return [dict(zip(cols, r)) for r in rows]
+    _COLS = ["item_id", "name", "food_id", "food_name", "confidence", "location", "seen_at", "source"]
 
-    def available_food_ids(self) -> set[str]:
-        return {r[0] for r in self._con().execute("select distinct food_id from pantry where present=1 and food_id is not null")}
+    def available(self, session=_ACTIVE) -> list[dict]:
+        """Items currently present in ``session`` (default the active one, else the items of no session),
+        newest first."""
+        where, params = self._where_session(self._session(session))
+        rows = self._con().execute(f"select {', '.join(self._COLS)} from pantry where present=1 and {where} "
+                                   "order by seen_at desc, item_id desc", params)
+        return [dict(zip(self._COLS, r)) for r in rows]
+
+    def available_food_ids(self, session=_ACTIVE) -> set[str]:
+        """Food ids present in ``session`` (default the active one, else the items of no session)."""
+        where, params = self._where_session(self._session(session))
+        return {r[0] for r in self._con().execute(
+            f"select distinct food_id from pantry where present=1 and food_id is not null and {where}", params)}
+
+    def history(self, session=_ACTIVE) -> list[dict]:
+        """Every item of ``session`` ever stored, removed ones included (``present`` 0), oldest first;
+        ``ALL_SESSIONS`` for all of them (each with its ``session``)."""
+        session = self._session(session)
+        cols = [*self._COLS, "present", "session"]
+        if session == ALL_SESSIONS:
+            where, params = "1 = 1", ()
+        else:
+            where, params = self._where_session(session)
+        rows = self._con().execute(f"select {', '.join(cols)} from pantry where {where} order by item_id", params)
+        return [dict(zip(cols, r)) for r in rows]
