@@ -3,7 +3,8 @@
 * ``LlamaCppClient``: a GGUF file loaded with llama-cpp-python (imported only when used); the chat template
   comes from the model; a JSON schema becomes a grammar that constrains decoding.
 * ``OpenAICompatClient``: any server speaking ``/v1/chat/completions`` (llama.cpp's ``llama-server``, vLLM,
-  Ollama), by base URL; the schema goes as ``response_format`` ``json_schema``.
+  Ollama), by base URL; the schema goes as ``response_format`` ``json_schema``, and ``tools`` (an OpenAI tools
+  list) as ``tools``, the reply's tool calls coming back in ``LLMCall.tool_calls``.
 
 Every call returns an :class:`LLMCall` with the text and its accounting: prompt and completion tokens, time to
 first token and total time, and an ``error`` (timeout, truncation, transport) instead of raising.
@@ -14,7 +15,7 @@ import importlib.util
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -30,6 +31,7 @@ class LLMCall:
     total_s: float
     finish_reason: str | None
     error: str | None = None
+    tool_calls: list[dict] = field(default_factory=list)   # [{"id", "name", "arguments" (JSON text)}]
 
     @property
     def ok(self) -> bool:
@@ -104,6 +106,8 @@ class LlamaCppClient:
 class OpenAICompatClient:
     """Any OpenAI-compatible chat completions server, by base URL (e.g. ``http://127.0.0.1:8080/v1``)."""
 
+    supports_tools = True
+
     def __init__(self, base_url: str, model: str = "default", api_key: str | None = None):
         self.base_url = base_url.rstrip("/")
         self.model = model
@@ -111,13 +115,17 @@ class OpenAICompatClient:
         self.name = f"openai:{self.base_url}:{model}"
 
     def chat(self, messages: list[dict], schema: dict | None = None, max_tokens: int = 256,
-             timeout_s: float = 60.0) -> LLMCall:
+             timeout_s: float = 60.0, tools: list[dict] | None = None) -> LLMCall:
         import httpx
 
         body: dict[str, Any] = {"model": self.model, "messages": messages, "temperature": 0.0,
                                 "max_tokens": max_tokens, "stream": True, "stream_options": {"include_usage": True}}
         if schema is not None:
             body["response_format"] = {"type": "json_schema", "json_schema": {"name": "answer", "schema": schema}}
+        if tools:
+            body["tools"] = tools
+            body["tool_choice"] = "required"
+        calls: dict[int, dict] = {}           # streamed tool calls by index; arguments arrive in pieces
         headers = {"Authorization": f"Bearer {self.api_key}"} if self.api_key else {}
         t0 = time.perf_counter()
         ttft, parts, finish, usage, error = None, [], None, {}, None
@@ -141,6 +149,14 @@ class OpenAICompatClient:
                         if delta:
                             ttft = ttft if ttft is not None else time.perf_counter() - t0
                             parts.append(delta)
+                        for tc in (choice.get("delta") or {}).get("tool_calls") or []:
+                            ttft = ttft if ttft is not None else time.perf_counter() - t0
+                            cur = calls.setdefault(int(tc.get("index", len(calls))), {"id": None, "name": "",
+                                                                                       "arguments": ""})
+                            fn = tc.get("function") or {}
+                            cur["id"] = tc.get("id") or cur["id"]
+                            cur["name"] += fn.get("name") or ""
+                            cur["arguments"] += fn.get("arguments") or ""
                         finish = choice.get("finish_reason") or finish
                     if time.perf_counter() - t0 > timeout_s:
                         error = f"timeout after {timeout_s:g} s"
@@ -150,7 +166,8 @@ class OpenAICompatClient:
         if error is None and finish == "length":
             error = "truncated (max_tokens reached)"
         return LLMCall("".join(parts), int(usage.get("prompt_tokens", 0)),
-                       int(usage.get("completion_tokens", len(parts))), ttft, time.perf_counter() - t0, finish, error)
+                       int(usage.get("completion_tokens", len(parts))), ttft, time.perf_counter() - t0, finish, error,
+                       [calls[i] for i in sorted(calls)])
 
 
 def make_client(spec: str) -> LLMClient:
