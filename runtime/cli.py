@@ -1,8 +1,9 @@
 """The ``nutri-atlas`` command line.
 
-The runtime's own commands live here (foods, recipes, recommend, serve, pantry); commands of the layers above
-it (``data fetch`` from ``assets.ingest``, ``bench …`` from ``evaluation``) register themselves through the
-``nutri_atlas.commands`` entry points, so ``runtime/`` imports neither.
+The runtime's own commands live here (foods, recipes, recommend, serve, pantry, agent, landmarks); commands of the
+layers above it (``data fetch`` from ``assets.ingest``, ``bench …`` from ``evaluation``) register themselves
+through the ``nutri_atlas.commands`` entry points, and ``agent`` subcommands (``agent bench`` from
+``evaluation``) through ``nutri_atlas.agent_commands``, so ``runtime/`` imports neither.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from importlib.metadata import entry_points
 from runtime.config import MissingInputError
 
 COMMAND_GROUP = "nutri_atlas.commands"   # entry points: ``register(subparsers)`` adding a command
+AGENT_COMMAND_GROUP = "nutri_atlas.agent_commands"   # entry points: ``register(subparsers)`` adding ``agent X``
 
 
 def _foods_search(args: argparse.Namespace) -> int:
@@ -133,6 +135,18 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _pantry(args: argparse.Namespace) -> int:
+    if args.action == "sessions" or getattr(args, "session", None):
+        from runtime.memory import ALL_SESSIONS, MEMORY_DB, MemoryStore
+        from runtime.config import HomeLayout
+
+        mem = MemoryStore(HomeLayout.default().root / MEMORY_DB)     # no artifacts needed to read the store
+        if args.action == "sessions":
+            out = mem.sessions()
+        else:
+            session = ALL_SESSIONS if args.session == "all" else args.session
+            out = mem.history(session) if args.history or session == ALL_SESSIONS else mem.available(session)
+        print(json.dumps(out, indent=2, default=str))
+        return 0
     from runtime.assistant import Assistant
 
     a = Assistant()
@@ -142,6 +156,138 @@ def _pantry(args: argparse.Namespace) -> int:
         out = a.memory.available()
     print(json.dumps(out, indent=2, default=str))
     return 0
+
+
+# ------------------------------------------------------------------------------------------------ the agent
+
+
+def _landmark_store(db: str | None, home_file: str | None, reset: bool = False):
+    """The landmark database (``<home>/landmarks.sqlite`` unless ``--db``), seeded from a home file when empty."""
+    from pathlib import Path
+
+    from runtime.agent import LANDMARKS_DB, LandmarkStore, load_home
+    from runtime.config import HomeLayout
+
+    path = Path(db) if db else HomeLayout.default().root / LANDMARKS_DB
+    if home_file:
+        return LandmarkStore.from_home(load_home(home_file), path, reset=reset)
+    return LandmarkStore(path)
+
+
+def _landmarks(args: argparse.Namespace) -> int:
+    from runtime.agent import UnknownLandmark
+
+    store = _landmark_store(args.db, getattr(args, "home", None), getattr(args, "reset", False))
+    try:
+        if args.action == "add":
+            out = store.add(args.name, args.x, args.y, args.alias or []).model_dump()
+        elif args.action == "remove":
+            out = {"removed": store.remove(args.name).model_dump()}
+        else:
+            out = [lm.model_dump() for lm in store.list()]
+    except UnknownLandmark as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.action == "list" and not args.json:
+        if not out:
+            print(f"No landmarks in {store.path}; seed them with --home FILE or add one: "
+                  "nutri-atlas landmarks add NAME --x X --y Y")
+        for lm in out:
+            aliases = f"  (also: {', '.join(lm['aliases'])})" if lm["aliases"] else ""
+            print(f"{lm['name']:<20} x={lm['x']:>7.2f}  y={lm['y']:>7.2f}{aliases}")
+        return 0
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def _print_episode(ep) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    t = Table(title=f"Trace ({ep.planner} planner{', fell back: ' + ep.fallback if ep.fallback else ''})")
+    for col in ("#", "skill", "args", "ok", "result / error", "s"):
+        t.add_column(col)
+    for st in ep.trace:
+        if st.error:
+            res = f"[red]{st.error.code}[/red]: {st.error.message}"
+        elif st.skill == "get_detected_objects":
+            res = "kept: " + ", ".join(d["label"] for d in st.result["detections"] if d["kept"])
+        elif st.skill == "food_recommendation":
+            res = "; ".join(f"{m['meal']}: {', '.join(r['title'] for r in m['recipes'][:2])}" for m in st.result["meals"])
+        else:
+            res = json.dumps(st.result)[:90]
+        changes = f" [dim](+{len(st.store_changes)} stored)[/dim]" if st.store_changes else ""
+        t.add_row(str(st.i), st.skill, json.dumps(st.args)[:60], "yes" if st.ok else "[red]no[/red]", res + changes,
+                  f"{st.duration_s:.2f}")
+    con.print(t)
+    if ep.answer:
+        con.print(f"[bold]{ep.answer.explanation}[/bold]")
+
+
+def _agent(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from runtime.agent import SimulatedHome, load_home
+    from runtime.agent.session import Session
+    from runtime.assistant import Assistant
+
+    if not args.home and not args.robot:
+        raise ValueError("agent needs --home FILE (a simulated home) or --robot tcp://127.0.0.1:PORT (a robot bridge).")
+    home = load_home(args.home) if args.home else None
+    landmarks = _landmark_store(args.landmarks_db, args.home)
+    if args.robot:
+        from runtime.agent.bridge import ZmqRobot
+
+        robot = ZmqRobot(args.robot)
+        try:
+            if not landmarks.list():
+                for lm in robot.landmarks():
+                    landmarks.add(lm.name, lm.x, lm.y, lm.aliases)
+        except RuntimeError as exc:            # RobotError / RobotUnavailable: name the endpoint
+            robot.close()
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    else:
+        robot = SimulatedHome(home, seed=args.seed)
+    try:
+        session = Session(Assistant(), robot, landmarks, args.request, user=args.user, planner=args.planner,
+                          home=None if args.robot else home)
+        if args.planner == "llm":
+            from runtime.agent.llm_planner import LLMPlanner
+            from runtime.llm import make_client
+
+            episode = LLMPlanner(make_client(args.llm)).run(session)
+        else:
+            from runtime.agent.planner import DeterministicPlanner
+
+            episode = DeterministicPlanner().run(session)
+    finally:
+        if args.robot:
+            robot.close()
+    if args.trace:
+        print(f"trace: {episode.save(Path(args.trace))}", file=sys.stderr)
+    if args.json:
+        print(episode.model_dump_json(indent=2))
+    else:
+        _print_episode(episode)
+    return 0
+
+
+def _agent_replay(args: argparse.Namespace) -> int:
+    from runtime.agent import Episode, load_home
+    from runtime.agent.session import replay
+    from runtime.assistant import Assistant
+
+    episode = Episode.load(args.trace)
+    report = replay(episode, Assistant(), home=load_home(args.home) if args.home else None)
+    if args.json:
+        print(report.model_dump_json(indent=2))
+    else:
+        for st in report.steps:
+            print(f"{st.i:>3} {st.skill:<22} {'same' if st.match else 'DIFFERENT: ' + st.detail}")
+        print(f"{report.matched}/{report.total} steps reproduced")
+    return 0 if report.ok else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -195,12 +341,70 @@ def build_parser() -> argparse.ArgumentParser:
     pad.add_argument("items", nargs="+")
     pad.add_argument("--location", default=None)
     pad.set_defaults(func=_pantry)
-    pa.add_parser("list", help="items present").set_defaults(func=_pantry)
+    pl = pa.add_parser("list", help="items present")
+    pl.add_argument("--session", default=None, help="an agent session's items (an id from `pantry sessions`, or all)")
+    pl.add_argument("--history", action="store_true", help="with --session: every item stored, removed ones too")
+    pl.set_defaults(func=_pantry)
+    pa.add_parser("sessions", help="the agent's food-access sessions, newest first").set_defaults(func=_pantry)
+
+    ag = sub.add_parser("agent", help="the embodied agent: one request in a (simulated) home, traced",
+                        description='nutri-atlas agent "REQUEST" --home FILE [...] runs one episode; '
+                                    "`agent replay TRACE` re-runs a saved one; `agent bench` runs the benchmark.")
+    agsub = ag.add_subparsers(dest="agent_action", required=True)
+    ar = agsub.add_parser("run", help='one episode (the default: nutri-atlas agent "REQUEST" ...)')
+    ar.add_argument("request", help='e.g. "I had toast for breakfast; recommend a lunch from what is in the kitchen"')
+    ar.add_argument("--home", default=None, help="home YAML file (see evaluation/embodied/homes/demo.yaml)")
+    ar.add_argument("--user", default=None, help="user id (preference memory and intake history)")
+    ar.add_argument("--planner", choices=["deterministic", "llm"], default="deterministic")
+    ar.add_argument("--llm", default="tiny", help="for --planner llm: 'tiny', a .gguf path or an OpenAI-compatible "
+                    "base URL (http://127.0.0.1:8080/v1#model, tool calling)")
+    ar.add_argument("--seed", type=int, default=None, help="simulation seed (default the home file's faults.seed)")
+    ar.add_argument("--robot", default=None, help="a robot bridge endpoint tcp://127.0.0.1:PORT instead of the "
+                    "simulation (runtime/agent/bridge.py)")
+    ar.add_argument("--landmarks-db", default=None, help="landmark database (default <home>/landmarks.sqlite)")
+    ar.add_argument("--json", action="store_true", help="print the episode (trace and answer) as JSON")
+    ar.add_argument("--trace", default=None, help="save the episode JSON to this file (replay it with agent replay)")
+    ar.set_defaults(func=_agent)
+    ap = agsub.add_parser("replay", help="re-run a saved trace's skill calls in a fresh simulated home and compare")
+    ap.add_argument("trace")
+    ap.add_argument("--home", default=None, help="the home to replay against (default the one saved in the trace)")
+    ap.add_argument("--json", action="store_true")
+    ap.set_defaults(func=_agent_replay)
+    for ep in entry_points(group=AGENT_COMMAND_GROUP):     # agent commands of other layers (agent bench)
+        ep.load()(agsub)
+
+    lm = sub.add_parser("landmarks", help="the landmark database the agent navigates by").add_subparsers(
+        dest="action", required=True)
+    for name, text in (("list", "every landmark"), ("add", "add a landmark"), ("remove", "remove a landmark")):
+        x = lm.add_parser(name, help=text)
+        x.add_argument("--db", default=None, help="landmark database (default <home>/landmarks.sqlite)")
+        x.add_argument("--home", default=None, help="home YAML file that seeds an empty database")
+        if name == "list":
+            x.add_argument("--reset", action="store_true", help="with --home: replace the database by the home's")
+            x.add_argument("--json", action="store_true")
+        if name in ("add", "remove"):
+            x.add_argument("name", help="name (remove: a name or alias)")
+        if name == "add":
+            x.add_argument("--x", type=float, required=True, help="map x, metres")
+            x.add_argument("--y", type=float, required=True, help="map y, metres")
+            x.add_argument("--alias", action="append", help="another name (repeatable)")
+        x.set_defaults(func=_landmarks)
     return p
 
 
+def _agent_argv(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``agent "REQUEST" ...`` is ``agent run "REQUEST" ...``: insert ``run`` unless a subcommand is named."""
+    if argv[:1] != ["agent"] or len(argv) < 2 or argv[1].startswith("-"):
+        return argv
+    sub = next(a for a in parser._subparsers._group_actions if isinstance(a, argparse._SubParsersAction))
+    agent = sub.choices["agent"]
+    actions = next(a for a in agent._subparsers._group_actions if isinstance(a, argparse._SubParsersAction)).choices
+    return argv if argv[1] in actions else [argv[0], "run", *argv[1:]]
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(_agent_argv(list(sys.argv[1:] if argv is None else argv), parser))
     try:
         return args.func(args)
     except (MissingInputError, ValueError) as exc:

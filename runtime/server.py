@@ -1,4 +1,4 @@
-"""HTTP API (FastAPI): recommend, ground, substitutes, recipes, preferences and food access.
+"""HTTP API (FastAPI): recommend, ground, substitutes, recipes, preferences, food access and the agent.
 
 Request bodies are pydantic models with size limits; bad input is a 4xx with a message naming the field.
 The OpenAPI schema is at ``/openapi.json`` and the interactive docs at ``/docs``.
@@ -80,6 +80,17 @@ class ObservationIn(BaseModel):
 class ObservationsIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     items: list[ObservationIn] = Field(..., min_length=1, max_length=100)
+
+
+class AgentIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    request: str = Field(..., min_length=1, max_length=2000,
+                         examples=["I had toast for breakfast. Recommend a lunch from what is in the kitchen."])
+    home: Optional[str] = Field(None, max_length=500, description="path of a home YAML file on the server")
+    home_inline: Optional[dict] = Field(None, description="a home as JSON (the home file's schema)")
+    user: Optional[str] = Field(None, min_length=1, max_length=128)
+    planner: Literal["deterministic", "llm"] = "deterministic"
+    seed: Optional[int] = Field(None, ge=0, description="simulation seed (default the home's faults.seed)")
 
 
 def create_app(assistant) -> FastAPI:
@@ -164,5 +175,36 @@ def create_app(assistant) -> FastAPI:
         if not assistant.memory.remove_item(item_id):
             raise HTTPException(404, f"No item {item_id} in the home")
         return {"removed": item_id}
+
+    @app.post("/agent")
+    def agent(body: AgentIn) -> dict:
+        """One agent episode in a simulated home (a file on the server or inline); returns the episode: its trace
+        (every skill call with arguments, result, duration, store changes) and its answer."""
+        from runtime.agent.home import HomeFileError, load_home, parse_home
+        from runtime.agent.session import simulated_session
+
+        if (body.home is None) == (body.home_inline is None):
+            raise HTTPException(422, "give exactly one of home (a home file path) or home_inline (the home as JSON)")
+        try:
+            if body.home is not None:
+                if not body.home.endswith((".yaml", ".yml")):
+                    raise HomeFileError(f"home {body.home!r} is not a .yaml file")
+                home = load_home(body.home)
+            else:
+                home = parse_home(body.home_inline, "home_inline")
+        except HomeFileError as exc:
+            raise HTTPException(422, str(exc)) from exc
+        if body.planner == "llm":
+            if assistant.llm is None:
+                raise HTTPException(422, "planner 'llm' needs an LLM: start the server with --llm (e.g. --llm tiny)")
+            from runtime.agent.llm_planner import LLMPlanner
+
+            planner = LLMPlanner(assistant.llm)
+        else:
+            from runtime.agent.planner import DeterministicPlanner
+
+            planner = DeterministicPlanner()
+        session = guard(simulated_session, assistant, home, body.request, body.user, body.seed, body.planner)
+        return guard(planner.run, session).model_dump(mode="json")
 
     return app
