@@ -143,3 +143,45 @@ def register(sub) -> None:
     bf.add_argument("--data", default=None, help="annotated requests whose dev intake mentions are food phrases")
     bf.add_argument("-n", type=int, default=600, help="food phrases to sample (default 600)")
     bf.set_defaults(func=_bench_foodness)
+
+
+def _agent_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.embodied import by_task, log_to_mlflow, report_name, run_embodied_benchmark, write_report
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout
+
+    layout = HomeLayout.default()
+    results, config = run_embodied_benchmark(Assistant(layout=layout), Path(args.tasks), planner=args.planner,
+                                             seeds=args.seeds, llm=args.llm, episodes_dir=args.episodes,
+                                             progress=not args.json)
+    out = write_report(results, layout.reports / report_name(args.planner, args.seeds), config)
+    if args.mlflow:
+        config["mlflow_run_id"] = log_to_mlflow(results, config, out, layout.mlflow_dir)
+    if args.json:
+        print(out.read_text(encoding="utf-8"))
+        return 0
+    print((by_task(results) if args.seeds > 0 else results).table())
+    print(f"{results.passed}/{results.applicable} checkpoints, {results.constraint_violations} constraint violations; "
+          f"{config['episodes']} episodes in {config['total_s']:.0f} s; report {out}")
+    return 0
+
+
+def register_agent_bench(sub) -> None:
+    """Add ``agent bench`` (the embodied benchmark) to the ``nutri-atlas agent`` subcommands."""
+    from evaluation.embodied import DEFAULT_TASKS
+
+    ab = sub.add_parser("bench", help="the embodied benchmark: every task in its simulated home, graded",
+                        description="Runs the planner on every task and grades the episodes (five columns). "
+                                    "--seeds N repeats every task over fault seeds 0..N-1: the task's home with "
+                                    "navigation failure 0.2, missed detection 0.1, false detection 0.05.")
+    ab.add_argument("--tasks", default=str(DEFAULT_TASKS), help="task file, JSON lines (default the nine tasks)")
+    ab.add_argument("--planner", choices=["deterministic", "llm"], default="deterministic")
+    ab.add_argument("--llm", default="tiny", help="for --planner llm: 'tiny', a .gguf path or an OpenAI-compatible URL")
+    ab.add_argument("--seeds", type=int, default=0, help="fault seeds per task (0: each home as its file sets it)")
+    ab.add_argument("--episodes", default=None, help="save every episode JSON into this folder")
+    ab.add_argument("--mlflow", action="store_true", help="also log the metrics and report to MLflow")
+    ab.add_argument("--json", action="store_true", help="print the report JSON (totals: passed, applicable, "
+                    "constraint_violations)")
+    ab.set_defaults(func=_agent_bench)

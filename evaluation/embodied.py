@@ -21,7 +21,7 @@ which steps count). One checkpoint per expected thing, in the paper's five colum
 
 * **nutrition extraction**, per eaten item: the items match grounded intake items as an ordered subsequence;
 * **recommendation**, per meal: the answer has that meal with at least one recipe;
-* **navigation**, per ``visit`` landmark: a successful navigate step reached it;
+* **navigation**, per ``visit`` landmark: a successful navigate_to_landmark step reached it;
 * **availability**, per ``visit`` landmark: reached, then a get_detected_objects step there, then an
   update_food_access step storing at least one grounded item from it; plus, with ``available_only``, one
   checkpoint: every recommended food of every meal is among the observed food ids and each meal's top recipe
@@ -35,6 +35,12 @@ which steps count). One checkpoint per expected thing, in the paper's five colum
 
 The paper reports 62 of 78 checkpoints (:data:`REFERENCE`); its checkpoint split is not published, so the
 counts here (51 applicable for the nine tasks) stand beside it, not against it.
+
+:func:`run_embodied_benchmark` runs a planner on every task in a simulated home and grades the episodes. With
+``seeds=N`` every task runs N times under faults: the task's home with :data:`FAULTS` (navigation failure 0.2,
+missed detection 0.1, false detection 0.05; the home's confidence noise kept) and ``faults.seed`` = 0 … N-1, so
+episode (task, s) is reproducible. Each episode gets a fresh, temporary memory (no intake or preference left over
+from another task or seed). ``nutri-atlas agent bench`` and the ``embodied_benchmark`` asset call it.
 """
 from __future__ import annotations
 
@@ -43,6 +49,7 @@ import json
 import os
 import re
 import tempfile
+import time
 from pathlib import Path
 from typing import Literal
 
@@ -266,6 +273,7 @@ class TaskResult(BaseModel):
     applicable: int
     constraint_violations: int
     fallback: str | None = None
+    seed: int | None = Field(default=None, description="The fault seed (None: the home as its file sets it).")
 
     @classmethod
     def of(cls, task: Task, checkpoints: list[Checkpoint], fallback: str | None) -> TaskResult:
@@ -424,7 +432,7 @@ def _grade_embodied(task: Task, episode: Episode | None) -> list[Checkpoint]:
     for name in task.expect.visit:
         lm = home.canonical(name)
         nav.append(Checkpoint(column="navigation", name=f"reach {lm}", passed=lm in reached,
-                              detail="" if lm in reached else "no successful navigate step reached it"))
+                              detail="" if lm in reached else f"no successful {NAVIGATE} step reached it"))
         if lm in updated:
             detail = ""
         elif lm not in reached:
@@ -545,13 +553,37 @@ def load_episodes(folder: Path | str) -> dict[str, Episode]:
     return {p.stem: Episode.load(p) for p in sorted(Path(folder).glob("*.json"))}
 
 
-def write_report(results: BenchmarkResult | list[TaskResult], path: Path | str) -> Path:
-    """Write the report JSON (per task, per column, totals, the paper's reference) through a temporary file."""
+def by_task(results: BenchmarkResult) -> BenchmarkResult:
+    """One row per task: the checkpoints of all its episodes (every seed) together."""
+    groups: dict[str, list[TaskResult]] = {}
+    for t in results.tasks:
+        groups.setdefault(t.task_id, []).append(t)
+    rows = []
+    for tid, runs in groups.items():
+        cps = [cp for r in runs for cp in r.checkpoints]
+        fell = sum(r.fallback is not None for r in runs)
+        rows.append(TaskResult(task_id=tid, tier=runs[0].tier, checkpoints=cps, columns=_columns(cps),
+                               passed=sum(cp.passed for cp in cps), applicable=len(cps),
+                               constraint_violations=sum(cp.violation for cp in cps),
+                               fallback=f"{fell} of {len(runs)} episodes fell back" if fell else None))
+    return BenchmarkResult.of(rows)
+
+
+def write_report(results: BenchmarkResult | list[TaskResult], path: Path | str, config: dict | None = None) -> Path:
+    """Write the report JSON (per task, per column, totals, the paper's reference; ``config``: how it was run)
+    through a temporary file; with several episodes per task, ``by_task`` adds up each task's."""
     if not isinstance(results, BenchmarkResult):
         results = BenchmarkResult.of(list(results))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = {**results.model_dump(mode="json"), "metrics": results.metrics()}
+    body = {**results.model_dump(mode="json"), "metrics": results.metrics(), "config": config or {}}
+    if len({t.task_id for t in results.tasks}) < len(results.tasks):
+        agg = by_task(results)
+        body["by_task"] = [{"task_id": t.task_id, "tier": t.tier, "columns": {k: v.model_dump() for k, v in
+                                                                             t.columns.items()},
+                            "passed": t.passed, "applicable": t.applicable,
+                            "constraint_violations": t.constraint_violations, "fallback": t.fallback}
+                           for t in agg.tasks]
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
@@ -561,6 +593,92 @@ def write_report(results: BenchmarkResult | list[TaskResult], path: Path | str) 
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+# ------------------------------------------------------------------------------------------------- runner
+
+DEFAULT_TASKS = Path(__file__).resolve().parent / "embodied" / "tasks.jsonl"
+FAULTS = {"navigation_failure": 0.2, "detection_miss": 0.1, "false_detection": 0.05}
+
+
+def faulty_home(home: Home, seed: int) -> Home:
+    """The home under the benchmark's :data:`FAULTS` with ``faults.seed = seed`` (confidence noise as it was)."""
+    return home.model_copy(update={"faults": home.faults.model_copy(update={**FAULTS, "seed": int(seed)})})
+
+
+def make_planner(planner: str, llm: str | None = None, client=None):
+    """The named planner (``deterministic`` or ``llm``; the LLM by spec, default the tiny model, or a client)."""
+    if planner == "deterministic":
+        from runtime.agent.planner import DeterministicPlanner
+
+        return DeterministicPlanner()
+    if planner == "llm":
+        from runtime.agent.llm_planner import LLMPlanner
+        from runtime.llm import make_client
+
+        return LLMPlanner(client if client is not None else make_client(llm or "tiny"))
+    raise ValueError(f"Unknown planner {planner!r}; use deterministic or llm.")
+
+
+def run_embodied_benchmark(assistant, tasks_path: Path | str = DEFAULT_TASKS, planner: str = "deterministic",
+                           seeds: int = 0, llm: str | None = None, client=None, episodes_dir: Path | str | None = None,
+                           progress: bool = False) -> tuple[BenchmarkResult, dict]:
+    """Run ``planner`` on every task (``seeds`` > 0: once per fault seed 0 … seeds-1, see the module docstring),
+    grade every episode, and return the result (one :class:`TaskResult` per episode) and the run's config.
+    ``episodes_dir``: save each episode as ``<task id>[_s<seed>].json`` there (``load_episodes`` reads them)."""
+    from tqdm.auto import tqdm
+
+    from runtime.agent.session import simulated_session
+    from runtime.memory import MemoryStore
+
+    tasks = load_tasks(tasks_path)
+    runs = [(t, None) for t in tasks] if seeds <= 0 else [(t, s) for s in range(seeds) for t in tasks]
+    agent = make_planner(planner, llm, client)
+    out_dir = Path(episodes_dir) if episodes_dir else None
+    results: list[TaskResult] = []
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="nutri-atlas-embodied-") as tmp:
+        for n, (task, seed) in enumerate(tqdm(runs, desc="embodied episodes", disable=not progress)):
+            home = task.load_home() if seed is None else faulty_home(task.load_home(), seed)
+            session = simulated_session(assistant, home, task.request, task.user, planner=planner,
+                                        memory=MemoryStore(Path(tmp) / f"memory-{n}.sqlite"))
+            episode = agent.run(session)
+            result = grade_episode(task, episode)
+            result.seed = seed
+            results.append(result)
+            if out_dir is not None:
+                episode.save(out_dir / f"{task.id}{'' if seed is None else f'_s{seed}'}.json")
+    config = {"planner": planner, "llm": (getattr(client, "name", None) or llm or "tiny") if planner == "llm" else None,
+              "tasks": str(tasks_path), "episodes": len(runs), "seeds": int(max(seeds, 0)),
+              "faults": (dict(FAULTS) | {"seed": f"0..{seeds - 1}"}) if seeds > 0 else "as in each home file",
+              "retrieval": getattr(getattr(assistant, "foods", None), "mode", None),
+              "total_s": round(time.perf_counter() - t0, 2)}
+    return BenchmarkResult.of(results), config
+
+
+def report_name(planner: str, seeds: int) -> str:
+    """``embodied_<planner>.json`` for the homes as they are, ``embodied_<planner>_seeds<N>.json`` under faults."""
+    return f"embodied_{planner}.json" if seeds <= 0 else f"embodied_{planner}_seeds{seeds}.json"
+
+
+def log_to_mlflow(results: BenchmarkResult, config: dict, report: Path, mlflow_dir: Path,
+                  tracking_uri: str | None = None) -> str:
+    """Log the metrics, the config and the report to MLflow (default: the project's sqlite store under
+    ``mlflow_dir``, artifacts beside it, as the pipelines' tracker does); returns the run id."""
+    import mlflow
+
+    uri = tracking_uri or f"sqlite:///{mlflow_dir / 'mlflow.db'}"
+    artifacts = mlflow_dir / "artifacts"
+    artifacts.mkdir(parents=True, exist_ok=True)
+    mlflow.set_tracking_uri(uri)
+    if mlflow.get_experiment_by_name("nutri-atlas") is None:
+        mlflow.create_experiment("nutri-atlas", artifact_location=artifacts.as_uri())
+    mlflow.set_experiment("nutri-atlas")
+    with mlflow.start_run(run_name=report.stem) as run:
+        mlflow.log_params({k: str(v) for k, v in config.items()})
+        mlflow.log_metrics(results.metrics())
+        mlflow.log_artifact(str(report))
+        return run.info.run_id
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -170,3 +170,42 @@ def request_benchmark(context: AssetExecutionContext, config: RequestBenchmarkCo
     return MaterializeResult(metadata={**headline, "dagster/row_count": sum(report["config"]["n_rows"].values()),
                                        "data_sha256": report["config"]["sha256"], "report": str(out),
                                        "mlflow_run_id": run_id, "table": MetadataValue.md(summary_markdown(report))})
+
+
+class EmbodiedBenchmarkConfig(Config):
+    """Which tasks, planner and fault seeds the embodied benchmark runs."""
+
+    tasks_path: Optional[str] = Field(default=None, description="Task file (JSON lines); default "
+                                      "evaluation/embodied/tasks.jsonl.")
+    planner: str = Field(default="deterministic", description="'deterministic' or 'llm'.")
+    llm: Optional[str] = Field(default=None, description="LLM planner only: 'tiny', a .gguf path or an "
+                               "OpenAI-compatible URL (default tiny).")
+    seeds: int = Field(default=20, description="Fault seeds per task, after the clean run (0: clean only). Seed s: "
+                       "the task's home with navigation failure 0.2, missed detection 0.1, false detection 0.05.")
+
+
+@asset(group_name="benchmarks", deps=["gat_embeddings", "recipe_text_index", "food_text_index"],
+       description="Embodied benchmark: the nine household tasks in simulated homes (navigation, availability, "
+                   "extraction, recommendation, constraints), clean and over fault seeds.")
+def embodied_benchmark(context: AssetExecutionContext, config: EmbodiedBenchmarkConfig, store: ArtifactStore,
+                       tracker: MlflowTracker) -> MaterializeResult:
+    from evaluation.embodied import DEFAULT_TASKS, by_task, report_name, run_embodied_benchmark, write_report
+    from runtime.assistant import Assistant
+
+    assistant = Assistant(layout=store.layout)
+    tasks = Path(config.tasks_path) if config.tasks_path else DEFAULT_TASKS
+    runs = {"clean": 0, "faults": config.seeds} if config.seeds > 0 else {"clean": 0}
+    metadata: dict = {}
+    with tracker.run(context) as mlflow:
+        for tag, seeds in runs.items():
+            results, cfg = run_embodied_benchmark(assistant, tasks, config.planner, seeds, config.llm)
+            out = write_report(results, store.layout.reports / report_name(config.planner, seeds), cfg)
+            mlflow.log_metrics({f"{tag}.{k}": v for k, v in results.metrics().items()})
+            mlflow.log_artifact(str(out))
+            metadata |= {f"{tag}_passed": results.passed, f"{tag}_applicable": results.applicable,
+                         f"{tag}_constraint_violations": results.constraint_violations, f"{tag}_report": str(out),
+                         f"{tag}_table": MetadataValue.md(f"```\n{(by_task(results) if seeds else results).table()}\n```")}
+        mlflow.log_params({"planner": config.planner, "llm": str(config.llm), "seeds": config.seeds,
+                           "tasks": str(tasks)})
+        run_id = tracker.active_run_id()
+    return MaterializeResult(metadata={**metadata, "mlflow_run_id": run_id})
