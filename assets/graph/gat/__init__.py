@@ -1,5 +1,6 @@
-"""The GATv2 encoder of the food graph: ``model`` (config, encoder, heads, typed graph), ``training``
-(``train()`` / ``evaluate()`` steps and the :func:`train_gat` loop) and ``artifacts`` (export for the runtime).
+"""The GATv2 encoder of the food graph: ``model`` (config, encoder, heads, typed graph), ``dataset`` (edge split,
+standardized targets, sampled non-edges), ``training`` (the ``train()`` step, ``evaluate()`` and the
+:func:`train_gat` loop) and ``artifacts`` (export for the runtime).
 
 The names below are the package's public API (``from assets.graph import gat``; ``gat.train_gat(...)``).
 """
