@@ -204,6 +204,8 @@ def _print_episode(ep) -> None:
     from rich.console import Console
     from rich.table import Table
 
+    from runtime.agent.llm_planner import summarize
+
     con = Console()
     t = Table(title=f"Trace ({ep.planner} planner{', fell back: ' + ep.fallback if ep.fallback else ''})")
     for col in ("#", "skill", "args", "ok", "result / error", "s"):
@@ -214,9 +216,10 @@ def _print_episode(ep) -> None:
         elif st.skill == "get_detected_objects":
             res = "kept: " + ", ".join(d["label"] for d in st.result["detections"] if d["kept"])
         elif st.skill == "food_recommendation":
-            res = "; ".join(f"{m['meal']}: {', '.join(r['title'] for r in m['recipes'][:2])}" for m in st.result["meals"])
+            res = "; ".join(f"{m['meal']}: {', '.join(r['title'] for r in m['recipes'][:2])}"
+                            for m in st.result["meals"])
         else:
-            res = json.dumps(st.result)[:90]
+            res = summarize(st)
         changes = f" [dim](+{len(st.store_changes)} stored)[/dim]" if st.store_changes else ""
         t.add_row(str(st.i), st.skill, json.dumps(st.args)[:60], "yes" if st.ok else "[red]no[/red]", res + changes,
                   f"{st.duration_s:.2f}")

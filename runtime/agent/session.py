@@ -248,26 +248,18 @@ class Session:
             fields["restrictions"] = sorted(set(fields.get("restrictions") or []) | {"low_sodium"})
         return Profile(**fields)
 
-    def recommend(self, request: str | None, without_food_access: bool, k_foods: int, k_recipes: int) -> RecommendOut:
-        """The four stages over this session's food access (``food_recommendation``)."""
-        from runtime.request import parse_request
-
-        text = " ".join((request or self.request).split())
-        asked = self.stated if request is None else parse_request(text)
-        from_home = self.stated.from_home or asked.from_home
+    def recommend(self, without_food_access: bool, k_foods: int, k_recipes: int) -> RecommendOut:
+        """The four stages on the episode's request over this session's food access (``food_recommendation``)."""
+        from_home = self.stated.from_home
         if from_home and not self.looked and not without_food_access:
             raise SkillError("food_access_unknown", "The request asks for what is available, but nothing has been "
                              "looked at: navigate_to_landmark to the kitchen and get_detected_objects first (or set "
                              "without_food_access when no landmark can be reached).")
-        c = self.constraints
-        # what the person's own request states always applies, whatever text the planner passes
-        allergies = sorted(c.allergies | normalize_allergies(self.stated.allergies))
-        restrictions = set(c.restrictions) | set(self.stated.diets)
-        if "hypertension" in c.conditions:
-            restrictions.add("low_sodium")
+        c = self.constraints           # the request's own statements the assistant reads from its text
+        restrictions = c.restrictions | ({"low_sodium"} if "hypertension" in c.conditions else set())
         with self.memory.scoped(self.id):
-            ans = self.assistant.recommend(text, user=self.user, allergies=allergies, restrictions=sorted(restrictions),
-                                           dislikes=sorted(c.dislikes | set(self.stated.dislikes)),
+            ans = self.assistant.recommend(self.request, user=self.user, allergies=sorted(c.allergies),
+                                           restrictions=sorted(restrictions), dislikes=sorted(c.dislikes),
                                            likes=sorted(c.likes), profile=self._profile(), k_foods=k_foods,
                                            k_recipes=k_recipes)
         ans["constraints"]["conditions"] = sorted(set(ans["constraints"]["conditions"]) | set(c.conditions))

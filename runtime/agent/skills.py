@@ -150,7 +150,8 @@ class NavigateIn(_In):
 
     landmark: str | None = Field(default=None, min_length=1, max_length=MAX_LABEL_CHARS,
                                  description="Landmark name or alias, e.g. 'kitchen'.")
-    x: float | None = Field(default=None, ge=-1000, le=1000, description="Map x in metres (with y, instead of a landmark).")
+    x: float | None = Field(default=None, ge=-1000, le=1000,
+                            description="Map x in metres (with y, instead of a landmark).")
     y: float | None = Field(default=None, ge=-1000, le=1000, description="Map y in metres (with x).")
     variants: ClassVar[tuple[tuple[str, ...], ...]] = (("landmark",), ("x", "y"))
 
@@ -292,9 +293,8 @@ class FoodAccessOut(_Out):
 
 
 class RecommendIn(_In):
-    request: str | None = Field(default=None, min_length=1, max_length=2000,
-                                description="The request to answer; default the person's request of this episode "
-                                            "(its stated constraints always apply).")
+    """The episode's own request is answered (a planner cannot rewrite what the person asked)."""
+
     without_food_access: bool = Field(default=False, description="Answer although the request asks for what is "
                                       "available and no landmark was looked at (the answer says so).")
     k_foods: int = Field(default=5, ge=1, le=10)
@@ -489,7 +489,7 @@ def _update_food_access(s: Session, inp: FoodAccessIn) -> Outcome:
 
 
 def _food_recommendation(s: Session, inp: RecommendIn) -> Outcome:
-    return Outcome(s.recommend(inp.request, inp.without_food_access, inp.k_foods, inp.k_recipes), [])
+    return Outcome(s.recommend(inp.without_food_access, inp.k_foods, inp.k_recipes), [])
 
 
 def _ask_user(s: Session, inp: AskIn) -> Outcome:
@@ -520,8 +520,8 @@ SKILLS: dict[str, Skill] = {sk.name: sk for sk in [
           "profile fields.", PreferenceIn, PreferenceOut, _update_preference),
     Skill("update_food_access", "Store foods observed in the home (label, landmark, time) as available.",
           FoodAccessIn, FoodAccessOut, _update_food_access),
-    Skill("food_recommendation", "Recommend the requested meals (foods, substitutes, recipes) from the stored "
-          "constraints and, when asked for, from the foods available. Ends the episode.",
+    Skill("food_recommendation", "Answer the person's request: the meals asked for (foods, substitutes, recipes) "
+          "under every constraint and, when asked for, from the foods available. Ends the episode.",
           RecommendIn, RecommendOut, _food_recommendation),
     Skill("ask_user", "Ask the person at the current landmark a question; their constraints are applied.",
           AskIn, AskOut, _ask_user),
