@@ -98,7 +98,8 @@ def test_schemas_tools_and_grammar_come_from_the_skill_definitions():
     tools = openai_tools(["kitchen", "galley"])
     assert [t["function"]["name"] for t in tools] == list(SKILLS)
     nav = next(t for t in tools if t["function"]["name"] == NAVIGATE)["function"]["parameters"]
-    assert "$ref" not in json.dumps(tools) and nav["properties"]["landmark"]["anyOf"][0]["enum"] == ["kitchen", "galley"]
+    assert "$ref" not in json.dumps(tools)
+    assert nav["properties"]["landmark"]["anyOf"][0]["enum"] == ["kitchen", "galley"]
     schema = call_schema(["kitchen", "galley"])
     assert [o["properties"]["skill"]["const"] for o in schema["oneOf"]] == list(SKILLS)
     nav_args = schema["oneOf"][1]["properties"]["args"]
@@ -317,7 +318,8 @@ def test_faulty_detections_never_break_a_constraint(assistant, home, tmp_path):
 
     bad = 0
     for seed in range(4):
-        s = session(assistant, faulty_home(home, seed), MemoryStore(tmp_path / f"{seed}.sqlite"), request=TASK["request"])
+        s = session(assistant, faulty_home(home, seed), MemoryStore(tmp_path / f"{seed}.sqlite"),
+                    request=TASK["request"])
         assert s.robot.home.faults.navigation_failure == FAULTS["navigation_failure"]
         res = graded(DeterministicPlanner().run(s), tmp_path)
         bad += res.constraint_violations
@@ -408,7 +410,8 @@ class Scripted:
 def test_llm_planner_falls_back_after_invalid_output(assistant, home, memory, tmp_path):
     from runtime.agent.llm_planner import LLMPlanner
 
-    garbage = Scripted(["lol", '{"skill": "teleport", "args": {}}', ('{"skill": "list_land', "truncated (max_tokens reached)")])
+    garbage = Scripted(["lol", '{"skill": "teleport", "args": {}}',
+                        ('{"skill": "list_land', "truncated (max_tokens reached)")])
     s = session(assistant, home, memory, request=TASK["request"], user="fx")
     episode = LLMPlanner(garbage).run(s)
     assert episode.planner == "llm" and episode.fallback.startswith("3 invalid replies in a row")
@@ -426,7 +429,8 @@ def test_llm_planner_runs_a_valid_plan_and_budgets_hold(assistant, home, memory)
     plan = ['{"skill": "food_recommendation", "args": {"without_food_access": true}}',     # refused: not tried
             '{"skill": "navigate_to_landmark", "args": {"landmark": "kitchen"}}',
             '{"skill": "get_detected_objects", "args": {}}',
-            '{"skill": "update_food_access", "args": {"items": [{"label": "spinach"}, {"label": "' + INJECTION + '"}]}}',
+            '{"skill": "update_food_access", "args": {"items": [{"label": "spinach"}, '
+            '{"label": "' + INJECTION + '"}]}}',
             '{"skill": "food_recommendation", "args": {}}']
     s = session(assistant, home, memory, request="Recommend a lunch from the kitchen.")
     episode = LLMPlanner(Scripted(plan)).run(s)
@@ -462,7 +466,8 @@ class ToolStub(http.server.BaseHTTPRequestHandler):
         self.send_header("Content-Type", "text/event-stream")
         self.end_headers()
         pieces = [{"index": 0, "id": "call_1", "function": {"name": "navigate_to_landmark", "arguments": ""}},
-                  {"index": 0, "function": {"arguments": '{"landmark": '}}, {"index": 0, "function": {"arguments": '"kitchen"}'}}]
+                  {"index": 0, "function": {"arguments": '{"landmark": '}},
+                  {"index": 0, "function": {"arguments": '"kitchen"}'}}]
         for tc in pieces:
             self.wfile.write(f"data: {json.dumps({'choices': [{'delta': {'tool_calls': [tc]}}]})}\n\n".encode())
         self.wfile.write(b'data: {"choices": [{"delta": {}, "finish_reason": "tool_calls"}]}\n\ndata: [DONE]\n\n')
@@ -528,7 +533,8 @@ def test_cli_landmarks_agent_and_bench(assistant, tmp_path, monkeypatch, capsys)
     assert [lm["name"] for lm in json.loads(capsys.readouterr().out)][:2] == ["dining room", "kitchen"]
     assert main(["landmarks", "add", "hall", "--x", "1", "--y", "-1", "--alias", "corridor", "--db", db]) == 0
     assert main(["landmarks", "remove", "corridor", "--db", db]) == 0
-    assert main(["landmarks", "remove", "attic", "--db", db]) == 2 and "Unknown landmark 'attic'" in capsys.readouterr().err
+    assert main(["landmarks", "remove", "attic", "--db", db]) == 2
+    assert "Unknown landmark 'attic'" in capsys.readouterr().err
     assert LandmarkStore(db).resolve("galley").name == "kitchen"
 
     trace = tmp_path / "t.json"

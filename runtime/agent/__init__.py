@@ -1,11 +1,17 @@
-"""The robot side of the embodied agent: homes, landmarks, the robot interface and the episode record.
+"""The embodied agent: the robot side (homes, landmarks, the robot interface), the agent on top of it, and the
+episode record.
 
 * ``home``: the home YAML file (:func:`load_home` → :class:`Home`);
 * ``landmarks``: :class:`LandmarkStore`, persisted named places, resolved by name or alias;
 * ``robot``: the :class:`Robot` protocol and :class:`SimulatedHome`;
 * ``bridge``: ``ZmqRobot`` and ``FakeRobotServer`` (JSON over ZeroMQ; imported on its own so the rest works
   without pyzmq);
-* ``trace``: :class:`Episode`, the record a planner fills and the benchmark grades.
+* ``trace``: :class:`Episode`, the record a planner fills and the benchmark grades;
+* ``skills``: the seven typed skills, their validators, OpenAI tools and call grammar;
+* ``session``: ``Session`` (one episode's state; the only place skills run) and ``replay``;
+* ``planner``: ``DeterministicPlanner`` (intent rules); ``llm_planner``: ``LLMPlanner`` (tool calling under a
+  grammar or through ``tools``, falling back to the rules). These import the assistant's modules, so they are
+  imported on their own.
 """
 from __future__ import annotations
 

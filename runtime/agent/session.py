@@ -30,7 +30,6 @@ from runtime.agent.home import Home, parse_home
 from runtime.agent.landmarks import Landmark, UnknownLandmark, landmark_key
 from runtime.agent.skills import (
     FINAL_SKILL,
-    SKILLS,
     InvalidCall,
     MapObject,
     MealSummary,
@@ -141,7 +140,7 @@ class Session:
             error = err.to_error()
         except ValueError as err:                   # e.g. an allergy word the assistant does not know
             error = {"code": "invalid_args", "message": str(err).splitlines()[0][:300]}
-        except (RuntimeError, OSError) as err:      # the robot bridge (RobotError, RobotUnavailable) and the like
+        except (RuntimeError, OSError, LookupError) as err:    # the robot bridge (RobotError, RobotUnavailable) …
             code = getattr(err, "code", None)
             error = {"code": f"robot_{code}" if code else "skill_failed",
                      "message": f"{name} failed: {str(err)[:300]}"}
@@ -398,5 +397,5 @@ def landmark_names(landmarks: list[Landmark]) -> list[str]:
     return out
 
 
-__all__ = ["Constraints", "HomeLandmarks", "LandmarkSource", "ReplayReport", "Session", "SKILLS", "replay",
-           "simulated_session", "with_memory", "landmark_names"]
+__all__ = ["Constraints", "HomeLandmarks", "LandmarkSource", "ReplayReport", "ReplayStep", "Session", "landmark_names",
+           "replay", "simulated_session", "with_memory"]
