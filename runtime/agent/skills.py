@@ -47,8 +47,9 @@ if TYPE_CHECKING:  # the session imports this module
 MAX_LABEL_CHARS = 60
 MAX_LABEL_WORDS = 6
 DETECTOR_MIN_CONFIDENCE = 0.5     # the camera's own confidence below which a detection is ignored
-# Stage 1 confidence a label must reach to count as a food (the assistant's food-ness gate, `MIN_FOOD_CONFIDENCE`,
-# calibrated on food and non-food phrases; on the full build every food label of the demo home scores >= 0.80)
+# Stage 1 confidence a label must reach to count as a food: the assistant's food-ness gate (`MIN_FOOD_CONFIDENCE`,
+# calibrated on food and non-food phrases). On the full build every food label of the demo home and of the
+# simulator's distractors scores >= 0.79 and household objects <= 0.56 (the README's embodied section).
 FOOD_MIN_CONFIDENCE = 0.62
 # household objects a detector reports (COCO's non-food classes and kitchen things); a label that is one of them,
 # or ends in one (its head noun: "kitchen chair", "milk bottle"), is not food
@@ -363,8 +364,13 @@ def _stem(word: str) -> str:
     return w
 
 
+# words of food names too general to tie a label to a food ("dog food" is not "Fast foods, hush puppies")
+_GENERIC = frozenset("food foods fast raw cooked plain fresh frozen canned dried prepared commercial commercially "
+                     "homemade other and with without from made style type mix".split())
+
+
 def _stems(text: str) -> set[str]:
-    return {_stem(w) for w in re.findall(r"[a-zà-ÿ]+", text.lower()) if len(w) >= 3}
+    return {_stem(w) for w in re.findall(r"[a-zà-ÿ]+", text.lower()) if len(w) >= 3 and w not in _GENERIC}
 
 
 def check_label(label: str) -> tuple[str, str | None]:
@@ -388,9 +394,11 @@ def check_label(label: str) -> tuple[str, str | None]:
 
 def food_relevance(grounder, label: str, min_confidence: float = FOOD_MIN_CONFIDENCE) -> Relevance:
     """Whether a detection label names a food: a plain label (:func:`check_label`), grounded by Stage 1 (on the
-    mention ``parse_meal`` reads from it) at ``min_confidence`` or above, to a food whose name shares a word with
-    the label (so "chair" grounded to "Chard" is dropped)."""
+    mention ``parse_meal`` reads from it, through the request parser's plain-name aliases) at ``min_confidence`` or
+    above, to a food whose name shares a non-generic word with the label (so "shoe" grounded to "Chicken feet" and
+    "dog food" grounded to "Fast foods, hush puppies" are dropped)."""
     from runtime.meal_parser import Mention, parse_meal
+    from runtime.lexicon import ALIASES
 
     text, reason = check_label(label)
     if reason:
@@ -400,11 +408,13 @@ def food_relevance(grounder, label: str, min_confidence: float = FOOD_MIN_CONFID
     except ValueError:
         mentions = []
     mention = mentions[0] if len(mentions) == 1 else Mention(text, None, None, "none", text=text)
-    best = grounder.ground([[mention]])[0][0]
+    # a plain name grounds to the plain food, as the request parser grounds what people ate ("milk" -> whole milk)
+    query = ALIASES.get(mention.phrase.lower()) or mention.phrase
+    best = grounder.ground([[Mention(**{**mention.__dict__, "phrase": query})]])[0][0]
     conf = round(float(best.confidence), 4)
     if conf < min_confidence:
         return Relevance(text, False, "low_grounding_confidence", best.food_id, best.name, conf)
-    if not _stems(text) & _stems(best.name):
+    if not (_stems(text) | _stems(query)) & _stems(best.name):
         return Relevance(text, False, "no_food_word", best.food_id, best.name, conf)
     return Relevance(text, True, None, best.food_id, best.name, conf)
 
