@@ -65,7 +65,7 @@ class Assistant:
             cons.restrictions.add("low_sodium")
         ctx = RequestContext(self.foods, self.recipes, self.encoder, self.alpha, cons,
                              available=self.memory.available_food_ids(), emphasis=list(said.emphasis),
-                             from_home=said.from_home)
+                             from_home=said.from_home, wanted=list(said.wanted))
         return ctx, (prefs.profile if prefs else {})
 
     def parse(self, request: str) -> ParsedRequest:

@@ -27,6 +27,7 @@ class RequestContext:
     available: set[str] = field(default_factory=set)      # food ids present in the home
     emphasis: list[str] = field(default_factory=list)     # "high-protein", "light", …
     from_home: bool = False                               # the request asks for what the home has
+    wanted: list[str] = field(default_factory=list)       # ingredients the ask names
     eaten_families: set[int] = field(default_factory=set)  # food families eaten today (Stage 2 suggests others)
 
     def allowed_foods(self) -> np.ndarray:

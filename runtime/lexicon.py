@@ -267,6 +267,12 @@ EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|
             "low-fat": r"low[- ]fat|less fat|lean\b|low in fat",
             "light": r"\blight\b|low[- ]cal(?:orie)?|something small|not too heavy|small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
+# ingredients the ask wants ("dinner ideas with chicken", "something using lentils")
+WANTED = re.compile(r"\b(?:with|using|featuring|including|based on|made with|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
+                    r"the\s+)?(?P<x>[a-z][a-z ]{2,30}?)(?=\s*(?:[?.!,;]|$|\bplease\b|\bfor\b|\band\b|\bor\b|\bfrom\b|"
+                    r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)
+NOT_WANTED = re.compile(r"^(?:what|whatever|less|more|lots|high|low|no|little|few|fewer|plenty|extra|it|that|this|them|"
+                        r"my|our|me|us|food|something|anything|stuff|what's|whats)\b", re.IGNORECASE)
 FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|grab|"
                        r"what (?:we|i)(?:'ve| have| got)|(?:we|i) have (?:here|at home|in)|we've got|on hand|in stock|"
                        r"available|availability|make here|cook here|here at home|from home|what's (?:here|there|around))\b",

@@ -26,6 +26,12 @@ DESSERT_TITLE = re.compile(r"\b(?:cakes?|cupcakes?|cookies?|brownies?|blondies?|
                            r"doughnuts?|danish|pastr(?:y|ies)|macaroons?|meringues?|brittle|toffee|bars?|"
                            r"frappe|milkshake|shake|smoothie|punch|cocktail|martini|margarita|liqueur|sangria)\b",
                            re.IGNORECASE)
+# recipes that are a component, not something served as a meal or snack (sauces, dressings, rubs, stocks …)
+NOT_A_DISH = re.compile(r"\b(?:sauce|dressing|vinaigrette|marinade|rub|glaze|gravy|stock|broth|seasoning|spice mix|"
+                        r"spice blend|syrup|frosting|icing|salsa|relish|chutney|jam|jelly|compound butter|pesto|aioli|"
+                        r"mayonnaise|croutons|bread crumbs|simple syrup|brine|pickling|extract|dough|pie crust|"
+                        r"pastry crust|sprinkles|whipped cream|coulis|compote|puree|purée|paste|condiment)\b",
+                        re.IGNORECASE)
 PRIOR_SMOOTHING = 5.0    # pseudo-recipes pulling a food's meal shares toward the corpus-wide shares
 PER_SERVING = ("energy_kcal", "protein_g", "fat_g", "carb_g", "sodium_mg", "sugars_g", "fiber_g")
 
@@ -93,6 +99,7 @@ class RecipeCatalog:
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50
         self.dessert = np.array([bool(DESSERT_TITLE.search(t)) for t in self.titles])
+        self.not_a_dish = np.array([bool(NOT_A_DISH.search(t)) for t in self.titles])
         for tag in DESSERT_TAGS:
             self.dessert |= self.meal_tag.get(tag, np.zeros(len(self.ids), bool))
 
@@ -137,18 +144,20 @@ class RecipeCatalog:
         self._food_priors()
 
     def _food_priors(self) -> None:
-        """What the corpus says about each food: ``food_popularity`` (log recipes using it, 0..1) and
-        ``food_meal_lift[meal]`` (how much more often than average its recipes carry that meal's tags)."""
+        """What the corpus says about each food: ``food_popularity`` (log recipes using it, 0..1),
+        ``food_meal_popularity[meal]`` (log recipes of that meal using it, 0..1) and ``food_meal_lift[meal]`` (how
+        much more often than average its recipes carry that meal's tags)."""
         uses = np.asarray(self.ing.sum(axis=0)).ravel()
         self.food_popularity = np.log1p(uses) / np.log1p(max(float(uses.max()), 1.0))
         tagged = np.zeros(len(self.ids), bool)
         for m in MEAL_TAGS:
             tagged |= self.meal[m]
         n_tagged = np.asarray(self.ing[np.flatnonzero(tagged)].sum(axis=0)).ravel()
-        self.food_meal_lift = {}
+        self.food_meal_lift, self.food_meal_popularity = {}, {}
         for m in MEAL_TAGS:
             base = max(self.meal[m].sum() / max(tagged.sum(), 1), 1e-3)
             n_meal = np.asarray(self.ing[np.flatnonzero(self.meal[m])].sum(axis=0)).ravel()
+            self.food_meal_popularity[m] = np.log1p(n_meal) / np.log1p(max(float(n_meal.max()), 1.0))
             share = (n_meal + PRIOR_SMOOTHING * base) / (n_tagged + PRIOR_SMOOTHING)
             self.food_meal_lift[m] = np.log(share / base)
 

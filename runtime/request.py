@@ -52,6 +52,7 @@ class ParsedRequest:
     diets: list[str] = field(default_factory=list)
     likes: list[str] = field(default_factory=list)
     dislikes: list[str] = field(default_factory=list)
+    wanted: list[str] = field(default_factory=list)          # ingredients the ask wants ("ideas with chicken")
     meals: list[str] = field(default_factory=list)            # the meals asked for, in order
     skipped_meals: list[str] = field(default_factory=list)
     unspecified_meals: list[str] = field(default_factory=list)  # eaten, food not said ("lunch was huge")
@@ -261,6 +262,10 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool) -> bool:
         req.meals += [m for m in _meal_words(clause) if m not in req.meals]
     req.limits.update(limits)
     req.emphasis += [e for e in emphasis if e not in req.emphasis]
+    for m in lx.WANTED.finditer(clause):
+        x = m.group("x").strip().lower()
+        if not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
+            _add(req.wanted, [x])
     req.from_home = req.from_home or home
     return True
 

@@ -122,8 +122,9 @@ def test_stage2_ranks_allowed_meal_foods_and_respects_allergy_and_diet(assistant
     assert "chicken" not in names and "salmon" not in names and "shrimp" not in names and "peanut" not in names
     # the graph side of the target query is a blend of nutrient-node embeddings
     _, q_gat = target_queries(_ctx(assistant), t)
-    prose = target_prose(t, [])
-    assert q_gat is not None and q_gat.shape == (64,) and "kcal" in prose
+    prose = target_prose(t, ["high-protein"], ["chicken"], {"vegan"})
+    assert q_gat is not None and q_gat.shape == (64,)
+    assert prose == "lunch food, high in protein, vegan, chicken" and not any(c.isdigit() for c in prose)
 
 
 def test_stage3_substitutes_exclude_the_seed_and_use_the_pantry(assistant, tmp_path):

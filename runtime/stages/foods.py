@@ -16,8 +16,11 @@ from runtime.targets import MealTarget
 GAMMA = 0.5          # macro-match weight (the paper's γ)
 BETA = 0.2           # preference weight on p − 0.5
 LIKE_BONUS = 0.05
+WANTED_BONUS = 0.15  # a food the ask names ("dinner ideas with chicken")
 W_MEAL = 0.08        # × log-lift of the food's recipes carrying the meal's tags (clipped to ±1): meal plausibility
-W_POPULAR = 0.10     # × how many recipes use the food (0..1): foods people cook with over obscure entries
+W_POPULAR = 0.15     # × how many recipes of the meal use the food (0..1): what people cook for it, not obscure entries
+EMPHASIS_PROSE = {"high-protein": "high in protein", "low-carb": "low in carbohydrate", "high-fiber": "high in fiber",
+                  "low-fat": "low in fat", "light": "low in calories"}
 MMR_LAMBDA = 0.7     # diversity re-rank: λ·score − (1 − λ)·max cosine to the foods already chosen
 MMR_POOL = 60        # candidates the diversity re-rank chooses from
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
@@ -32,12 +35,12 @@ def macro_match(p: np.ndarray, f: np.ndarray, c: np.ndarray, target: tuple[float
     return np.where(e > 0, 1.0 - 0.5 * d, 0.0)
 
 
-def target_prose(target: MealTarget, emphasis: list[str]) -> str:
-    """The target as text; amounts rounded (kcal to 50, grams to 5): the text side needs magnitudes, not digits,
-    and rounded prose repeats across requests, so the encoder's query cache serves it."""
-    r5 = lambda v: 5 * round(v / 5)  # noqa: E731
-    parts = [f"{target.meal} food", *emphasis, f"about {50 * round(target.energy_kcal / 50)} kcal",
-             f"{r5(target.protein_g)} g protein", f"{r5(target.carb_g)} g carbohydrate", f"{r5(target.fiber_g)} g fiber"]
+def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = (), diets: set[str] = frozenset()) -> str:
+    """The text side of the target: the meal, the emphasis, the diet and the ingredients the ask wants. Amounts
+    are left to the macro-match term and the graph side (digits in a text query match food names that carry
+    numbers, such as "12 grams protein per 8 ounce", not foods that fit the amounts)."""
+    parts = [f"{target.meal} food", *(EMPHASIS_PROSE.get(e, e) for e in emphasis),
+             *sorted(d.replace("_", " ") for d in diets), *wanted]
     if target.diet == "low_carb":
         parts.append("low carbohydrate")
     return ", ".join(parts)
@@ -45,7 +48,8 @@ def target_prose(target: MealTarget, emphasis: list[str]) -> str:
 
 def target_queries(ctx: RequestContext, target: MealTarget) -> tuple[np.ndarray, np.ndarray | None]:
     """The target encoded twice: prose for the text side, nutrient-node blend for the graph side."""
-    q_text = ctx.encoder.encode([target_prose(target, ctx.emphasis)], query=True)[0]
+    prose = target_prose(target, ctx.emphasis, ctx.wanted, ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
+    q_text = ctx.encoder.encode([prose], query=True)[0]
     nv = ctx.foods.nutrient_vectors
     if not nv or ctx.foods.gat is None:
         return q_text, None
@@ -79,17 +83,21 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
     mm = macro_match(f.per100[pool, c["protein_g"]], f.per100[pool, c["fat_g"]], f.per100[pool, c["carb_g"]],
                      target.macro_fractions())
     pref = ctx.preference_row()[pool]
-    like_rx = words_rx(ctx.cons.likes)
-    like = np.array([LIKE_BONUS if like_rx.search(f.names[i]) else 0.0 for i in pool]) if like_rx else 0.0
+    like = _name_bonus(f.names, pool, ctx.cons.likes, LIKE_BONUS) + _name_bonus(f.names, pool, set(ctx.wanted), WANTED_BONUS)
     prior = 0.0
     if ctx.recipes is not None:
         prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)
-                 + W_POPULAR * ctx.recipes.food_popularity[pool])
+                 + W_POPULAR * ctx.recipes.food_meal_popularity[target.meal][pool])
     total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior
     chosen = mmr_select(ctx, pool, total, k)
     return [f.food_dict(int(pool[j])) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
                                          "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)}
             for j in chosen]
+
+
+def _name_bonus(names: list[str], pool: np.ndarray, words: set[str], bonus: float) -> np.ndarray | float:
+    rx = words_rx(words)
+    return np.array([bonus if rx.search(names[i]) else 0.0 for i in pool]) if rx else 0.0
 
 
 def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int) -> list[int]:

@@ -43,10 +43,10 @@ def macro_ok(ctx: RequestContext, target: MealTarget) -> np.ndarray:
 
 
 def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
-    """Hard-compliant recipes of the meal type (any meal type when none of that type passes); desserts only
-    for a snack."""
+    """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
+    dressing, desserts only for a snack."""
     r = ctx.recipes
-    hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max)
+    hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max) & ~r.not_a_dish
     if target.meal != "snack":
         hard &= ~r.dessert
     meal = r.meal[target.meal]
