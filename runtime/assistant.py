@@ -75,7 +75,7 @@ class Assistant:
     def ground_intake(self, req: ParsedRequest) -> tuple[list[GroundedItem], list[str]]:
         """Stage 1 over the parsed intake, behind the food-ness gate: a mention grounded below
         ``MIN_FOOD_CONFIDENCE`` is reported as not understood instead of being logged as a random food."""
-        items = self.grounder.ground([req.mentions])[0]
+        items = self.grounder.ground_plain(req.mentions)
         for it, im in zip(items, req.intake):
             it.mention.phrase, it.meal = im.mention.phrase, im.meal      # report what the person wrote
         kept = [it for it in items if it.confidence >= MIN_FOOD_CONFIDENCE]

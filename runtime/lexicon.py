@@ -110,31 +110,52 @@ ENGLISH_WORDS = {"i", "had", "a", "an", "the", "and", "for", "what", "should", "
                  "please", "recommend", "eat", "cup", "two", "can", "you", "today"}
 
 # Informal and plain names -> the text the food is grounded by (a plain name maps to the plain food).
+# Informal and plain names -> the food they mean: an exact knowledge-base name where one fits (grounded
+# directly), else a plainer text for the ranking. Plain single foods ("peach", "bagel") need no entry: the
+# plain-name rule of Stage 1 (runtime.stages.ground.Grounder.plain_row) finds them.
 ALIASES = {
-    "toast": "bread, white, toasted", "toasts": "bread, white, toasted", "slice of toast": "bread, white, toasted",
-    "white toast": "bread, white, toasted", "wheat toast": "bread, whole-wheat, toasted",
-    "whole wheat toast": "bread, whole-wheat, toasted", "brown toast": "bread, whole-wheat, toasted",
-    "milk": "milk, whole", "a glass of milk": "milk, whole", "oj": "orange juice", "o.j.": "orange juice",
-    "coffee": "coffee, brewed", "a coffee": "coffee, brewed", "black coffee": "coffee, brewed", "cup of joe": "coffee, brewed",
-    "joe": "coffee, brewed", "latte": "coffee, latte", "cafe latte": "coffee, latte", "flat white": "coffee, latte",
-    "cappuccino": "coffee, cappuccino", "espresso": "coffee, espresso", "americano": "coffee, brewed",
-    "cuppa": "tea, brewed", "tea": "tea, brewed", "cup of tea": "tea, brewed", "brew": "tea, brewed",
-    "pb&j": "peanut butter and jelly sandwich", "pbj": "peanut butter and jelly sandwich",
-    "pb and j": "peanut butter and jelly sandwich", "pb": "peanut butter", "mac n cheese": "macaroni and cheese",
-    "mac and cheese": "macaroni and cheese", "mac & cheese": "macaroni and cheese", "spag bol": "spaghetti with meat sauce",
-    "spaghetti bolognese": "spaghetti with meat sauce", "fries": "french fries", "chips and salsa": "tortilla chips",
-    "egg": "egg, whole, cooked", "eggs": "egg, whole, cooked", "boiled egg": "egg, whole, hard-boiled",
-    "boiled eggs": "egg, whole, hard-boiled", "hard boiled egg": "egg, whole, hard-boiled",
-    "apple": "apples, raw, with skin", "apples": "apples, raw, with skin", "banana": "bananas, raw",
-    "bananas": "bananas, raw", "orange": "oranges, raw", "oranges": "oranges, raw", "pear": "pears, raw",
-    "yogurt": "yogurt, plain, whole milk", "yoghurt": "yogurt, plain, whole milk", "greek yogurt": "yogurt, greek, plain",
-    "rice": "rice, white, cooked", "white rice": "rice, white, cooked", "brown rice": "rice, brown, cooked",
-    "oatmeal": "oatmeal, cooked", "porridge": "oatmeal, cooked", "oats": "oatmeal, cooked",
-    "chicken": "chicken breast, roasted", "salmon": "salmon, cooked", "grilled salmon": "salmon, cooked, dry heat",
-    "bagel": "bagel, plain", "cereal": "cereal, ready-to-eat", "granola": "granola", "smoothie": "fruit smoothie",
-    "a salad": "salad, green, mixed", "salad": "salad, green, mixed", "green salad": "salad, green, mixed",
-    "soda": "soft drink, cola", "coke": "soft drink, cola", "pop": "soft drink, cola", "brekkie": "",
+    "toast": "Bread, white, toasted", "toasts": "Bread, white, toasted", "white toast": "Bread, white, toasted",
+    "wheat toast": "bread, whole wheat, toasted", "whole wheat toast": "bread, whole wheat, toasted",
+    "brown toast": "bread, whole wheat, toasted", "milk": "Milk, whole", "glass of milk": "Milk, whole",
+    "oj": "Orange juice, raw", "orange juice": "Orange juice, raw", "coffee": "Coffee, brewed",
+    "black coffee": "Coffee, brewed", "cup of coffee": "Coffee, brewed", "cup of joe": "Coffee, brewed",
+    "joe": "Coffee, brewed", "americano": "Coffee, brewed", "drip coffee": "Coffee, brewed",
+    "latte": "coffee, latte", "cafe latte": "coffee, latte", "flat white": "coffee, latte",
+    "cappuccino": "coffee, cappuccino", "espresso": "coffee, espresso",
+    "cuppa": "Tea, hot, leaf, black", "tea": "Tea, hot, leaf, black", "cup of tea": "Tea, hot, leaf, black",
+    "black tea": "Tea, hot, leaf, black", "brew": "Tea, hot, leaf, black",
+    "pb&j": "Peanut butter and jelly sandwich", "pbj": "Peanut butter and jelly sandwich",
+    "pb and j": "Peanut butter and jelly sandwich", "pb": "Peanut butter", "peanut butter": "Peanut butter",
+    "mac n cheese": "macaroni and cheese", "mac and cheese": "macaroni and cheese", "mac & cheese": "macaroni and cheese",
+    "spag bol": "spaghetti with meat sauce", "spaghetti bolognese": "spaghetti with meat sauce",
+    "fries": "french fries", "egg": "Egg, whole, cooked, scrambled", "eggs": "Egg, whole, cooked, scrambled",
+    "scrambled eggs": "Egg, whole, cooked, scrambled", "fried egg": "Egg, whole, cooked, fried",
+    "fried eggs": "Egg, whole, cooked, fried", "boiled egg": "Egg, whole, cooked, hard-boiled",
+    "boiled eggs": "Egg, whole, cooked, hard-boiled", "hard boiled egg": "Egg, whole, cooked, hard-boiled",
+    "hard-boiled egg": "Egg, whole, cooked, hard-boiled", "yogurt": "Yogurt, plain, whole milk",
+    "yoghurt": "Yogurt, plain, whole milk", "greek yogurt": "Yogurt, Greek, plain, whole milk",
+    "rice": "Rice, white, cooked, no added fat", "white rice": "Rice, white, cooked, no added fat",
+    "oatmeal": "Cereals, oats, regular and quick, unenriched, cooked with water (includes boiling and microwaving), "
+               "without salt",
+    "porridge": "Cereals, oats, regular and quick, unenriched, cooked with water (includes boiling and microwaving), "
+                "without salt",
+    "chicken": "Chicken breast, baked, broiled, or roasted, skin not eaten, from raw",
+    "chicken breast": "Chicken breast, baked, broiled, or roasted, skin not eaten, from raw",
+    "salmon": "Salmon, cooked, NS as to cooking method", "grilled salmon": "Salmon, cooked, NS as to cooking method",
+    "steak": "Beef, steak, NFS", "granola": "Granola, homemade", "pasta": "Pasta, cooked",
+    "string cheese": "mozzarella cheese stick", "cheese stick": "mozzarella cheese stick",
+    "cereal": "cereal, ready-to-eat", "smoothie": "fruit smoothie", "a salad": "salad, green, mixed",
+    "salad": "salad, green, mixed", "green salad": "salad, green, mixed", "soda": "soft drink, cola",
+    "coke": "soft drink, cola", "pop": "soft drink, cola", "sprite": "soft drink, lemon-lime",
+    "7up": "soft drink, lemon-lime", "veggies": "mixed vegetables, cooked", "brekkie": "",
 }
+# short informal words read before the list is split ("oj", "pb", "w" for with)
+SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
+             "n": "and", "bfast": "breakfast", "veg": "vegetables"}
+# where and when something was eaten, not part of the food ("at my desk", "before bed", "at 10ish")
+WHERE_WHEN = re.compile(r"\s+(?:at|before|after|on the way to|during|around|in)\s+(?:\d{1,2}(?::\d\d)?\s*(?:ish|am|pm)?|"
+                        r"my desk|work|home|bed|school|the office|the gym|night|noon|midnight|lunchtime|the \w+)\b.*$",
+                        re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "

@@ -310,7 +310,11 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = lx.EAT_LEAD.sub(" ", span)
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
+        body = re.sub(r"\bw/\s*", " with ", body, flags=re.IGNORECASE)
+        body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
+                      lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
         for piece in _split_list(body):
+            piece = lx.WHERE_WHEN.sub("", piece)
             try:
                 mentions = parse_meal(piece)
             except ValueError:

@@ -56,7 +56,7 @@ def test_a_request_with_nothing_to_act_on_is_reported():
 
 def test_plain_and_informal_names_go_through_the_alias_table():
     req = parse_request("toast and an oj for brekkie")
-    assert [m.query for m in req.intake] == ["bread, white, toasted", "orange juice"]
+    assert [m.query for m in req.intake] == ["Bread, white, toasted", "Orange juice, raw"]
     assert {m.meal for m in req.intake} == {"breakfast"}
 
 

@@ -144,8 +144,10 @@ def test_stage4_cascade_order_and_tier_reporting(assistant):
     assert strict["tier"] == "strict" and strict["relaxed"] == []
     assert all(r["meets_macros"] and r["overlap"] > 0 for r in strict["recipes"])
     # the chicken bowl (43 % carbohydrate) misses the balanced band; it leads once macros are dropped
-    more = rank_recipes(_ctx(assistant), [chicken, rice], t, k=2)
-    assert more["tier"] in ("drop_macros", "loosen_overlap") and more["recipes"][0]["recipe_id"] == "t/chicken-rice-bowl"
+    more = rank_recipes(_ctx(assistant), [chicken, rice], t, k=2)     # the strict recipe first, then the cascade fills
+    assert more["tier"] in ("drop_macros", "loosen_overlap") and more["recipes"][0]["tier"] == "strict"
+    assert more["recipes"][0]["recipe_id"] == strict["recipes"][0]["recipe_id"]
+    assert more["recipes"][1]["recipe_id"] == "t/chicken-rice-bowl"
     tiny = meal_target(Profile(daily_energy_kcal=900), meal="snack")        # no recipe fits a 90 kcal snack
     r2 = rank_recipes(_ctx(assistant), [chicken], tiny, k=1)
     assert r2["tier"] == "drop_macros" and r2["relaxed"] == ["macros"]

@@ -190,6 +190,49 @@ class Grounder:
             pos += len(ms)
         return out
 
+    def plain_row(self, phrase: str) -> int | None:
+        """The plain food a plain name means: an exact KB name ("Bread, white, toasted"), else the food whose
+        name is the word itself, or the word and then raw / NFS / plain / whole ("toast" → toast, not French
+        toast; "peach" → "Peaches, yellow, raw", not peach nectar); ``None`` when there is none."""
+        if not hasattr(self, "_by_name"):
+            self._by_name, self._by_head = {}, {}
+            for i, n in enumerate(self.catalog.names):
+                self._by_name.setdefault(n.lower(), i)
+                self._by_head.setdefault(n.split(",")[0].strip().lower(), []).append(i)
+        p = " ".join(phrase.lower().split())
+        if p in self._by_name:
+            return self._by_name[p]
+        if len(p.split()) > 3 or "," in p:
+            return None
+        forms = {p, p + "s", p + "es", p[:-1] if p.endswith("s") else p, p[:-2] if p.endswith("es") else p,
+                 p[:-3] + "ies" if p.endswith("y") else p}
+        rows = [i for f in forms for i in self._by_head.get(f, [])]
+        if not rows:
+            return None
+        names = self.catalog.names
+        plain = [i for i in rows if re.search(r"^[^,]+(?:,\s*(?:raw|nfs|plain|whole|regular|brewed|cooked|"
+                                              r"yellow|fresh))?(?:,|$)", names[i], re.IGNORECASE)
+                 and not re.search(r"baby|infant|toddler|dehydrated|dried|powder|canned|frozen|juice|nectar",
+                                   names[i], re.IGNORECASE)]
+        return min(plain, key=lambda i: (len(names[i]), names[i])) if plain else None
+
+    def ground_plain(self, mentions: list[Mention]) -> list[GroundedItem]:
+        """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
+        through the ranking; the same grams and nutrients either way."""
+        rows = [self.plain_row(m.phrase) for m in mentions]
+        ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]])[0])
+        cat = self.catalog
+        out = []
+        for m, r in zip(mentions, rows):
+            if r is None:
+                out.append(next(ranked))
+                continue
+            grams, method = grams_for(m, cat.portions.get(r, []), cat.categories[r], cat.names[r])
+            nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[r])}
+            out.append(GroundedItem(m, cat.ids[r], cat.names[r], str(cat.sources[r]), cat.source_ids[r], grams, method,
+                                    1.0, nutrients))
+        return out
+
     def match_phrases(self, phrases: list[str], k: int = 10, batch: int = 4096,
                       progress: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Best food row and its (re-ranked) score for each phrase; batched for large inputs."""

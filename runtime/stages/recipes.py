@@ -2,8 +2,9 @@
 
 The recommended foods' vectors are pooled into a mean query; recipes are narrowed by meal-type tag and the hard
 filter, hybrid-ranked, and re-scored with ingredient overlap, pantry share, missing share, macro share, energy
-fit and liked cuisine. The cascade (strict → drop_macros → loosen_overlap → drop_overlap → drop_dislikes) takes
-the first tier that yields k recipes, else the first with the most; allergies and restrictions are never in it.
+fit and liked cuisine. The cascade (strict → drop_macros → loosen_overlap → drop_overlap → drop_dislikes) fills the
+k places tier by tier, so a stricter tier's recipes always come first and a looser tier is used only for places
+the stricter ones could not fill; allergies and restrictions are never in it.
 """
 from __future__ import annotations
 
@@ -102,15 +103,20 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
              "loosen_overlap": (t["loose_overlap"] > 0) & no_dislike, "drop_overlap": no_dislike,
              "drop_dislikes": np.ones(len(pool), bool)}
     counts = [int(masks[name].sum()) for name in TIERS]
-    # the last tier holds every hard-compliant recipe, so it is empty only when the pool is
-    pick = next((i for i, c in enumerate(counts) if c >= k), counts.index(max(counts)))
-    name = TIERS[pick]
-    cand = np.flatnonzero(masks[name])
-    best = cand[np.argsort(-t["score"][cand])[:k]]
+    # fill from the tiers in order: every recipe of a stricter tier comes before any of a looser one, and the
+    # cascade goes only as far as it must to reach k (the last tier holds every hard-compliant recipe)
+    chosen: list[tuple[int, str]] = []
+    for name in TIERS:
+        cand = np.flatnonzero(masks[name])
+        taken = {j for j, _ in chosen}
+        chosen += [(int(j), name) for j in cand[np.argsort(-t["score"][cand])] if j not in taken][: k - len(chosen)]
+        if len(chosen) >= k:
+            break
+    last = chosen[-1][1] if chosen else TIERS[-1]
     return {"recipes": [recipe_dict(ctx, int(pool[j]), float(t["score"][j]), float(s[j]), int(t["overlap"][j]),
-                                    float(t["pantry"][j]), bool(macro[j])) for j in best],
-            "tier": name, "tier_index": pick + 1, "relaxed": TIER_RELAXES[name], "candidates": counts[pick],
-            "tier_counts": dict(zip(TIERS, counts))}
+                                    float(t["pantry"][j]), bool(macro[j])) | {"tier": name} for j, name in chosen],
+            "tier": last, "tier_index": TIERS.index(last) + 1, "relaxed": TIER_RELAXES[last],
+            "candidates": counts[TIERS.index(last)], "tier_counts": dict(zip(TIERS, counts))}
 
 
 def recipe_dict(ctx: RequestContext, i: int, score: float, hybrid: float, overlap: int, pantry: float,
