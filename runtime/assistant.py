@@ -31,7 +31,7 @@ from runtime.text_encoder import TextEncoder, get_encoder
 
 # Food-ness gate: a mention grounded below this confidence is "not understood" rather than a food eaten
 # (calibrated on food and non-food phrases: `nutri-atlas bench foodness`, evaluation/results/foodness.json).
-MIN_FOOD_CONFIDENCE = 0.62
+MIN_FOOD_CONFIDENCE = 0.77
 
 
 class Assistant:
