@@ -570,3 +570,21 @@ def test_http_agent(assistant, tmp_path):
     assert bad.status_code == 422 and "landmarks" in bad.json()["detail"]
     assert c.post("/agent", json={"request": "x", "home": "/etc/passwd"}).status_code == 422
     assert c.post("/agent", json={"request": "x", "home_inline": HOME, "planner": "llm"}).status_code == 422
+
+
+def test_embodied_benchmark_asset(assistant, tmp_path):
+    from dagster import materialize
+
+    from assets.benchmarks.definitions import embodied_benchmark
+    from resources import ArtifactStore, MlflowTracker
+
+    (tmp_path / "fixture.yaml").write_text(yaml.safe_dump(HOME))
+    (tmp_path / "tasks.jsonl").write_text(json.dumps(TASK) + "\n")
+    home = assistant.layout.root
+    res = materialize([embodied_benchmark], resources={
+        "store": ArtifactStore(home=str(home)), "tracker": MlflowTracker(tracking_uri=f"sqlite:///{tmp_path / 'ml.db'}")},
+        run_config={"ops": {"embodied_benchmark": {"config": {"tasks_path": str(tmp_path / "tasks.jsonl"), "seeds": 2}}}})
+    md = res.asset_materializations_for_node("embodied_benchmark")[0].metadata
+    assert res.success and md["clean_passed"].value == md["clean_applicable"].value == 8
+    assert md["faults_applicable"].value == 16 and md["faults_constraint_violations"].value == 0
+    assert md["mlflow_run_id"].value and (home / "reports" / "embodied_deterministic_seeds2.json").is_file()
