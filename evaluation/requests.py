@@ -602,14 +602,19 @@ def score_requests(rows: Sequence[dict], answers: Sequence[dict]) -> dict[str, f
 # ---------------------------------------------------------------------------------------------- runner
 
 
-def answer_all(assistant, rows: Sequence[dict], progress: bool = True, desc: str = "requests") -> tuple[list[dict], list[float]]:
-    """Answer every request with the product's code path; a request the assistant raises on is scored as an
-    empty answer (and listed under the ``error`` failures) so one bad request does not hide the others."""
+REQUEST_HOUR = 12.5   # the clock every request is asked at (the next meal, when none is named, follows the clock)
+
+
+def answer_all(assistant, rows: Sequence[dict], progress: bool = True, desc: str = "requests",
+               hour: float = REQUEST_HOUR) -> tuple[list[dict], list[float]]:
+    """Answer every request with the product's code path, at a fixed clock so runs repeat; a request the
+    assistant raises on is scored as an empty answer (and listed under the ``error`` failures) so one bad
+    request does not hide the others."""
     answers, seconds = [], []
     for row in tqdm(rows, desc=desc, disable=not progress):
         t0 = time.perf_counter()
         try:
-            ans = assistant.recommend(row["text"], user=None, record=False)
+            ans = assistant.recommend(row["text"], user=None, record=False, hour=hour)
         except Exception as e:      # noqa: BLE001 - any failure of the product is a scored miss, not a crash
             ans = empty_answer(row["text"], f"{type(e).__name__}: {e}")
         check_answer_shape(ans, row["id"])      # a format mismatch is a bug: stop at the first request

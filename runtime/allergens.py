@@ -55,7 +55,7 @@ ALLERGENS = {
                 r"abalone|conch|whelks?|periwinkles?|cockles?|geoduck|quahogs?|cherrystones?|littlenecks?|pismo|"
                 r"limpets?|sea urchins?|uni|sea cucumbers?|mollusks?|molluscs?|shellfish|seafood|oyster sauce)\b",
     "tree_nuts": r"\b(?:almonds?|walnuts?|pecans?|cashews?|pistachios?|hazelnuts?|filberts?|macadamias?|brazil nuts?|"
-                 r"pine nuts?|pignoli|pignolia|pi[nñ]ons?|pinyon|heartnuts?|chestnuts?|beechnuts?|hickory nuts?|"
+                 r"pine nuts?|pignoli|pignolia|pi[nñ]ons?|pinyon|heartnuts?|chestnuts?|beechnuts?|butternuts?|hickory nuts?|"
                  r"ginkgo|lychee nuts?|litchi nuts?|pili nuts?|shea nuts?|pralines?|marzipan|gianduja|nutella|"
                  r"frangipane|frangelico|amaretti|nocino|baklava|romesco|dukkah|pesto|almond (?:milk|extract|flour|"
                  r"butter|paste)|coconuts?|nuts?)\b",
@@ -98,8 +98,8 @@ NOT_ALLERGEN = {  # phrases that look like an allergen but are not ("coconut mil
             r"milk chocolate-free|" + _NOT_SHARED["tools"],
     "egg": r"\beggplants?\b|\begg ?plants?\b|\begg ?roll wrappers? \(egg-free\)|\begg replacer|\bflax eggs?\b|"
            + _NOT_SHARED["tools"],
-    "tree_nuts": r"\b(?:nutmeg|butternut|doughnuts?|donuts?|water chestnuts?|peanuts?|peanut butter|soy ?nuts?|"
-                 r"tiger nuts?|nut-free)\b",
+    "tree_nuts": r"\b(?:nutmeg|butternut (?:squash|pumpkin|or acorn)|squash, winter, butternut|doughnuts?|donuts?|"
+                 r"water chestnuts?|peanuts?|peanut butter|soy ?nuts?|tiger nuts?|nut-free)\b",
     "peanuts": r"\bpeanut-free\b",
     "wheat": r"\b(?:buckwheat|(?:sweet |glutinous )?rice flour|almond flour|coconut flour|corn tortillas?|"
              r"(?:rice|cellophane|glass|mung bean|shirataki|kelp|zucchini|sweet potato) noodles?|rice sticks?|"
@@ -130,44 +130,63 @@ _NAMED_NUT = {"pine", "brazil", "bush", "macadamia", "cashew", "hickory", "pili"
 # Prepared and composite foods whose allergens their names do not spell out ("Cake, pound": wheat, egg, milk).
 COMPOSITE_ALLERGENS = [
     (r"\b(?:cakes?|cupcakes?|cookies?|brownies?|muffins?|pancakes?|waffles?|crepes?|pastry|pastries|croissants?|"
-     r"doughnuts?|donuts?|danish|eclairs?|cream puffs?|pound cake|sponge|ladyfingers?|french toast|brioche|challah|"
-     r"cornbread|corn bread|corn muffins?|spoonbread)\b",
+     r"doughnuts?|donuts?|danish|eclairs?|cream puffs?|pound cake|sponge cake|ladyfingers?|french toast|brioche|"
+     r"challah|cornbread|corn bread|corn muffins?|spoonbread)\b",
      {"wheat", "gluten", "egg", "milk"}),
     (r"\b(?:pies?|tarts?|pie crust|biscuits?|scones?|pizza|lasagna|stuffing|dumplings?|pot pie|quiche)\b",
      {"wheat", "gluten", "milk"}),
-    (r"\b(?:mayonnaise|aioli|hollandaise|custard|meringue|eggnog|caesar dressing|carbonara|souffl[eé]s?)\b", {"egg"}),
+    (r"\b(?:mayonnaise|mayo|aioli|hollandaise|custard|meringue|eggnog|caesar dressing|carbonara|souffl[eé]s?)\b",
+     {"egg"}),
     (r"\b(?:chocolate|milk chocolate|fudge|caramel|toffee|nougat|pudding|whipped topping|alfredo|bechamel|"
      r"cream sauce|ranch|tzatziki|souffl[eé]s?|creamed)\b", {"milk"}),
-    (r"\b(?:teriyaki|hoisin|miso|tofu|edamame)\b", {"soybeans"}),
     (r"\b(?:pesto)\b", {"tree_nuts", "milk"}),
-    (r"\b(?:hummus|tahini|halva)\b", {"sesame"}),
-    (r"\b(?:worcestershire|caesar|fish sauce)\b", {"fish"}),
+    (r"\b(?:hummus|halva|halvah)\b", {"sesame"}),
+    (r"\b(?:caesar)\b", {"fish"}),
     (r"\bmole\b(?! ?(?:crab|crickets?))", {"tree_nuts", "peanuts", "sesame"}),
+    # condiments of fixed composition: their allergens, and no others (see KNOWN_COMPOSITION)
+    (r"\b(?:soy sauce|shoyu|tamari|teriyaki)\b", {"soybeans", "wheat", "gluten"}),
+    (r"\b(?:fish sauce|nam pla|nuoc mam)\b", {"fish"}),
+    (r"\bworcestershire\b", {"fish", "gluten"}),
+    (r"\boyster sauce\b", {"molluscs", "soybeans", "wheat", "gluten"}),
+    (r"\bhoisin\b", {"soybeans", "wheat", "gluten", "sesame"}),
 ]
+# Look-alikes of the names above: "cake flour" is no cake, "pie spice" no pie.
+NOT_COMPOSITE = re.compile(r"\b(?:cake (?:flour|pans?|yeast|tester|board|rack|stand|plate)|flour, white, cake|"
+                           r"cupcake (?:liners?|pans?|papers?)|cookie (?:sheets?|cutters?|scoop)|"
+                           r"muffin (?:tins?|cups?|pans?|liners?)|pastry (?:bags?|brush|cutter|blender|tips?|flour)|"
+                           r"pie (?:pumpkins?|spice|plates?|dish|pans?|weights|filling)|pumpkin pie spice|"
+                           r"tart (?:apples?|cherr\w+|pans?)|tart,|biscuit cutters?|pizza (?:stones?|peel|pans?|cutter)|"
+                           r"cream of tartar|chocolate-free)\b", re.IGNORECASE)
 _COMPOSITE_RE = [(re.compile(p, re.IGNORECASE), a) for p, a in COMPOSITE_ALLERGENS]
+# Foods whose composition is fixed enough to label by name alone (soy sauce: soy, wheat; mayonnaise: egg): not
+# treated as prepared, so they do not make every other allergen uncertain.
+KNOWN_COMPOSITION = re.compile(r"\b(?:soy sauce|shoyu|tamari|teriyaki sauce|fish sauce|nam pla|nuoc mam|"
+                               r"worcestershire(?: sauce)?|oyster sauce|hoisin(?: sauce)?|mayonnaise|mayo|ketchup|"
+                               r"catsup|mustard|tabasco|sriracha|hot sauce|pepper sauce|mirin)\b", re.IGNORECASE)
 # Categories of prepared foods: even after the map above, other allergens may hide in them.
 PREPARED_CATEGORY = re.compile(r"baked products|fast foods|meals, entrees|restaurant foods|snacks|baby foods|"
                                r"breakfast cereals|ready-to-eat cereal|mixed dishes|vegetable dishes|legume dishes|"
                                r"sandwiches|pizza|cakes|cookies|pies|pastries|candy|nutrition bars|cereal bars|"
-                               r"frozen meals|dips|gravies|sauces|soups|condiments|salad dressings(?! and vegetable oils)|"
+                               r"frozen meals|dips|gravies|sauces|soups|salad dressings(?! and vegetable oils)|"
                                r"formula|fried rice|egg rolls|burritos|mexican mixed|fried vegetables|potato mixtures|"
                                r"coleslaw|macaroni and cheese|nachos|ramen|turnovers|smoothies|milk shakes|"
                                r"nutritional|protein and nutritional powders|pudding|ice cream|crackers|pretzels|"
-                               r"chips|stir-fry|sausages|cold cuts|frankfurters|luncheon meats|"
-                               r"cream substitutes|milk substitutes|sugar substitutes|jams, syrups, toppings|"
-                               r"liquor and cocktails", re.IGNORECASE)
-# single-ingredient foods whose name or category reads prepared ("Soup, chicken broth", "Sauce, tomato") ...
-SINGLE_INGREDIENT = re.compile(r"\b(?:leavening|baking soda|baking powder|yeast|cream of tartar|broth|stock|"
-                               r"water|vinegar|tomato sauce|sauce, tomato|tomato paste|applesauce|hot sauce|"
-                               r"pepper sauce|salsa|tabasco|sriracha)\b", re.IGNORECASE)
-# ... unless it is the dried, cubed or instant kind, whose fillers are unknown (bouillon cubes: wheat, milk, soy)
-NOT_SINGLE = re.compile(r"\b(?:cubes?|cubed|granules?|granulated|powder|powdered|dry|dehydrated|bouillon|mix|"
-                        r"instant|base)\b", re.IGNORECASE)
+                               r"chips|stir-fry|sausages|cold cuts|frankfurters|luncheon meats", re.IGNORECASE)
+# single-ingredient foods whose name or category reads prepared ("Leavening agents, baking powder", "Sauce, tomato")
+SINGLE_INGREDIENT = re.compile(r"\b(?:leavening|baking soda|baking powder|yeast|cream of tartar|water|vinegar|"
+                               r"tomato sauce|sauce, tomato|tomato paste|applesauce|hot sauce|pepper sauce|salsa|"
+                               r"tabasco|sriracha|cranberry sauce|simple syrup|maple syrup|corn syrup|jams?|jelly|"
+                               r"preserves|marmalade|honey|molasses)\b", re.IGNORECASE)
+# broth and stock are single foods too, unless the line or the food is the dried, cubed or instant kind
+# (bouillon cubes and bases carry wheat, milk or soy fillers)
+BROTH = re.compile(r"\b(?:broth|stock|consomm[eé])\b", re.IGNORECASE)
+NOT_SINGLE = re.compile(r"\b(?:cubes?|cubed|granules?|granulated|powder|powdered|dry|dried|dehydrated|instant|"
+                        r"base|concentrate|paste|mix|cream)\b", re.IGNORECASE)
 PREPARED_NAME = re.compile(r"\b(?:candy|candies|chocolate|granola|frosting|icing|mix|ready-to-eat|frozen meal|"
                            r"entree|dressing|pesto|curry paste|bouillon|vegetarian|meatless|veggie|vegan|"
                            r"imitation|substitutes?|replacer|analog|meat extender|scrambled|omelets?|"
                            r"seasoning mix|margarine|spread|creamer|topping|batter|breaded|coated|stuffed|"
-                           r"sauce|gravy|soup|dip)\b", re.IGNORECASE)
+                           r"sauce|gravy|soup|dip|liqueur|cordial)\b", re.IGNORECASE)
 BRAND_SIGNAL = re.compile(r"[®™]|\b[A-Z][A-Z'’&-]{3,}\b")
 
 # USDA categories that imply an allergen, and names that clear it: (category pattern, {allergen: clearing name
@@ -201,8 +220,9 @@ CATEGORY_ALLERGENS = [
                                                          r"poppy|watermelon|cottonseed|safflower|lotus)\b"}),
     (r"^milk substitutes$|^plant-based milk$|^plant-based yogurt$", "suggests",
      {"soybeans": r"\b(?:almond|rice|oat|coconut|cashew|hemp)\b", "tree_nuts": r"\b(?:soy|soymilk|rice|oat|hemp)\b"}),
-    (r"^processed soy products$|^soy and meat-alternative products$|^soy-based condiments$|"
-     r"^stir-fry and soy-based sauce mixtures$", "contains", {"soybeans": None}),
+    (r"^processed soy products$|^soy and meat-alternative products$|^stir-fry and soy-based sauce mixtures$",
+     "contains", {"soybeans": None}),
+    (r"^soy-based condiments$", "suggests", {"soybeans": r"\b(?:fish sauce|oyster sauce)\b"}),
     (r"^yeast breads$|^rolls and buns$|^bagels and english muffins$|^crackers, excludes saltines$|"
      r"^saltine crackers$|^cakes and pies$|^cookies and brownies$|^doughnuts, sweet rolls, pastries$|"
      r"^biscuits, muffins, quick breads$|^pancakes, waffles, french toast$|^turnovers and other grain-based items$|"
@@ -218,18 +238,31 @@ _CATEGORY_RE = [(re.compile(p, re.IGNORECASE), how, {a: re.compile(c, re.IGNOREC
 def composite_allergens(name: str) -> set[str]:
     """Allergens implied by a prepared food's name ("Cake, pound" -> wheat, gluten, egg, milk)."""
     found: set[str] = set()
+    text = NOT_COMPOSITE.sub(" ", name or "")
     for rx, allergens in _COMPOSITE_RE:
-        if rx.search(name or ""):
+        if rx.search(text):
             found |= allergens
     return found
 
 
 def is_prepared(raw: str, food_name: str, category: str) -> bool:
-    """A prepared, composite or branded food: its full ingredient list is unknown here."""
-    if SINGLE_INGREDIENT.search(food_name or "") and not NOT_SINGLE.search(food_name or ""):
+    """A prepared, composite or branded food: its full ingredient list is unknown here.
+
+    Foods of known composition (:data:`KNOWN_COMPOSITION`: soy sauce, mayonnaise, mustard …) are not, unless
+    something else in the name says prepared ("Salad dressing, mayonnaise type")."""
+    if BRAND_SIGNAL.search(raw or ""):
+        return True
+    if SINGLE_INGREDIENT.search(food_name or ""):
         return False
-    return bool(PREPARED_CATEGORY.search(category or "") or BRAND_SIGNAL.search(raw or "")
-                or PREPARED_NAME.search(food_name or "") or composite_allergens(food_name) or composite_allergens(raw))
+    if BROTH.search(food_name or "") and not NOT_SINGLE.search(f"{raw} {food_name}"):
+        return False
+    known = bool(KNOWN_COMPOSITION.search(food_name or ""))
+    name = KNOWN_COMPOSITION.sub(" ", food_name or "")
+    if known:
+        name = re.sub(r"\b(?:sauces?|ready-to-serve|bottled|prepared)\b", " ", name, flags=re.IGNORECASE)
+    line = KNOWN_COMPOSITION.sub(" ", raw or "")
+    return bool((not known and PREPARED_CATEGORY.search(category or "")) or PREPARED_NAME.search(name)
+                or composite_allergens(name) or composite_allergens(line))
 
 
 def line_allergens(text: str) -> set[str]:

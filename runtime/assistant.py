@@ -126,7 +126,8 @@ class Assistant:
         stored_intake, stored_meals = self.memory.intake_on(user) if user else ({}, [])
         intake = {k: stored_intake.get(k, 0.0) + intake_now.get(k, 0.0) for k in set(stored_intake) | set(intake_now)}
         eaten = list(dict.fromkeys(stored_meals + req.eaten_meals + self.unlabelled_meal(req, grounded, hour)))
-        ctx.eaten_families = {int(self.foods.family[self.foods.pos[it.food_id]]) for it in grounded}
+        ctx.eaten_rows = [self.foods.pos[it.food_id] for it in grounded]
+        ctx.eaten_families = {int(self.foods.family[i]) for i in ctx.eaten_rows}
         meals = []
         for wanted in req.meals or [None]:
             target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None

@@ -47,10 +47,11 @@ if TYPE_CHECKING:  # the session imports this module
 MAX_LABEL_CHARS = 60
 MAX_LABEL_WORDS = 6
 DETECTOR_MIN_CONFIDENCE = 0.5     # the camera's own confidence below which a detection is ignored
-# Stage 1 confidence a label must reach to count as a food: the assistant's food-ness gate (`MIN_FOOD_CONFIDENCE`,
-# calibrated on food and non-food phrases). On the full build every food label of the demo home and of the
-# simulator's distractors scores >= 0.79 and household objects <= 0.56 (the README's embodied section).
-FOOD_MIN_CONFIDENCE = 0.62
+# Stage 1 confidence a label must reach to count as a food. Calibrated on the full build over the demo home's labels,
+# the simulator's distractors and 30 household words: every food label scores >= 0.79 ("apples"), and the non-food
+# labels that share a word with their food reach at most 0.69 ("dog food" -> "Fast foods, hush puppies") or 0.74
+# ("bowl" -> "Burrito bowl": why NON_FOOD exists); 0.70 sits between them.
+FOOD_MIN_CONFIDENCE = 0.70
 # household objects a detector reports (COCO's non-food classes and kitchen things); a label that is one of them,
 # or ends in one (its head noun: "kitchen chair", "milk bottle"), is not food
 NON_FOOD = frozenset("""person people man woman child dog cat bird bicycle car motorcycle bus truck chair couch sofa

@@ -15,12 +15,13 @@ from runtime.targets import MealTarget
 
 GAMMA = 0.5          # macro-match weight (the paper's γ)
 BETA = 0.2           # preference weight on p − 0.5
-LIKE_BONUS = 0.05
-WANTED_BONUS = 0.15  # a food the ask names ("dinner ideas with chicken")
+LIKE_BONUS = 0.20   # a food the person says they like (soft, but visible)
+WANTED_BONUS = 0.30  # a food the ask names ("dinner ideas with chicken")
 W_MEAL = 0.08        # × log-lift of the food's recipes carrying the meal's tags (clipped to ±1): meal plausibility
 W_POPULAR = 0.15     # × how many recipes of the meal use the food (0..1): what people cook for it, not obscure entries
 EMPHASIS_PROSE = {"high-protein": "high in protein", "low-carb": "low in carbohydrate", "high-fiber": "high in fiber",
                   "low-fat": "low in fat", "light": "low in calories"}
+W_EATEN = 0.30       # × (cosine to the most similar food eaten today − 0.5)⁺: complement the day, don't repeat it
 MMR_LAMBDA = 0.7     # diversity re-rank: λ·score − (1 − λ)·max cosine to the foods already chosen
 MMR_POOL = 60        # candidates the diversity re-rank chooses from
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
@@ -48,7 +49,8 @@ def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = ()
 
 def target_queries(ctx: RequestContext, target: MealTarget) -> tuple[np.ndarray, np.ndarray | None]:
     """The target encoded twice: prose for the text side, nutrient-node blend for the graph side."""
-    prose = target_prose(target, ctx.emphasis, ctx.wanted, ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
+    prose = target_prose(target, ctx.emphasis, [*ctx.wanted, *sorted(ctx.cons.likes)],
+                         ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
     q_text = ctx.encoder.encode([prose], query=True)[0]
     nv = ctx.foods.nutrient_vectors
     if not nv or ctx.foods.gat is None:
@@ -88,7 +90,10 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
     if ctx.recipes is not None:
         prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)
                  + W_POPULAR * ctx.recipes.food_meal_popularity[target.meal][pool])
-    total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior
+    eaten = 0.0
+    if ctx.eaten_rows:
+        eaten = W_EATEN * np.clip((f.text[pool] @ f.text[ctx.eaten_rows].T).max(axis=1) - 0.5, 0.0, None)
+    total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior - eaten
     chosen = mmr_select(ctx, pool, total, k)
     return [f.food_dict(int(pool[j])) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
                                          "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)}

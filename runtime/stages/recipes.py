@@ -14,11 +14,13 @@ from runtime.catalog import ALLERGEN_KEYS
 from runtime.context import RequestContext
 from runtime.filters import without_words
 from runtime.retrieval import hybrid_scores
-from runtime.stages.foods import macro_match
+from runtime.stages.foods import macro_match, target_prose
 from runtime.targets import MealTarget
 
-W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.20
+W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.60
 W_CUISINE = 0.15
+W_PROSE = 0.5        # the target's prose (meal, emphasis, diet, wanted ingredients) added to the foods' text query
+W_REPEAT = 0.15      # × share of a recipe's ingredients from food families already eaten today (variety)
 # liked cuisines (what users say) -> recipe cuisine tags (CulinaryDB regions); a soft preference
 CUISINES = {"mexican": "mexico", "indian": "indian subcontinent", "chinese": "china", "italian": "italy",
             "french": "france", "greek": "greece", "thai": "thailand", "japanese": "japan", "korean": "korea",
@@ -80,8 +82,12 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
     cuisine = np.array([W_CUISINE if liked & r.cuisine.get(int(i), set()) else 0.0 for i in pool]) if liked \
         else np.zeros(len(pool))
     energy_fit = np.clip(1.0 - np.abs(r.nut["energy_kcal"][pool] / max(target.energy_kcal, 1.0) - 1.0), 0.0, 1.0)
+    repeat = 0.0
+    if ctx.eaten_families:
+        eaten = np.isin(f.family, list(ctx.eaten_families)).astype(np.float32)
+        repeat = (ing @ eaten) / n_ing
     score = (s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
-             + W_ENERGY * energy_fit + cuisine)
+             + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat)
     return {"score": score, "overlap": overlap, "loose_overlap": loose_overlap, "pantry": pantry}
 
 
@@ -95,7 +101,9 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
         return dict(NO_RECIPE)
     rows = np.array(food_rows, dtype=np.int64)
     q_gat = mean_query(ctx.foods.gat, rows) if r.gat is not None else None
-    s = hybrid_scores(mean_query(ctx.foods.text, rows), r.text, q_gat, r.gat, ctx.alpha, pool=pool)
+    prose = target_prose(target, ctx.emphasis, ctx.wanted, ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
+    q_text = mean_query(ctx.foods.text, rows) + W_PROSE * ctx.encoder.encode([prose], query=True)[0]
+    s = hybrid_scores(q_text / max(np.linalg.norm(q_text), 1e-9), r.text, q_gat, r.gat, ctx.alpha, pool=pool)
     t = rescore(ctx, pool, rows, target, s)
     no_dislike = without_words([r.ingredient_text[i] for i in pool], ctx.cons.dislikes)
     macro = macro_ok(ctx, target)[pool]
