@@ -34,7 +34,8 @@ ALLERGENS = {
             r"mascarpone|marscarpone|half-and-half|half and half|sour cream|dulce de leche|cajeta|brie|camembert|"
             r"gouda|gruy[eè]re|emmental(?:er)?|provolone|fontina|asiago|manchego|halloumi|paneer|queso|cotija|"
             r"taleggio|gorgonzola|roquefort|stilton|ch[eè]vre|neufch[aâ]tel|labneh|quark|skyr|raita|tzatziki|"
-            r"b[eé]chamel|alfredo|buttercream|butterscotch|nougat|dairy|colby|muenster|havarti|jarlsberg|raclette|"
+            r"b[eé]chamel|alfredo|buttercream|butterscotch|nougats?|dairy|colby|muenster|havarti|jarlsberg|raclette|"
+            r"curds?|"
             r"boursin|kasseri|monterey jack|pepper ?jack|creme fraiche|crème fraîche|cr[eè]me fra[iî]che|"
             r"pesto|ovaltine)\b",
     "egg": r"\b(?:eggs?|egg whites?|yolks?|albumen|albumin|ovalbumin|lysozyme|mayonnaise|mayo|meringues?|aioli|"
@@ -60,7 +61,7 @@ ALLERGENS = {
                  r"frangipane|frangelico|amaretti|nocino|baklava|romesco|dukkah|pesto|almond (?:milk|extract|flour|"
                  r"butter|paste)|coconuts?|nuts?)\b",
     "peanuts": r"\b(?:peanuts?|peanut butter|groundnuts?|ground nuts|goobers?|monkey nuts|beer nuts|mixed nuts|"
-               r"arachis|satay|mandelonas)\b",
+               r"arachis|satays?|mandelonas)\b",
     "wheat": r"\b(?:wheat|flours?|breads?|breadcrumbs?|bread crumbs|crumbs|breaded|pasta|spaghetti|spaghettini|noodles?|"
              r"couscous|semolina|farina|durum|einkorn|emmer|farro|freekeh|kamut|khorasan|spelt|triticale|"
              r"tortillas?|crackers?|biscuits?|pie crust|piecrust|puff pastry|pastry|pastries|phyllo|filo|fillo|"
@@ -95,7 +96,7 @@ NOT_ALLERGEN = {  # phrases that look like an allergen but are not ("coconut mil
             r"butternut|butter beans?|butter lettuce|butterhead|cream of tartar|cream of coconut|cocoa butter|"
             r"shea butter|apple butter|pumpkin butter|fruit butter|almond butter|cashew butter|nut butter|"
             r"sunflower (?:seed )?butter|seed butter|cream soda|cream sherry|romano beans?|cr[eè]me de\b|"
-            r"milk chocolate-free|" + _NOT_SHARED["tools"],
+            r"milk chocolate-free|bean curds?|" + _NOT_SHARED["tools"],
     "egg": r"\beggplants?\b|\begg ?plants?\b|\begg ?roll wrappers? \(egg-free\)|\begg replacer|\bflax eggs?\b|"
            + _NOT_SHARED["tools"],
     "tree_nuts": r"\b(?:nutmeg|butternut (?:squash|pumpkin|or acorn)|squash, winter, butternut|doughnuts?|donuts?|"
@@ -137,7 +138,8 @@ COMPOSITE_ALLERGENS = [
      {"wheat", "gluten", "milk"}),
     (r"\b(?:mayonnaise|mayo|aioli|hollandaise|custard|meringue|eggnog|caesar dressing|carbonara|souffl[eé]s?)\b",
      {"egg"}),
-    (r"\b(?:chocolate|milk chocolate|fudge|caramel|toffee|nougat|pudding|whipped topping|alfredo|bechamel|"
+    (r"\b(?:lemon|lime|orange|passion fruit|fruit) curds?\b", {"egg", "milk"}),
+    (r"\b(?:chocolate|milk chocolate|fudge|caramel|toffee|nougats?|pudding|whipped topping|alfredo|bechamel|"
      r"cream sauce|ranch|tzatziki|souffl[eé]s?|creamed)\b", {"milk"}),
     (r"\b(?:pesto)\b", {"tree_nuts", "milk"}),
     (r"\b(?:hummus|halva|halvah)\b", {"sesame"}),
@@ -265,14 +267,20 @@ def is_prepared(raw: str, food_name: str, category: str) -> bool:
                 or composite_allergens(name) or composite_allergens(line))
 
 
-def line_allergens(text: str) -> set[str]:
-    """Allergens a line's text (raw line or grounded food name) names, after removing known look-alikes."""
+def line_allergens(text: str, only: set[str] | None = None) -> set[str]:
+    """Allergens a line's text (raw line or grounded food name) names, after removing known look-alikes;
+    ``only`` restricts the search to those allergens (a long text checked for the few still in question)."""
     found = set()
     text = text or ""
+    wanted = set(_ALLERGEN_RE) if only is None else set(only) | ({"tree_nuts"} if "peanuts" in only else set())
     for a, rx in _ALLERGEN_RE.items():
+        if a not in wanted:
+            continue
         t = _NOT_RE[a].sub(" ", text) if a in _NOT_RE else text
         if rx.search(t):
             found.add(a)
+    if only is not None and "peanuts" not in only:
+        return found & set(only)
     if "tree_nuts" in found and "peanuts" not in found and not _SPECIFIC_NUT.search(_NOT_RE["tree_nuts"].sub(" ", text)):
         t = _NOT_RE["tree_nuts"].sub(" ", text)
         for m in _ANY_NUT.finditer(t):
@@ -280,7 +288,7 @@ def line_allergens(text: str) -> set[str]:
             if before not in _NAMED_NUT and before not in {"pea", "peanut"}:
                 found.add("peanuts")
                 break
-    return found
+    return found if only is None else found & set(only)
 
 
 def category_allergens(name: str, category: str) -> tuple[set[str], set[str]]:

@@ -121,6 +121,10 @@ class Assistant:
         req = self.parse(request)
         ctx, stored = self.context(user, allergies, restrictions, dislikes, likes, req)
         profile = self.profile(profile, stored, ctx.cons)
+        if profile.condition != "none":                 # a stored or given condition is a constraint too
+            ctx.cons.conditions.add(profile.condition)
+            if profile.condition == "hypertension":
+                ctx.cons.restrictions.add("low_sodium")
         grounded, unknown = self.ground_intake(req)                                           # Stage 1
         intake_now = totals(grounded) if grounded else {}
         stored_intake, stored_meals = self.memory.intake_on(user) if user else ({}, [])

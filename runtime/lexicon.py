@@ -170,6 +170,10 @@ GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bo
                    r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
                    r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b", re.IGNORECASE)
 
+# what a person tells the robot to do on the way ("ask the guest at reception", "check the pantry"): the agent's
+# planner acts on it; for the assistant it is neither food nor an ask
+AGENT_DIRECTIVE = re.compile(r"^(?:please\s+)?(?:ask|check|look in|look at|go to|go and|search|see what's in|"
+                             r"find out|have a look)\b", re.IGNORECASE)
 FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|plz|ok|okay|hmm+|um+|uh+|so|well|"
                     r"nvm|never ?mind|are you there|you there|i'm (?:so |really )?(?:stuffed|full)|stuffed|"
                     r"i (?:don't|do not) have (?:it|that|one|any)|not that hungry|not very hungry|"
@@ -180,7 +184,7 @@ FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|p
 EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
                       r"consumed|finished|munched|breakfast was|lunch was|dinner was|snack was|i'm having|"
                       r"just had|got|devoured|nibbled on|tried)\b", re.IGNORECASE)
-ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
+ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
                  r"what(?:'s| is) (?:good|best|a good)|give me|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
                  r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"

@@ -28,7 +28,7 @@ from runtime.meal_parser import DESCRIPTORS, Mention, parse_meal
 @dataclass
 class Clause:
     text: str
-    kind: str          # intake, statement, negation, ask, filler, not_understood
+    kind: str          # intake, statement, negation, ask, directive (for the robot), filler, not_understood
 
 
 @dataclass
@@ -432,6 +432,9 @@ def _classify(clause: str, req: ParsedRequest) -> str:
     """Read one clause into ``req``; returns the clause's kind."""
     if lx.FILLER.match(clause) and not lx.ASK.search(clause):
         return "filler"
+    if lx.AGENT_DIRECTIVE.match(clause) and not lx.ASK.search(clause):
+        req.from_home = req.from_home or bool(lx.FROM_HOME.search(clause))
+        return "directive"
     if req.clauses and req.clauses[-1].kind == "intake" and re.match(r"(?:no|without|with|plain|extra)\b", clause,
                                                                        re.IGNORECASE) and not lx.ASK.search(clause):
         return "intake"               # "a hamburger for dinner, plain, no cheese": it describes the food

@@ -77,6 +77,9 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
     if ctx.available:
         have = ing @ f.mask(ctx.available).astype(np.float32)
         pantry, missing = have / n_ing, (r.n_ing[pool] - have) / n_ing
+    if ctx.from_home and ctx.available:
+        # "from what we have": a recipe counts as overlapping only when it uses something the home has
+        overlap, loose_overlap = overlap * (pantry > 0), loose_overlap * (pantry > 0)
     mm = macro_match(r.nut["protein_g"][pool], r.nut["fat_g"][pool], r.nut["carb_g"][pool], target.macro_fractions())
     liked = {CUISINES[x] for x in ctx.cons.likes if x in CUISINES}
     cuisine = np.array([W_CUISINE if liked & r.cuisine.get(int(i), set()) else 0.0 for i in pool]) if liked \
