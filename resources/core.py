@@ -12,7 +12,9 @@ from dagster import ConfigurableResource
 from pydantic import Field
 
 from runtime.config import HomeLayout, data_dir, project_home
-from runtime.text_encoder import DEFAULT_MODEL, TextEncoder, get_encoder
+from assets.build_cache import cache_dir
+from runtime.text_encoder import (DEFAULT_MODEL, TextEncoder, VectorCache, get_encoder, model_checksum,
+                                   resolve_model_path)
 
 
 class DataSources(ConfigurableResource):
@@ -59,3 +61,13 @@ class TextEncoderResource(ConfigurableResource):
 
     def get(self) -> TextEncoder:
         return get_encoder(self.model, self.query_prefix)
+
+    def vector_cache(self, home: Path) -> VectorCache:
+        """The content-addressed vector cache under ``home`` (shared by every model: the key names the model)."""
+        return VectorCache(cache_dir(home) / "text_vectors.sqlite")
+
+    def fingerprint(self) -> dict[str, str]:
+        """What the encoder's vectors depend on, without loading it: the setting, the checksum of the model's
+        files and the query instruction (the build plan compares it between runs)."""
+        return {"model": self.model, "checksum": model_checksum(resolve_model_path(self.model)),
+                "query_prefix": self.query_prefix}

@@ -50,6 +50,13 @@ class MlflowTracker(ConfigurableResource):
         return mlflow
 
     @contextmanager
+    def start(self, run_name: str, tags: Optional[dict[str, str]] = None) -> Iterator[object]:
+        """Open an MLflow run outside an asset (the build's timing table); yields the ``mlflow`` module."""
+        mlflow = self._setup()
+        with mlflow.start_run(run_name=run_name, tags=tags or {}):
+            yield mlflow
+
+    @contextmanager
     def run(self, context, run_name: Optional[str] = None) -> Iterator[object]:
         """Open an MLflow run tagged with the Dagster run id and asset key; yields the ``mlflow`` module."""
         mlflow = self._setup()
