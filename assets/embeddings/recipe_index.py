@@ -1,53 +1,72 @@
-"""The recipe text index: one L2-normalized text embedding per recipe (title + grounded ingredient names)."""
+"""The recipe text index: one L2-normalized text embedding per recipe.
+
+Three texts can be embedded (``RECIPE_TEXTS``); the measured trade-off between them and the truncation length
+is in ``evaluation/text_length.py`` and the README:
+
+* ``foods``: the title and the distinct grounded food phrases, sorted ("title: food, food, ...");
+* ``lines``: the title and every ingredient line as written ("title: 2 cups flour; 1 egg; ...");
+* ``main``: the title and the :data:`MAIN_FOODS` heaviest grounded foods, heaviest first.
+
+Every text is built in a fixed order, so the same recipe always gives the same text and the vector cache
+(:class:`runtime.text_encoder.VectorCache`) re-embeds only recipes whose text changed.
+"""
 from __future__ import annotations
 
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Callable
 
 import duckdb
 
 from assets.progress import Log, ProgressLog
 from runtime.artifacts import EmbeddingIndex
-from runtime.text_encoder import TextEncoder
+from runtime.text_encoder import TextEncoder, VectorCache
 
 RECIPE_MAX_TOKENS = 48   # title and the first ingredients; longer inputs cost time and add little
-RECIPE_TEXTS = """select r.recipe_id, r.title || ': ' || coalesce(string_agg(distinct l.food, ', '), '')
+RECIPE_TEXT = "foods"
+MAIN_FOODS = 5
+_FOODS = """select r.recipe_id, r.title || ': ' || coalesce(string_agg(distinct l.food, ', ' order by l.food), '')
     from recipes r left join recipe_ingredient_lines l on l.recipe_id = r.recipe_id and l.grounded
     group by r.recipe_id, r.title order by r.recipe_id"""
+_LINES = """select r.recipe_id, r.title || ': ' || coalesce(string_agg(l.raw, '; ' order by l.position), '')
+    from recipes r left join recipe_ingredient_lines l on l.recipe_id = r.recipe_id and l.kind <> 'heading'
+    group by r.recipe_id, r.title order by r.recipe_id"""
+_MAIN = f"""with f as (select recipe_id, food, sum(coalesce(grams, 0)) as g, min(position) as pos
+                       from recipe_ingredient_lines where grounded group by recipe_id, food),
+    ranked as (select *, row_number() over (partition by recipe_id order by g desc, pos, food) as k from f)
+    select r.recipe_id, r.title || ': ' || coalesce(string_agg(x.food, ', ' order by x.k), '')
+    from recipes r left join (select * from ranked where k <= {MAIN_FOODS}) x on x.recipe_id = r.recipe_id
+    group by r.recipe_id, r.title order by r.recipe_id"""
+RECIPE_TEXTS = {"foods": _FOODS, "lines": _LINES, "main": _MAIN}
+TEXT_LABELS = {"foods": "title + grounded foods", "lines": "title + ingredient lines",
+               "main": f"title + {MAIN_FOODS} heaviest foods"}
 
 
-def recipe_index_texts(recipe_db: Path) -> tuple[list[str], list[str]]:
-    """Ids and the text embedded for each recipe ("title: food, food, ..."), ordered by id."""
+def recipe_index_texts(recipe_db: Path, text: str = RECIPE_TEXT) -> tuple[list[str], list[str]]:
+    """Ids and the text embedded for each recipe (see the module docstring), ordered by id."""
+    if text not in RECIPE_TEXTS:
+        raise ValueError(f"Unknown recipe text {text!r}; choose one of {', '.join(RECIPE_TEXTS)}.")
     with duckdb.connect(str(recipe_db), read_only=True) as con:
-        rows = con.execute(RECIPE_TEXTS).fetchall()
+        rows = con.execute(RECIPE_TEXTS[text]).fetchall()
     return [r[0] for r in rows], [r[1] for r in rows]
 
 
 def build_recipe_text_index(recipe_db: Path, encoder: TextEncoder, progress: bool = True,
-                            log: Log | None = None) -> EmbeddingIndex:
+                            log: Log | None = None, cache: VectorCache | None = None,
+                            max_tokens: int = RECIPE_MAX_TOKENS, text: str = RECIPE_TEXT,
+                            on_batch: Callable[[int], None] | None = None) -> EmbeddingIndex:
     """Encode every recipe of ``recipe_db`` with ``encoder``; ``progress`` shows a tqdm bar, ``log`` gets a
-    line every 10 % with the rate and the time left."""
-    ids, texts = recipe_index_texts(recipe_db)
-    with _batch_progress(encoder, len(texts), log):
-        vecs = encoder.encode(texts, progress=progress, max_tokens=RECIPE_MAX_TOKENS)
-    return EmbeddingIndex.build(ids, vecs, model=encoder.model_name, text="title + ingredients",
-                                max_tokens=RECIPE_MAX_TOKENS)
+    line every 10 % with the rate and the time left. With ``cache``, only texts it lacks are encoded; the
+    manifest says how many were (``encoded``) and how many came from the cache (``cached``)."""
+    ids, texts = recipe_index_texts(recipe_db, text)
+    report = ProgressLog(len(texts), "recipe text index", log, unit="recipes")
 
+    def step(n: int) -> None:
+        report.advance(n)
+        if on_batch is not None:
+            on_batch(n)
 
-@contextmanager
-def _batch_progress(encoder: TextEncoder, total: int, log: Log | None) -> Iterator[None]:
-    """Count encoded texts batch by batch through a forward hook on the encoder's model.
-
-    The encoder takes no progress callback, and encoding in chunks would change the batches and so the last
-    bits of the vectors; the hook only observes, so the vectors are those of one plain ``encode`` call."""
-    model = getattr(encoder, "_model", None)
-    if log is None or not hasattr(model, "register_forward_hook"):
-        yield
-        return
-    report = ProgressLog(total, "recipe text index", log, unit="recipes")
-    handle = model.register_forward_hook(lambda _m, _args, out: report.advance(len(out["sentence_embedding"])))
-    try:
-        yield
-    finally:
-        handle.remove()
+    misses = cache.stats["misses"] if cache is not None else 0
+    vecs = encoder.encode(texts, progress=progress, max_tokens=max_tokens, cache=cache, on_batch=step)
+    encoded = cache.stats["misses"] - misses if cache is not None else len(texts)
+    return EmbeddingIndex.build(ids, vecs, model=encoder.model_name, text=TEXT_LABELS[text], text_kind=text,
+                                max_tokens=max_tokens, encoded=int(encoded), cached=int(len(texts) - encoded))
