@@ -2,6 +2,10 @@
 
 Grounding and grams reuse the runtime's Stage 1 code (``runtime.stages.ground.Grounder`` and
 ``runtime.portions.grams_for``), so recipes and meals are matched the same way.
+
+With a :class:`assets.build_cache.GroundingCache`, a phrase is matched once per context: the knowledge base
+checksum, the checksum of the food text vectors, the encoder's identity, the grounder's settings and the
+digest of the runtime code it runs (:func:`grounding_context`). A rebuild matches only new phrases.
 """
 from __future__ import annotations
 
@@ -9,7 +13,10 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from assets.build_cache import GroundingCache, code_version, digest
 from assets.progress import Log, ProgressLog
+from runtime.artifacts import matrix_checksum
+from runtime.kb import kb_checksum
 from runtime.meal_parser import Mention
 from runtime.portions import grams_for
 
@@ -18,15 +25,20 @@ GROUNDING_BATCH = 4096          # phrases per ranking call: the grounder's own b
 SIZES = ("small", "medium", "large", "extra large", "jumbo")
 
 
-def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True, log: Log | None = None) -> pd.DataFrame:
+def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True, log: Log | None = None,
+                 cache: GroundingCache | None = None) -> pd.DataFrame:
     """Ground each food line's phrase (unique phrases encoded once) and convert its amount to grams.
 
     ``progress`` shows a tqdm bar; ``log`` (e.g. a Dagster ``context.log.info``) gets progress lines with the
-    rate and the time left: every 10 % of the phrases, every 25 % of the lines."""
+    rate and the time left: every 10 % of the phrases, every 25 % of the lines. With ``cache``, only phrases
+    it lacks in this grounder's context are matched."""
     food = lines.kind == "food"
     phrases = lines.loc[food, "food"].str.lower().str.strip()
     uniq = sorted(set(phrases))
-    best, score = match_unique_phrases(uniq, grounder, progress, log)
+    if cache is None:
+        best, score = match_unique_phrases(uniq, grounder, progress, log)
+    else:
+        best, score = match_cached_phrases(uniq, grounder, cache, progress, log)
     idx = phrases.map({p: i for i, p in enumerate(uniq)}).to_numpy()
     out = _attach_matches(lines, food, best[idx], score[idx], grounder.catalog)
     out["grams"], out["grams_method"] = line_grams(out, grounder.catalog, log)
@@ -44,6 +56,34 @@ def match_unique_phrases(phrases: list[str], grounder, progress: bool = True,
         best[start:start + len(chunk)], score[start:start + len(chunk)] = grounder.match_phrases(
             chunk, batch=GROUNDING_BATCH)
         report.advance(len(chunk))
+    return best, score
+
+
+def grounding_context(grounder) -> str:
+    """Digest of everything a phrase's match depends on besides the phrase itself."""
+    cat = grounder.catalog
+    return digest({"kb": kb_checksum(cat.layout.kb_path), "food_text": matrix_checksum(cat.text),
+                   "gat": matrix_checksum(cat.gat) if cat.gat is not None else None,
+                   "encoder": grounder.encoder.identity, "query_prefix": grounder.encoder.query_prefix,
+                   "alpha": grounder.alpha, "kb_setting": grounder.kb_setting, "batch": GROUNDING_BATCH,
+                   "code": code_version(type(grounder).__module__)})
+
+
+def match_cached_phrases(phrases: list[str], grounder, cache: GroundingCache, progress: bool = True,
+                         log: Log | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`match_unique_phrases` for the phrases ``cache`` lacks; the rest read from it (by food id)."""
+    context = grounding_context(grounder)
+    pos = {f: i for i, f in enumerate(grounder.catalog.ids)}
+    known = {p: (pos[f], s) for p, (f, s) in cache.get_many(context, phrases).items() if f in pos}
+    todo = [p for p in phrases if p not in known]
+    if log is not None:
+        log(f"grounding phrases: {len(known):,} of {len(phrases):,} from the grounding cache, {len(todo):,} to match")
+    if todo:
+        best, score = match_unique_phrases(todo, grounder, progress, log)
+        cache.put_many(context, [(p, grounder.catalog.ids[int(b)], float(s)) for p, b, s in zip(todo, best, score)])
+        known.update({p: (int(b), float(s)) for p, b, s in zip(todo, best, score)})
+    best = np.array([known[p][0] for p in phrases], dtype=np.int64)
+    score = np.array([known[p][1] for p in phrases], dtype=np.float32)
     return best, score
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from assets.build_cache import GroundingCache
 from assets.progress import Log
 from assets.recipes.allergens import allergen_validation, recipe_allergens
 from assets.recipes.checks import recipe_checks
@@ -25,13 +26,18 @@ class RecipeKnowledge:
 
 
 def build_recipe_knowledge(data_dir: Path, grounder, db_path: Path, limit: int | None = None,
-                           progress: bool = False, log: Log | None = None) -> RecipeKnowledge:
+                           progress: bool = False, log: Log | None = None,
+                           grounding_cache: GroundingCache | bool = True) -> RecipeKnowledge:
     """Build every recipe table from the corpus in ``data_dir`` with ``grounder`` and write ``db_path``.
 
-    ``limit`` keeps the first N recipes; ``progress`` shows tqdm bars; ``log`` receives progress lines."""
+    ``limit`` keeps the first N recipes; ``progress`` shows tqdm bars; ``log`` receives progress lines.
+    ``grounding_cache``: ``True`` matches each phrase once per grounding context through the cache under the
+    grounder's project home, ``False`` matches every phrase, or pass a cache."""
     recipes, lines = load_corpus(data_dir, limit)
     lines = parse_lines(lines)
-    lines = ground_lines(lines, grounder, progress=progress, log=log)
+    cache = GroundingCache.for_home(grounder.catalog.layout.root) if grounding_cache is True else \
+        (grounding_cache or None)
+    lines = ground_lines(lines, grounder, progress=progress, log=log, cache=cache)
     nutrition = recipe_nutrition(recipes, lines, grounder)
     tags, tag_metrics = build_tags(recipes, lines, data_dir)
     allergens = recipe_allergens(lines)
