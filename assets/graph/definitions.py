@@ -1,14 +1,25 @@
-"""Graph assets: the food–nutrient–recipe–tag graph and the GATv2 encoder trained on it."""
+"""Graph assets: the food–nutrient–recipe–tag graph and the GATv2 encoder trained on it.
+
+A trained GAT is kept in a content-addressed cache (``<home>/cache/gat/``) under the digest of everything the
+training reads: every tensor and id list of the graph, the food categories, the training settings (threads
+left out), the training code and the torch / torch-geometric versions. A graph rebuilt unchanged (a recipe
+outside the 6,000-recipe sample changed) therefore re-exports the embeddings without retraining.
+"""
 import json
 from typing import Optional
 
 from dagster import AssetCheckResult, AssetExecutionContext, Config, MaterializeResult, MetadataValue, asset, asset_check
 from pydantic import Field
 
+from assets.build_cache import ResultCache, cache_dir, code_version, digest, library_versions
 from assets.graph import build, gat
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker
+from resources.compute import CpuShare
 from runtime.artifacts import GRAPH_NAME, atomic_path
 from runtime.config import RECIPE_DB
+
+CODE_VERSION = code_version(__name__)             # changes with any code these assets run
+TRAINING_CODE = "assets.graph.gat.training"       # the modules a trained model depends on
 
 SUBS_FILE = "healthyfoodsubs/final_substitution_2023.csv"
 
@@ -32,7 +43,7 @@ def _graph_path(store: ArtifactStore):
     return store.layout.index_dir(GRAPH_NAME) / "graph.pt"
 
 
-@asset(group_name="graph", code_version="1", deps=["knowledge_base", "recipe_knowledge"],
+@asset(group_name="graph", code_version=CODE_VERSION, deps=["knowledge_base", "recipe_knowledge"],
        description="HeteroData graph: every KB food, the core nutrients, a recipe sample and its tags, with "
                    "food–nutrient (log amount), recipe–food, recipe–tag and HealthyFoodSubs substitution edges.")
 def food_graph(context: AssetExecutionContext, config: GraphConfig, data: DataSources, kb: KnowledgeBaseDB,
@@ -69,7 +80,7 @@ def food_graph_structure(kb: KnowledgeBaseDB, store: ArtifactStore) -> AssetChec
     return AssetCheckResult(passed=True, metadata={"food_nodes": n_food})
 
 
-@asset(group_name="graph", code_version="1", deps=["food_graph"],
+@asset(group_name="graph", code_version=CODE_VERSION, deps=["food_graph"],
        description="GATv2 encoder (multi-task) and the 64-d embedding of every node, with id manifests.")
 def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: KnowledgeBaseDB,
                    store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
@@ -78,14 +89,29 @@ def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: K
     saved = torch.load(_graph_path(store), weights_only=False)
     graph, tables = saved["graph"], saved["tables"]
     cfg = gat.GATConfig(epochs=config.epochs, seed=config.seed)
-    with tracker.run(context) as mlflow:
-        mlflow.log_params({k: str(v) for k, v in cfg.__dict__.items()})
-        result = gat.train_gat(graph, cfg, food_category=build.food_categories(kb.kb_path, graph["food"].ids),
-                               on_epoch=lambda e, row: mlflow.log_metrics(row, step=e), progress=False,
-                               device=config.device, log=context.log.info)
+    categories = build.food_categories(kb.kb_path, graph["food"].ids)
+    key = training_key(graph, cfg, categories, config.device)
+    trained = ResultCache(cache_dir(store.layout.root) / "gat")
+    with tracker.run(context) as mlflow, CpuShare("gat_embeddings", context.log.info) as cpu:
+        mlflow.log_params({k: str(v) for k, v in cfg.__dict__.items() if k != "threads"})
+        mlflow.set_tag("training_key", key)
+        result = trained.get(key)
+        cache_hit = result is not None
+        if cache_hit:
+            context.log.info(f"GAT training cache hit ({key[:12]}): the graph, settings and code are those of a "
+                             f"model trained before ({result.metrics['train_s']:.0f} s saved); exporting it")
+            mlflow.set_tag("training", "cache hit")
+        else:
+            cfg.threads = cpu.threads
+            result = gat.train_gat(graph, cfg, food_category=categories,
+                                   on_epoch=lambda e, row: (mlflow.log_metrics(row, step=e), cpu.checkpoint()),
+                                   progress=False, device=config.device, log=context.log.info)
+            trained.put(key, result)
+            mlflow.set_tag("training", "trained")
         mlflow.log_metrics({f"final_{k}": float(v) for k, v in result.metrics.items()})
         run_id = tracker.active_run_id()
-        paths = gat.export(result, graph, tables, store.layout.artifacts, {"mlflow_run_id": run_id})
+        paths = gat.export(result, graph, tables, store.layout.artifacts, {"mlflow_run_id": run_id,
+                                                                           "training_key": key})
         mlflow.log_artifact(str(paths["model"] / "config.json"))
         mlflow.log_artifact(str(paths["model"] / "metrics.json"))
     if not gat.finite(result):
@@ -96,7 +122,8 @@ def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: K
                                        "summary": MetadataValue.md(
                                            f"| test AUC | test RMSE (log) | s/epoch | total s |\n|---|---|---|---|\n"
                                            f"| {m['test_existence_auc']:.3f} | {m['test_rmse_log']:.3f} | "
-                                           f"{m['epoch_s_mean']:.1f} | {m['train_s']:.0f} |")})
+                                           f"{m['epoch_s_mean']:.1f} | {m['train_s']:.0f} |"),
+                                       "training_cache": "hit" if cache_hit else "miss"})
 
 
 @asset_check(asset=gat_embeddings, blocking=True, description="Every weight and every embedding is finite.")
@@ -114,6 +141,41 @@ def gat_finite(store: ArtifactStore) -> AssetCheckResult:
     return AssetCheckResult(passed=weights_ok and emb_ok, metadata={"weights_finite": weights_ok,
                                                                    "embeddings_finite": emb_ok,
                                                                    "test_existence_auc": metrics["test_existence_auc"]})
+
+
+def graph_digest(data) -> str:
+    """SHA-256 of every id list, count and tensor of a ``HeteroData`` graph, store by store in a fixed order."""
+    import hashlib
+
+    import torch
+
+    h = hashlib.sha256()
+    stores = [(str(nt), data[nt]) for nt in sorted(data.node_types)] + \
+             [(str(et), data[et]) for et in sorted(data.edge_types)]
+    for name, store in stores:
+        h.update(name.encode())
+        for k in sorted(store.keys()):
+            v = store[k]
+            h.update(f"|{k}:".encode())
+            if isinstance(v, torch.Tensor):
+                t = v.detach().cpu().contiguous()
+                h.update(f"{t.dtype}{tuple(t.shape)}".encode())
+                h.update(t.numpy().tobytes())
+            else:
+                h.update(json.dumps(v, default=str).encode())
+    return h.hexdigest()
+
+
+def training_key(graph, cfg, food_category, device: Optional[str]) -> str:
+    """The GAT training cache key: graph content, food categories, settings (not threads), code, libraries."""
+    import numpy as np
+
+    settings = {k: v for k, v in cfg.__dict__.items() if k != "threads"}
+    cats = None if food_category is None else digest(np.asarray(food_category).tolist())
+    libs = {k: v for k, v in library_versions().items() if k in ("python", "numpy", "torch", "torch_geometric",
+                                                                  "scikit-learn")}
+    return digest({"graph": graph_digest(graph), "categories": cats, "settings": settings, "device": device,
+                   "code": code_version(TRAINING_CODE), "libraries": libs})
 
 
 graph_checks = [food_graph_structure, gat_finite]
