@@ -1,24 +1,43 @@
-"""The one ``Definitions`` object: assets, checks, jobs and resources."""
-from __future__ import annotations
+"""The one ``Definitions`` object: assets, checks, jobs, resources and the executor.
 
-from dagster import AssetSelection, Definitions, ScheduleDefinition, define_asset_job, load_assets_from_modules
+The main job runs one step per core at most, each step in a process forked from a server that has imported
+this module once (``forkserver`` with ``preload_modules``), so a step starts in about a second instead of
+re-importing torch, Dagster and the assets. Torch-heavy steps that run side by side share the cores through
+``resources.compute.CpuShare`` rather than each starting one thread per core. OpenMP threads wait passively
+(``OMP_WAIT_POLICY=PASSIVE``, set before torch is imported): with the default spinning, two thread pools on
+two cores (or one beside another program) ran the text encoder three times slower than one thread.
+"""
+import os
 
-from assets.benchmarks import definitions as bench_defs
-from assets.embeddings import definitions as embeddings_defs
-from assets.graph import definitions as graph_defs
-from assets.ingest import definitions as ingest_defs
-from assets.knowledge_base import definitions as kb_defs
-from assets.recipes import definitions as recipe_defs
-from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")    # read by OpenMP when torch loads it: keep above imports
+
+from dagster import (AssetSelection, Definitions, ScheduleDefinition, define_asset_job,  # noqa: E402
+                     load_assets_from_modules, multiprocess_executor)
+
+from assets.benchmarks import definitions as bench_defs  # noqa: E402
+from assets.embeddings import definitions as embeddings_defs  # noqa: E402
+from assets.graph import definitions as graph_defs  # noqa: E402
+from assets.ingest import definitions as ingest_defs  # noqa: E402
+from assets.knowledge_base import definitions as kb_defs  # noqa: E402
+from assets.recipes import definitions as recipe_defs  # noqa: E402
+from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource  # noqa: E402
+from resources.compute import cpu_count  # noqa: E402
 
 all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embeddings_defs, graph_defs, bench_defs])
 # the knowledge base and its food index; the recipe layer on top of it
 build_assets = [*load_assets_from_modules([ingest_defs, kb_defs]), embeddings_defs.food_text_index]
 recipe_assets = [recipe_defs.recipe_knowledge, embeddings_defs.recipe_text_index]
 
+build_executor = multiprocess_executor.configured(
+    {"max_concurrent": cpu_count(),
+     "start_method": {"forkserver": {"preload_modules": ["pipelines.definitions"]}}},
+    name="build_executor")
+
+main_job_selection = AssetSelection.groups("ingest", "knowledge_base", "recipes", "embeddings", "graph")
 main_job = define_asset_job(
-    "main_job", selection=AssetSelection.groups("ingest", "knowledge_base", "recipes", "embeddings", "graph"),
-    description="Everything the runtime needs, built from the data directory.")
+    "main_job", selection=main_job_selection, executor_def=build_executor,
+    description="Everything the runtime needs, built from the data directory (`make run` skips what is "
+                "unchanged: pipelines/build.py).")
 
 benchmarks_job = define_asset_job(
     "benchmarks_job", selection=AssetSelection.groups("benchmarks"),
