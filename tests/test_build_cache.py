@@ -279,6 +279,10 @@ def test_training_key_follows_the_graph_and_settings_not_threads():
     assert key == training_key(g, gat.GATConfig(epochs=3, seed=0, threads=1), None, "cpu")
     assert key != training_key(g, gat.GATConfig(epochs=4, seed=0), None, "cpu")
     assert key != training_key(g, cfg, np.zeros(40, dtype=int), "cpu")
+    shuffled = tiny_tables()                                                 # DuckDB rows in another order
+    shuffled.food_nutrient = shuffled.food_nutrient.sample(frac=1.0, random_state=1).reset_index(drop=True)
+    shuffled.recipe_food = shuffled.recipe_food.sample(frac=1.0, random_state=2).reset_index(drop=True)
+    assert graph_digest(gb.build_graph(shuffled, tiny_pairs(t.foods))) == graph_digest(g)
     t2 = tiny_tables()
     t2.food_nutrient.loc[0, "amount"] += 1.0                                 # one edge attribute
     assert graph_digest(gb.build_graph(t2, tiny_pairs(t2.foods))) != graph_digest(g)

@@ -144,23 +144,49 @@ def gat_finite(store: ArtifactStore) -> AssetCheckResult:
 
 
 def graph_digest(data) -> str:
-    """SHA-256 of every id list, count and tensor of a ``HeteroData`` graph, store by store in a fixed order."""
+    """SHA-256 of every id list, count and tensor of a ``HeteroData`` graph, store by store in a fixed order.
+
+    Edges are hashed in a canonical order (sorted by source, target and attributes): the tables are read from
+    DuckDB without an ORDER BY, so the same graph comes back with its edges in another order."""
     import hashlib
 
+    import numpy as np
     import torch
 
+    def update(h, t: torch.Tensor) -> None:
+        t = t.detach().cpu().contiguous()
+        h.update(f"{t.dtype}{tuple(t.shape)}".encode())
+        h.update(t.numpy().tobytes())
+
     h = hashlib.sha256()
-    stores = [(str(nt), data[nt]) for nt in sorted(data.node_types)] + \
-             [(str(et), data[et]) for et in sorted(data.edge_types)]
-    for name, store in stores:
-        h.update(name.encode())
+    for nt in sorted(data.node_types):
+        store = data[nt]
+        h.update(f"node {nt}".encode())
         for k in sorted(store.keys()):
             v = store[k]
             h.update(f"|{k}:".encode())
-            if isinstance(v, torch.Tensor):
-                t = v.detach().cpu().contiguous()
-                h.update(f"{t.dtype}{tuple(t.shape)}".encode())
-                h.update(t.numpy().tobytes())
+            update(h, v) if isinstance(v, torch.Tensor) else h.update(json.dumps(v, default=str).encode())
+    for et in sorted(data.edge_types):
+        store = data[et]
+        h.update(f"edge {et}".encode())
+        ei = store["edge_index"]
+        per_edge = {k: store[k] for k in sorted(store.keys()) if k != "edge_index" and isinstance(store[k], torch.Tensor)
+                    and store[k].dim() and store[k].shape[0] == ei.shape[1]}
+        order = torch.zeros(0, dtype=torch.long)
+        if ei.shape[1]:
+            cols = [ei[0].numpy(), ei[1].numpy()] + [c for v in per_edge.values()
+                                                     for c in v.reshape(ei.shape[1], -1).T.numpy()]
+            order = torch.as_tensor(np.lexsort(cols[::-1]))
+        update(h, ei[:, order])
+        for k in sorted(store.keys()):
+            if k == "edge_index":
+                continue
+            h.update(f"|{k}:".encode())
+            v = store[k]
+            if k in per_edge:
+                update(h, v[order])
+            elif isinstance(v, torch.Tensor):
+                update(h, v)
             else:
                 h.update(json.dumps(v, default=str).encode())
     return h.hexdigest()
