@@ -65,6 +65,8 @@ def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     when the request asks for it and the home has any such food."""
     f = ctx.foods
     base = (f.snack_ok if target.meal == "snack" else f.meal_ok) & ctx.allowed_foods()
+    if ctx.recipes is not None:     # what people eat: an FNDDS food as eaten, or an ingredient some recipe uses
+        base &= (ctx.recipes.food_popularity > 0) | np.array([str(x).startswith("fndds") for x in f.sources])
     if ctx.from_home and ctx.available:
         avail = f.mask(ctx.available)
         if (base & avail).any():

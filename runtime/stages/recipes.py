@@ -20,6 +20,7 @@ from runtime.targets import MealTarget
 W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.60
 W_CUISINE = 0.15
 W_PROSE = 0.5        # the target's prose (meal, emphasis, diet, wanted ingredients) added to the foods' text query
+W_WANTED = 0.30     # a recipe with an ingredient the ask wants ("dinner ideas with chicken")
 W_REPEAT = 0.15      # × share of a recipe's ingredients from food families already eaten today (variety)
 # liked cuisines (what users say) -> recipe cuisine tags (CulinaryDB regions); a soft preference
 CUISINES = {"mexican": "mexico", "indian": "indian subcontinent", "chinese": "china", "italian": "italy",
@@ -89,8 +90,11 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
     if ctx.eaten_families:
         eaten = np.isin(f.family, list(ctx.eaten_families)).astype(np.float32)
         repeat = (ing @ eaten) / n_ing
+    wanted = 0.0
+    if ctx.wanted:
+        wanted = W_WANTED * (1.0 - without_words([r.ingredient_text[i] for i in pool], set(ctx.wanted)))
     score = (s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
-             + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat)
+             + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat + wanted)
     return {"score": score, "overlap": overlap, "loose_overlap": loose_overlap, "pantry": pantry}
 
 
