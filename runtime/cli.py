@@ -293,10 +293,8 @@ def _agent_replay(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
-    sub = p.add_subparsers(dest="command", required=True)
-
+def _add_lookup_commands(sub) -> None:
+    """``foods search`` and ``recipes show``."""
     foods = sub.add_parser("foods", help="look up foods in the knowledge base").add_subparsers(dest="action", required=True)
     s = foods.add_parser("search", help="best matching foods with nutrients per 100 g and portions")
     s.add_argument("query")
@@ -310,9 +308,9 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--json", action="store_true")
     rs.set_defaults(func=_recipes_show)
 
-    for ep in entry_points(group=COMMAND_GROUP):     # commands owned by other layers (data fetch, bench …)
-        ep.load()(sub)
 
+def _add_assistant_commands(sub) -> None:
+    """``recommend`` and ``serve``."""
     r = sub.add_parser("recommend", help="answer a request: intake, target, foods, substitutes, recipes")
     r.add_argument("request", help="e.g. \"I had oatmeal and an apple for breakfast, suggest a lunch\"")
     r.add_argument("--user", default=None, help="user id (preference memory and intake history)")
@@ -339,6 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--llm", default=None)
     sv.set_defaults(func=_serve)
 
+
+def _add_store_commands(sub) -> None:
+    """``pantry`` (the food-accessibility store) and ``landmarks`` (the agent's map)."""
     pa = sub.add_parser("pantry", help="the food-accessibility store").add_subparsers(dest="action", required=True)
     pad = pa.add_parser("add", help="record items seen in the home")
     pad.add_argument("items", nargs="+")
@@ -350,6 +351,26 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_pantry)
     pa.add_parser("sessions", help="the agent's food-access sessions, newest first").set_defaults(func=_pantry)
 
+    lm = sub.add_parser("landmarks", help="the landmark database the agent navigates by").add_subparsers(
+        dest="action", required=True)
+    for name, text in (("list", "every landmark"), ("add", "add a landmark"), ("remove", "remove a landmark")):
+        x = lm.add_parser(name, help=text)
+        x.add_argument("--db", default=None, help="landmark database (default <home>/landmarks.sqlite)")
+        x.add_argument("--home", default=None, help="home YAML file that seeds an empty database")
+        if name == "list":
+            x.add_argument("--reset", action="store_true", help="with --home: replace the database by the home's")
+            x.add_argument("--json", action="store_true")
+        if name in ("add", "remove"):
+            x.add_argument("name", help="name (remove: a name or alias)")
+        if name == "add":
+            x.add_argument("--x", type=float, required=True, help="map x, metres")
+            x.add_argument("--y", type=float, required=True, help="map y, metres")
+            x.add_argument("--alias", action="append", help="another name (repeatable)")
+        x.set_defaults(func=_landmarks)
+
+
+def _add_agent_commands(sub) -> None:
+    """``agent run|replay`` here; ``agent bench`` from the package that owns it (entry point)."""
     ag = sub.add_parser("agent", help="the embodied agent: one request in a (simulated) home, traced",
                         description='nutri-atlas agent "REQUEST" --home FILE [...] runs one episode; '
                                     "`agent replay TRACE` re-runs a saved one; `agent bench` runs the benchmark.")
@@ -376,22 +397,17 @@ def build_parser() -> argparse.ArgumentParser:
     for ep in entry_points(group=AGENT_COMMAND_GROUP):     # agent commands of other layers (agent bench)
         ep.load()(agsub)
 
-    lm = sub.add_parser("landmarks", help="the landmark database the agent navigates by").add_subparsers(
-        dest="action", required=True)
-    for name, text in (("list", "every landmark"), ("add", "add a landmark"), ("remove", "remove a landmark")):
-        x = lm.add_parser(name, help=text)
-        x.add_argument("--db", default=None, help="landmark database (default <home>/landmarks.sqlite)")
-        x.add_argument("--home", default=None, help="home YAML file that seeds an empty database")
-        if name == "list":
-            x.add_argument("--reset", action="store_true", help="with --home: replace the database by the home's")
-            x.add_argument("--json", action="store_true")
-        if name in ("add", "remove"):
-            x.add_argument("name", help="name (remove: a name or alias)")
-        if name == "add":
-            x.add_argument("--x", type=float, required=True, help="map x, metres")
-            x.add_argument("--y", type=float, required=True, help="map y, metres")
-            x.add_argument("--alias", action="append", help="another name (repeatable)")
-        x.set_defaults(func=_landmarks)
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole command line: the runtime's commands and those other layers register by entry point."""
+    p = argparse.ArgumentParser(prog="nutri-atlas", description="Nutri-ATLAS: a nutrition assistant grounded in USDA data.")
+    sub = p.add_subparsers(dest="command", required=True)
+    _add_lookup_commands(sub)
+    for ep in entry_points(group=COMMAND_GROUP):     # commands owned by other layers (data fetch, bench …)
+        ep.load()(sub)
+    _add_assistant_commands(sub)
+    _add_store_commands(sub)
+    _add_agent_commands(sub)
     return p
 
 
