@@ -93,26 +93,18 @@ class AgentIn(BaseModel):
     seed: Optional[int] = Field(None, ge=0, description="simulation seed (default the home's faults.seed)")
 
 
-def create_app(assistant) -> FastAPI:
-    """The app over a loaded :class:`runtime.assistant.Assistant`."""
-    app = FastAPI(title="Nutri-ATLAS", version="0.1.0",
-                  description="Nutrition recommendations grounded in USDA FoodData Central.")
+def guard(fn, *args, **kwargs):
+    """Run ``fn``; a ``KeyError`` is a 404 and a ``ValueError`` a 422, each with the message."""
+    try:
+        return fn(*args, **kwargs)
+    except KeyError as exc:
+        raise HTTPException(404, str(exc).strip("'\"")) from exc
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from exc
 
-    @app.middleware("http")
-    async def limit_body(request: Request, call_next):
-        size = request.headers.get("content-length")
-        if size is not None and int(size) > MAX_BODY_BYTES:
-            return JSONResponse({"detail": f"request body over {MAX_BODY_BYTES} bytes"}, status_code=413)
-        return await call_next(request)
 
-    def guard(fn, *args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except KeyError as exc:
-            raise HTTPException(404, str(exc).strip("'\"")) from exc
-        except ValueError as exc:
-            raise HTTPException(422, str(exc)) from exc
-
+def _assistant_routes(app: FastAPI, assistant) -> None:
+    """Recommend, ground, substitutes, recipes and health."""
     @app.get("/health")
     def health() -> dict:
         return {"status": "ok", "retrieval": assistant.foods.mode, "foods": len(assistant.foods.ids),
@@ -137,6 +129,9 @@ def create_app(assistant) -> FastAPI:
     def recipe(recipe_id: str) -> dict:
         return guard(assistant.recipes.show, recipe_id)   # one read-only connection, a cursor per call
 
+
+def _user_routes(app: FastAPI, assistant) -> None:
+    """A user's preferences and choices."""
     @app.get("/users/{user}/preferences")
     def get_preferences(user: str) -> dict:
         return assistant.memory.user(user).to_dict()
@@ -162,6 +157,9 @@ def create_app(assistant) -> FastAPI:
         offered, chosen = assistant.memory.counts(user, body.food_id)
         return {"food_id": body.food_id, "offered": offered, "chosen": chosen, "p": chosen / offered}
 
+
+def _food_access_routes(app: FastAPI, assistant) -> None:
+    """The home's food-accessibility store."""
     @app.get("/food-access")
     def food_access() -> dict:
         return {"items": assistant.memory.available()}
@@ -176,6 +174,9 @@ def create_app(assistant) -> FastAPI:
             raise HTTPException(404, f"No item {item_id} in the home")
         return {"removed": item_id}
 
+
+def _agent_routes(app: FastAPI, assistant) -> None:
+    """One embodied-agent episode per request."""
     @app.post("/agent")
     def agent(body: AgentIn) -> dict:
         """One agent episode in a simulated home (a file on the server or inline); returns the episode: its trace
@@ -207,4 +208,19 @@ def create_app(assistant) -> FastAPI:
         session = guard(simulated_session, assistant, home, body.request, body.user, body.seed, body.planner)
         return guard(planner.run, session).model_dump(mode="json")
 
+
+def create_app(assistant) -> FastAPI:
+    """The app over a loaded :class:`runtime.assistant.Assistant`."""
+    app = FastAPI(title="Nutri-ATLAS", version="0.1.0",
+                  description="Nutrition recommendations grounded in USDA FoodData Central.")
+
+    @app.middleware("http")
+    async def limit_body(request: Request, call_next):
+        size = request.headers.get("content-length")
+        if size is not None and int(size) > MAX_BODY_BYTES:
+            return JSONResponse({"detail": f"request body over {MAX_BODY_BYTES} bytes"}, status_code=413)
+        return await call_next(request)
+
+    for routes in (_assistant_routes, _user_routes, _food_access_routes, _agent_routes):
+        routes(app, assistant)
     return app
