@@ -41,6 +41,8 @@ counts here (51 applicable for the nine tasks) stand beside it, not against it.
 missed detection 0.1, false detection 0.05; the home's confidence noise kept) and ``faults.seed`` = 0 … N-1, so
 episode (task, s) is reproducible. Each episode gets a fresh, temporary memory (no intake or preference left over
 from another task or seed). ``nutri-atlas agent bench`` and the ``embodied_benchmark`` asset call it.
+
+Long because the grader, its independent allergen word lists and the runner are one harness whose parts read the same records.
 """
 from __future__ import annotations
 

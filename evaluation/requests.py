@@ -20,6 +20,8 @@ answers every request with ``Assistant.recommend`` — the product's own code pa
 Constraints and limits in the compliance checks are the *annotated* ones, not the parsed ones, so a parse miss
 that lets an allergen through shows up as a compliance failure too. The word lists below are deliberately
 independent of ``runtime.allergens``: a check that shares the product's vocabulary cannot catch its gaps.
+
+Long because the loader's validation, every metric and the runner are one harness over one record format.
 """
 from __future__ import annotations
 

@@ -5,6 +5,8 @@ the meal target (gap analysis, ``runtime/targets.py``) → Stage 2 foods → Sta
 Stage 4 recipes under the relaxation cascade → the answer and its explanation. Allergies (stored and per
 request) are hard filters in every stage. Offers are written to the preference memory so
 ``p = chosen/offered`` learns from choices.
+
+It is a little over 250 lines because the explanation text is built here, beside the answer it explains.
 """
 from __future__ import annotations
 

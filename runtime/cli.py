@@ -4,6 +4,8 @@ The runtime's own commands live here (foods, recipes, recommend, serve, pantry, 
 layers above it (``data fetch`` from ``assets.ingest``, ``bench …`` from ``evaluation``) register themselves
 through the ``nutri_atlas.commands`` entry points, and ``agent`` subcommands (``agent bench`` from
 ``evaluation``) through ``nutri_atlas.agent_commands``, so ``runtime/`` imports neither.
+
+Long because it is the one entry point: one small handler and one argument group per command.
 """
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
 """The parser's vocabulary: meal words, list and dish patterns, the alias table, statement, ask and limit
-patterns, and the small lexicon of other languages. Data, not logic: ``runtime/request.py`` reads it."""
+patterns, and the small lexicon of other languages. Data, not logic: ``runtime/request.py`` reads it.
+
+Long because it is data: patterns and tables, no logic.
+"""
 from __future__ import annotations
 
 import re

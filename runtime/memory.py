@@ -13,6 +13,8 @@
 Every write is one ``BEGIN IMMEDIATE`` transaction and counters are incremented in SQL
 (``offered = offered + 1``), so concurrent writers — threads or processes — lose no update. WAL journaling lets
 readers proceed while one writer holds the lock.
+
+Over 250 lines because every store shares one SQLite file and one transaction helper; splitting them would duplicate that.
 """
 from __future__ import annotations
 

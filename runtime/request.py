@@ -15,6 +15,8 @@ ask verb). Each clause is read by extractors in a fixed order, and every clause 
 
 The parse is deterministic. With an LLM configured, :func:`llm_parse_request` asks for the same structure
 under a JSON schema, validates it, and falls back to this parse (saying why) on invalid output.
+
+Over 250 lines because the extractors fill one ParsedRequest and share its small helpers; the vocabulary is in runtime/lexicon.py and the LLM path in runtime/request_llm.py.
 """
 from __future__ import annotations
 

@@ -20,6 +20,8 @@ Deterministic by default, from these reference tables (figures cited, code ours)
 * **Meal split.** Breakfast 25 %, lunch 35 %, dinner 30 %, snacks 10 % of the day — a project convention,
   not a reference value. The next meal gets the remaining budget in proportion to the meals still to come,
   clamped to 50–150 % of its nominal share so one large breakfast does not erase lunch.
+
+Over 250 lines because the reference tables (EER, AMDR, sodium, meal shares) live beside the code that reads them.
 """
 from __future__ import annotations
 

@@ -57,6 +57,8 @@ it closes its REQ socket (linger 0), opens a new one, and resends the same reque
 then it raises :class:`RobotUnavailable`. So one call waits at most ``timeout_s * (retries + 1)`` seconds.
 A reply whose ``v`` or ``id`` does not match the request is rejected (``RobotError`` with code ``bad_reply``);
 an ``ok: false`` reply raises ``RobotError`` with the server's code (``UnknownLandmark`` for ``unknown_landmark``).
+
+Over 250 lines because the client, the fake server used by the tests and the wire protocol's text are kept together so they cannot drift apart.
 """
 from __future__ import annotations
 

@@ -14,6 +14,8 @@ Planners call :meth:`Session.call` and nothing else: it validates the arguments,
 failure into a structured error in the trace (never an exception), and records the result, the duration, the
 simulated time and the store changes. :meth:`Session.finish` builds the episode's final answer.
 :func:`replay` re-runs a saved episode's skill calls against a fresh simulated home and compares the results.
+
+Over 250 lines because the session is the one place that runs skills and records their store changes; the food filter it applies is kept beside it.
 """
 from __future__ import annotations
 

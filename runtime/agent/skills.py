@@ -25,6 +25,8 @@ Detection labels and typed item names are untrusted input (:func:`food_relevance
 dropped), kept only when Stage 1 grounds it to a KB food at or above :data:`FOOD_MIN_CONFIDENCE` and the food's
 name shares a word with it, and a household object (chair, remote, cup) is dropped. A label only ever becomes an
 item of food access: it reaches no parser and no constraint.
+
+Long because each of the seven skills is its input model, output model and handler, kept together so the schemas, the grammar and the validators come from one definition.
 """
 from __future__ import annotations
 

@@ -5,6 +5,8 @@ GAT vector serves as the pseudo-anchor ``q_gat*`` and all foods are ranked by th
 them the ranking is the text cosine alone (``catalog.mode`` says which). The hybrid top-k is re-ranked by word
 overlap, food-state consistency and food family; the amount is converted to grams through the matched food's
 portions (``runtime/portions.py``) and the nutrients are summed.
+
+Over 250 lines because the re-ranking terms and the plain-name rule belong to Stage 1 and nowhere else.
 """
 from __future__ import annotations
 
