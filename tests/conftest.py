@@ -6,9 +6,21 @@ import gzip
 import os
 from pathlib import Path
 
+import tempfile
+
 import pytest
+from hypothesis import settings
+from hypothesis.configuration import set_hypothesis_home_dir
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+# Tests write only under temporary folders: the project home is a fresh temporary folder (the home the
+# command line would use stays reachable as NUTRI_ATLAS_BUILD_HOME for the slow full-build tests), and
+# hypothesis keeps no example database in the repository.
+os.environ.setdefault("NUTRI_ATLAS_BUILD_HOME", os.environ.get("NUTRI_ATLAS_HOME", ""))
+os.environ["NUTRI_ATLAS_HOME"] = tempfile.mkdtemp(prefix="nutri-atlas-test-home-")
+set_hypothesis_home_dir(tempfile.mkdtemp(prefix="nutri-atlas-test-hypothesis-"))
+settings.register_profile("nutri_atlas", database=None)
+settings.load_profile("nutri_atlas")
 
 
 @pytest.fixture(scope="session")
