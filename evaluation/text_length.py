@@ -8,6 +8,8 @@ sample of recipes with the one retrieval primitive (text term only, as Stage 4's
 
 * ``overlap@10``: the share of the reference's top 10 that the variant's top 10 keeps (mean over queries);
 * ``mean_cos``: the mean cosine between a recipe's variant vector and its reference vector;
+* ``coverage_at_10`` (a relevance proxy, not agreement): the mean share of a query's foods that each of the
+  variant's top 10 recipes has among its grounded ingredients (what Stage 4 is asked for);
 * ``texts_per_s``: encoder throughput on a seeded 1,024-recipe subset, median over rounds, each round timing
   every variant back to back so the ratio to the reference is taken under the same load.
 
@@ -50,6 +52,25 @@ def food_queries(recipe_db: Path, food_ids: list[str], n: int, seed: int) -> lis
     return [sorted(rng.choice(pool, size=int(rng.integers(1, 4)), replace=False).tolist()) for _ in range(n)]
 
 
+def recipe_foods(recipe_db: Path, recipe_ids: list[str], food_ids: list[str]) -> list[set[int]]:
+    """The grounded food rows of each recipe."""
+    with duckdb.connect(str(recipe_db), read_only=True) as con:
+        rows = con.execute("""select distinct recipe_id, food_id from recipe_ingredient_lines
+                              where grounded and food_id is not null""").fetchall()
+    pos, rpos = {f: i for i, f in enumerate(food_ids)}, {r: i for i, r in enumerate(recipe_ids)}
+    out: list[set[int]] = [set() for _ in recipe_ids]
+    for r, f in rows:
+        if r in rpos and f in pos:
+            out[rpos[r]].add(pos[f])
+    return out
+
+
+def coverage_at(ranks: np.ndarray, queries: list[list[int]], foods: list[set[int]], k: int = 10) -> float:
+    """Mean share of a query's foods found among the grounded ingredients of each of its top-``k`` recipes."""
+    return float(np.mean([np.mean([len(set(q) & foods[j]) / len(q) for j in row[:k]])
+                          for row, q in zip(ranks, queries)]))
+
+
 def overlap_at(ref: np.ndarray, other: np.ndarray, k: int = 10) -> float:
     """Mean share of each row's top-``k`` in ``ref`` that is in ``other``'s top-``k``."""
     return float(np.mean([len(set(a[:k]) & set(b[:k])) / k for a, b in zip(ref, other)]))
@@ -87,6 +108,7 @@ def evaluate(home: Path, cache: Path, sample: int = 10_000, queries: int = 500, 
     qrows = food_queries(layout.recipe_db, food.ids, queries, seed)
     q = np.stack([mean_query(food.vectors, np.array(r)) for r in qrows])
     store = VectorCache(cache)
+    ingredients = recipe_foods(layout.recipe_db, [ids[i] for i in rows], food.ids)
     vecs, ranks, tokens = {}, {}, {}
     for kind, length in VARIANTS:
         batch = [texts[kind][1][i] for i in rows]
@@ -112,6 +134,7 @@ def evaluate(home: Path, cache: Path, sample: int = 10_000, queries: int = 500, 
                     "overlap_at_10": round(overlap_at(ranks[REFERENCE], ranks[v]), 4),
                     "overlap_at_10_vs_foods_256": round(overlap_at(ranks[("foods", 256)], ranks[v]), 4),
                     "mean_cos": round(float(np.mean(np.sum(vecs[v] * vecs[REFERENCE], axis=1))), 4),
+                    "coverage_at_10": round(coverage_at(ranks[v], qrows, ingredients), 4),
                     "texts_per_s": round(rate, 1), "speed_vs_reference": round(ratio, 2),
                     "rates_per_round": [round(r, 1) for r in rates[v]],
                     "full_corpus_min_at_this_rate": round(len(ids) / rate / 60, 1)})
@@ -144,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         a.out.write_text(text + "\n")
     for v in report["variants"]:
         print(f"{v['text']:>6}@{v['max_tokens']:<4} overlap@10 {v['overlap_at_10']:.3f}  cos {v['mean_cos']:.3f}  "
+              f"coverage@10 {v['coverage_at_10']:.3f}  "
               f"{v['texts_per_s']:6.1f} texts/s  x{v['speed_vs_reference']:.2f}  "
               f"truncated {v['truncated_share']:.1%}")
     return 0

@@ -53,7 +53,8 @@ def food_text_index(context: AssetExecutionContext, kb: KnowledgeBaseDB, store: 
 
 @asset(group_name="embeddings", code_version=CODE_VERSION,
        deps=["recipe_knowledge"],
-       description="L2-normalized text embeddings of every recipe (title + grounded ingredient names).")
+       description="L2-normalized text embeddings of every recipe (by default its title and its five "
+                   "heaviest grounded foods; see assets/embeddings/recipe_index.py).")
 def recipe_text_index(context: AssetExecutionContext, config: RecipeIndexConfig, store: ArtifactStore,
                       text_encoder: TextEncoderResource) -> MaterializeResult:
     with CpuShare("recipe_text_index", context.log.info) as cpu:
