@@ -37,10 +37,12 @@ ALLERGENS = {
             r"b[eé]chamel|alfredo|buttercream|butterscotch|nougats?|dairy|colby|muenster|havarti|jarlsberg|raclette|"
             r"curds?|"
             r"boursin|kasseri|monterey jack|pepper ?jack|creme fraiche|crème fraîche|cr[eè]me fra[iî]che|"
-            r"pesto|ovaltine)\b",
+            r"pesto|ovaltine|cambozola|ciliegine|comt[eé]|cool whip|crescenza|gjetost|kefalotyri|lactoferrin|"
+            r"limburger|mizithra|myzithra|recaldent|scamorza|stracciatella|tagatose|montrachet)\b",
     "egg": r"\b(?:eggs?|egg whites?|yolks?|albumen|albumin|ovalbumin|lysozyme|mayonnaise|mayo|meringues?|aioli|"
            r"eggnog|hollandaise|b[eé]arnaise|souffl[eé]s?|frittatas?|quiches?|omelets?|omelettes?|custards?|"
-           r"zabaglione|sabayon|pavlovas?|surimi|imitation crab|carbonara|challah|brioche|caesar)\b",
+           r"zabaglione|sabayon|pavlovas?|surimi|imitation crab|carbonara|challah|brioche|caesar|egg ?wash|livetin|"
+           r"ovomucin|ovomucoid)\b",
     "fish": r"\b(?:fish|salmon|tuna|cod|codfish|bacalao|baccal[aà]|anchov(?:y|ies)|sardines?|halibut|tilapia|trout|"
             r"mackerel|haddock|snapper|bass|catfish|swordfish|mahi|mahimahi|flounder|sole|pollock|herring|grouper|"
             r"perch|pike|pompano|monkfish|hake|scrod|whitefish|whiting|turbot|branzino|orange roughy|arctic char|"
@@ -48,21 +50,24 @@ ALLERGENS = {
             r"opah|skate|shark|marlin|yellowtail|hamachi|ahi|sashimi|katsuobushi|dashi|bottarga|colatura|garum|"
             r"taramasalata|tarama|fumet|bouillabaisse|cioppino|walleye|tilefish|porgy|dory|sprats?|pilchards?|"
             r"mullet|rockfish|lingcod|bluefish|redfish|cobia|amberjack|kingfish|fish sauce|nam pla|nuoc mam|"
-            r"worcestershire|caesar|caviar|roe|bonito|surimi|imitation crab)\b",
+            r"worcestershire|caesar|caviar|roe|bonito|surimi|imitation crab|butterfish|escolar|hoki|orata|"
+            r"pissaladi[eè]re|roughy|tautog|weakfish|croakers?|sheepshead)\b",
     "crustacean_shellfish": r"\b(?:shrimps?|prawns?|crabs?|crabmeat|lobsters?|crawfish|crayfish|crawdads?|"
                             r"langoustines?|langouste|scampi|krill|barnacles?|[eé]crevisses?|tomalley|bagoong|"
-                            r"crustaceans?|shellfish|seafood|cioppino|imitation crab|surimi)\b",
+                            r"crustaceans?|shellfish|seafood|cioppino|imitation crab|surimi|moreton bay bugs?)\b",
     "molluscs": r"\b(?:clams?|mussels?|oysters?|scallops?|squid|calamari|octopus|cuttlefish|snails?|escargots?|"
                 r"abalone|conch|whelks?|periwinkles?|cockles?|geoduck|quahogs?|cherrystones?|littlenecks?|pismo|"
                 r"limpets?|sea urchins?|uni|sea cucumbers?|mollusks?|molluscs?|shellfish|seafood|oyster sauce)\b",
     "tree_nuts": r"\b(?:almonds?|walnuts?|pecans?|cashews?|pistachios?|hazelnuts?|filberts?|macadamias?|brazil nuts?|"
-                 r"pine nuts?|pignoli|pignolia|pi[nñ]ons?|pinyon|heartnuts?|chestnuts?|beechnuts?|butternuts?|hickory nuts?|"
+                 r"pine nuts?|pignoli|pignolia|pi[nñ]ons?|pinyon|heartnuts?|chestnuts?|beechnuts?|butternuts?|"
+                 r"hickory nuts?|"
                  r"ginkgo|lychee nuts?|litchi nuts?|pili nuts?|shea nuts?|pralines?|marzipan|gianduja|nutella|"
                  r"frangipane|frangelico|amaretti|nocino|baklava|romesco|dukkah|pesto|almond (?:milk|extract|flour|"
                  r"butter|paste)|coconuts?|nuts?)\b",
-    "peanuts": r"\b(?:peanuts?|peanut butter|groundnuts?|ground nuts|goobers?|monkey nuts|beer nuts|mixed nuts|"
+    "peanuts": r"\b(?:peanuts?|peanut butter|groundnuts?|ground nuts?|goobers?|monkey nuts|beer nuts|mixed nuts|"
                r"arachis|satays?|mandelonas)\b",
-    "wheat": r"\b(?:wheat|flours?|breads?|breadcrumbs?|bread crumbs|crumbs|breaded|pasta|spaghetti|spaghettini|noodles?|"
+    "wheat": r"\b(?:wheat|flours?|breads?|breadcrumbs?|bread crumbs|crumbs|breaded|pasta|spaghetti|spaghettini|"
+             r"noodles?|"
              r"couscous|semolina|farina|durum|einkorn|emmer|farro|freekeh|kamut|khorasan|spelt|triticale|"
              r"tortillas?|crackers?|biscuits?|pie crust|piecrust|puff pastry|pastry|pastries|phyllo|filo|fillo|"
              r"croutons?|bulgur|bulghur|bulgar|seitan|panko|cake mix|pancake mix|buns?|rolls?|pita|pitas|naan|lavash|"
@@ -70,19 +75,19 @@ ALLERGENS = {
              r"teriyaki|graham|cookies?|orzo|macaroni|lasagnas?|lasagne|ravioli|tortellini|tortelloni|gnocchi|"
              r"linguine|linguini|fettuccine|fettucine|fettuccini|penne|rigatoni|udon|ramen|soba|vermicelli|"
              r"capellini|angel hair|fusilli|farfalle|rotini|ziti|bucatini|pappardelle|tagliatelle|orecchiette|"
-             r"cavatelli|ditalini|manicotti|cannelloni|dumplings?|wontons?|gyoza|pretzels?|cereal|beer|muffins?|"
+             r"cavatelli|ditalini|manicotti|cannelloni|dumplings?|wontons?|gyoza|pretzels?|cereals?|beer|muffins?|"
              r"matzo|matzoh|matzah|matza|wafers?|ladyfingers?|gingersnaps?|biscotti|bran|roux|stuffing|"
              r"shortbread|gingerbread|flatbread|cornbread|sourdough|pumpernickel|tabbouleh|tabouli|cr[eê]pes?|"
              r"pancakes?|waffles?|brownies?|tartlets?|strudel|cakes?|cupcakes?|lo mein|chow mein|"
              r"(?:pie|tart|pizza|cookie|bread|pastry|biscuit|crescent|dumpling|pasta) (?:dough|shells?|crusts?)|"
-             r"wheat germ|vital wheat gluten|egg rolls?|spring rolls?|shaoxing|hsiao hsing)\b",
+             r"wheat germ|vital wheat gluten|egg rolls?|spring rolls?|shaoxing|hsiao hsing|dough sheets?)\b",
     "soybeans": r"\b(?:soy|soya|soybeans?|soymilk|tofu|edamame|miso|tempeh|natto|soy sauce|tamari|shoyu|"
                 r"soy lecithin|teriyaki|tvp|textured vegetable protein|texturi[sz]ed vegetable protein|yuba|okara|"
-                r"hoisin|douchi|doenjang|gochujang|ponzu|kecap manis|ketjap|bean curd|black bean (?:sauce|paste)|"
+                r"hoisin|douchi|doenjang|gochujang|ponzu|kecap|ketjap|bean curd|black bean (?:sauce|paste)|"
                 r"fermented black beans?|liquid aminos)\b",
     "sesame": r"\b(?:sesame|tahini|tahina|tehina|benne|benniseed|gingelly|gomasio|gomashio|sesamol|sim sim|halvah|"
               r"halva|halwa|za'atar|za’atar|zaatar|dukkah|duqqa|furikake|gomae|hummus|houmous|tarator|"
-              r"baba gh?anou?sh|baba ghanouj|everything bagel)\b",
+              r"baba gh?anou?sh|baba ghanouj|everything bagel|til (?:seeds?|oil))\b",
 }
 ALLERGENS["gluten"] = (ALLERGENS["wheat"][:-3] + r"|barley|rye|malt|malted|ale|lager|stout|porter|"
                        r"brewer'?s yeast|gluten)\b")
@@ -157,17 +162,24 @@ NOT_COMPOSITE = re.compile(r"\b(?:cake (?:flour|pans?|yeast|tester|board|rack|st
                            r"cupcake (?:liners?|pans?|papers?)|cookie (?:sheets?|cutters?|scoop)|"
                            r"muffin (?:tins?|cups?|pans?|liners?)|pastry (?:bags?|brush|cutter|blender|tips?|flour)|"
                            r"pie (?:pumpkins?|spice|plates?|dish|pans?|weights|filling)|pumpkin pie spice|"
-                           r"tart (?:apples?|cherr\w+|pans?)|tart,|biscuit cutters?|pizza (?:stones?|peel|pans?|cutter)|"
+                           r"tart (?:apples?|cherr\w+|pans?)|tart,|biscuit cutters?|"
+                           r"pizza (?:stones?|peel|pans?|cutter)|"
                            r"cream of tartar|chocolate-free)\b", re.IGNORECASE)
 _COMPOSITE_RE = [(re.compile(p, re.IGNORECASE), a) for p, a in COMPOSITE_ALLERGENS]
+
 # Foods whose composition is fixed enough to label by name alone (soy sauce: soy, wheat; mayonnaise: egg): not
 # treated as prepared, so they do not make every other allergen uncertain.
-KNOWN_COMPOSITION = re.compile(r"\b(?:soy sauce|shoyu|tamari|teriyaki sauce|fish sauce|nam pla|nuoc mam|"
-                               r"worcestershire(?: sauce)?|oyster sauce|hoisin(?: sauce)?|mayonnaise|mayo|ketchup|"
-                               r"catsup|mustard|tabasco|sriracha|hot sauce|pepper sauce|mirin)\b", re.IGNORECASE)
+_KNOWN = (r"soy sauce|shoyu|tamari|teriyaki sauce|fish sauce|nam pla|nuoc mam|worcestershire(?: sauce)?|"
+          r"oyster sauce|hoisin(?: sauce)?|mayonnaise|mayo|ketchup|catsup|mustard|tabasco|sriracha|hot sauce|"
+          r"pepper sauce|mirin")
+KNOWN_COMPOSITION = re.compile(rf"\b(?:{_KNOWN})\b", re.IGNORECASE)
+_KNOWN_HEAD = re.compile(rf"^\W*(?:sauces?,\s*)?(?:{_KNOWN})\b", re.IGNORECASE)     # the food is the condiment
 # Categories of prepared foods: even after the map above, other allergens may hide in them.
 PREPARED_CATEGORY = re.compile(r"baked products|fast foods|meals, entrees|restaurant foods|snacks|baby foods|"
                                r"breakfast cereals|ready-to-eat cereal|mixed dishes|vegetable dishes|legume dishes|"
+                               r"quick breads|yeast breads|"
+                               r"rolls and buns|bagels and english muffins|doughnuts, sweet rolls|pancakes, waffles|"
+                               r"turnovers|"
                                r"sandwiches|pizza|cakes|cookies|pies|pastries|candy|nutrition bars|cereal bars|"
                                r"frozen meals|dips|gravies|sauces|soups|salad dressings(?! and vegetable oils)|"
                                r"formula|fried rice|egg rolls|burritos|mexican mixed|fried vegetables|potato mixtures|"
@@ -175,10 +187,13 @@ PREPARED_CATEGORY = re.compile(r"baked products|fast foods|meals, entrees|restau
                                r"nutritional|protein and nutritional powders|pudding|ice cream|crackers|pretzels|"
                                r"chips|stir-fry|sausages|cold cuts|frankfurters|luncheon meats", re.IGNORECASE)
 # single-ingredient foods whose name or category reads prepared ("Leavening agents, baking powder", "Sauce, tomato")
-SINGLE_INGREDIENT = re.compile(r"\b(?:leavening|baking soda|baking powder|yeast|cream of tartar|water|vinegar|"
-                               r"tomato sauce|sauce, tomato|tomato paste|applesauce|hot sauce|pepper sauce|salsa|"
-                               r"tabasco|sriracha|cranberry sauce|simple syrup|maple syrup|corn syrup|jams?|jelly|"
-                               r"preserves|marmalade|honey|molasses)\b", re.IGNORECASE)
+# (anchored at the start of the name: "Cereals, corn grits, cooked with water" is no water, "Cereals, honey nut"
+# no honey)
+SINGLE_INGREDIENT = re.compile(r"^(?:leavening agents|baking soda|baking powder|yeast, baker|cream of tartar|water|"
+                               r"beverages, water|vinegar|tomato sauce|sauce, tomato|tomato paste|tomato products|"
+                               r"applesauce|hot sauce|sauce, (?:hot|pepper)|pepper sauce|salsa|tabasco|sriracha|"
+                               r"cranberry sauce|simple syrup|syrups?, (?:maple|corn|table)|maple syrup|corn syrup|"
+                               r"jams?|jellies|jelly|preserves|marmalade|honey|molasses)\b", re.IGNORECASE)
 # broth and stock are single foods too, unless the line or the food is the dried, cubed or instant kind
 # (bouillon cubes and bases carry wheat, milk or soy fillers)
 BROTH = re.compile(r"\b(?:broth|stock|consomm[eé])\b", re.IGNORECASE)
@@ -187,8 +202,9 @@ NOT_SINGLE = re.compile(r"\b(?:cubes?|cubed|granules?|granulated|powder|powdered
 PREPARED_NAME = re.compile(r"\b(?:candy|candies|chocolate|granola|frosting|icing|mix|ready-to-eat|frozen meal|"
                            r"entree|dressing|pesto|curry paste|bouillon|vegetarian|meatless|veggie|vegan|"
                            r"imitation|substitutes?|replacer|analog|meat extender|scrambled|omelets?|"
-                           r"seasoning mix|margarine|spread|creamer|topping|batter|breaded|coated|stuffed|"
-                           r"sauce|gravy|soup|dip|liqueur|cordial)\b", re.IGNORECASE)
+                           r"seasoning mix|margarine|spread|creamer|toppings?|batter|breaded|coated|stuffed|"
+                           r"sauce|gravy|soup|dip|liqueur|cordial|ice creams?|gelato|frozen yogurt|frozen custard|"
+                           r"sherbet)\b", re.IGNORECASE)
 BRAND_SIGNAL = re.compile(r"[®™]|\b[A-Z][A-Z'’&-]{3,}\b")
 
 # USDA categories that imply an allergen, and names that clear it: (category pattern, {allergen: clearing name
@@ -203,6 +219,7 @@ _NOT_SOY_LEGUME = (r"\b(?:beans?|lentils?|chickpeas?|garbanzos?|peas|split peas|
 _NOT_PEANUT_LEGUME = _NOT_SOY_LEGUME.replace("|peanuts?", "") + r"|\b(?:soy|soybeans?|tofu|tempeh|miso|natto|soymilk)\b"
 _SEED = (r"\b(?:sunflower|pumpkin|squash|flax|flaxseed|chia|hemp|poppy|watermelon|cottonseed|safflower|lotus|"
          r"breadfruit|sisymbrium|seeds?)\b")
+_BAKED_CLEAR = r"\b(?:gluten-free|rice cakes?|rice crackers?)\b"
 CATEGORY_ALLERGENS = [
     (r"^finfish and shellfish products$|^seafood", "suggests",
      {"fish": None, "crustacean_shellfish": None, "molluscs": None}),
@@ -229,7 +246,7 @@ CATEGORY_ALLERGENS = [
      r"^saltine crackers$|^cakes and pies$|^cookies and brownies$|^doughnuts, sweet rolls, pastries$|"
      r"^biscuits, muffins, quick breads$|^pancakes, waffles, french toast$|^turnovers and other grain-based items$|"
      r"^pasta mixed dishes|^macaroni and cheese$|^pretzels/snack mix$|^baked products$", "suggests",
-     {"wheat": r"\b(?:gluten-free|rice|corn)\b", "gluten": r"\b(?:gluten-free|rice|corn)\b"}),
+     {"wheat": _BAKED_CLEAR, "gluten": _BAKED_CLEAR}),
     (r"^beer$", "contains", {"gluten": None}),
 ]
 _CATEGORY_RE = [(re.compile(p, re.IGNORECASE), how, {a: re.compile(c, re.IGNORECASE) if c else None
@@ -258,7 +275,7 @@ def is_prepared(raw: str, food_name: str, category: str) -> bool:
         return False
     if BROTH.search(food_name or "") and not NOT_SINGLE.search(f"{raw} {food_name}"):
         return False
-    known = bool(KNOWN_COMPOSITION.search(food_name or ""))
+    known = bool(_KNOWN_HEAD.match(food_name or ""))       # the condiment itself, not a dish made with it
     name = KNOWN_COMPOSITION.sub(" ", food_name or "")
     if known:
         name = re.sub(r"\b(?:sauces?|ready-to-serve|bottled|prepared)\b", " ", name, flags=re.IGNORECASE)
@@ -281,9 +298,9 @@ def line_allergens(text: str, only: set[str] | None = None) -> set[str]:
             found.add(a)
     if only is not None and "peanuts" not in only:
         return found & set(only)
-    if "tree_nuts" in found and "peanuts" not in found and not _SPECIFIC_NUT.search(_NOT_RE["tree_nuts"].sub(" ", text)):
+    if "tree_nuts" in found and "peanuts" not in found:
         t = _NOT_RE["tree_nuts"].sub(" ", text)
-        for m in _ANY_NUT.finditer(t):
+        for m in _ANY_NUT.finditer(t) if not _SPECIFIC_NUT.search(t) else ():
             before = (m.group(1) or "").lower().rstrip("s")
             if before not in _NAMED_NUT and before not in {"pea", "peanut"}:
                 found.add("peanuts")
@@ -295,6 +312,8 @@ def category_allergens(name: str, category: str) -> tuple[set[str], set[str]]:
     """(contains, uncertain) implied by a food's USDA/FNDDS category that its name does not settle."""
     contains: set[str] = set()
     uncertain: set[str] = set()
+    if SINGLE_INGREDIENT.search(name or ""):          # baking soda under "Baked Products" is no baked product
+        return contains, uncertain
     named = line_allergens(name)
     for rx, how, rules in _CATEGORY_RE:
         if not rx.search(category or ""):
