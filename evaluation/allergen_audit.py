@@ -65,7 +65,8 @@ cotija burrata taleggio gorgonzola roquefort stilton chevre neufchatel labneh qu
 alfredo cajeta buttercream butterscotch dairy nougat ghee recaldent tagatose ovaltine colby muenster havarti
 limburger gjetost jarlsberg raclette comte cambozola boursin kasseri kefalotyri mizithra myzithra ricotta_salata
 crescenza stracciatella scamorza bocconcini ciliegine pesto""".split()
-_MILK_PHRASES = ["half and half", "creme fraiche", "sour cream", "ice cream", "dulce de leche", "cream cheese", "milk chocolate",
+_MILK_PHRASES = ["half and half", "creme fraiche", "sour cream", "ice cream", "dulce de leche", "cream cheese",
+                 "milk chocolate",
                  "milk powder", "milk solids", "whipped topping", "cool whip", "evaporated milk", "condensed milk",
                  "goat milk", "sheep milk", "monterey jack", "pepper jack", "swiss cheese", "cottage cheese"]
 _EGG = """egg eggs yolk yolks albumen albumin ovalbumin ovomucoid ovomucin livetin lysozyme mayonnaise mayo meringue
@@ -78,7 +79,7 @@ swordfish tilapia trout tuna ahi turbot whitefish whiting branzino roughy sturge
 katsuobushi dashi worcestershire kipper kippers gravlax eel unagi carp shad smelt smelts sablefish barramundi cusk
 wahoo opah skate shark marlin yellowtail hamachi sashimi colatura garum tarama taramasalata fumet bouillabaisse
 cioppino pissaladiere walleye tilefish porgy dory sprat sprats pilchard pilchards mullet orata rockfish lingcod
-hoki escolar butterfish bluefish tautog weakfish redfish drum croaker sheepshead cobia amberjack kingfish tuna
+hoki escolar butterfish bluefish tautog weakfish redfish croaker sheepshead cobia amberjack kingfish tuna
 caesar""".split()
 _FISH_PHRASES = ["fish sauce", "nam pla", "nuoc mam", "arctic char", "sea bream", "orange roughy", "black cod",
                  "mahi mahi", "imitation crab", "fish stock", "fish oil"]
@@ -123,9 +124,10 @@ _SOY = """soy soya soybean soybeans soymilk tofu tempeh edamame miso natto shoyu
 douchi doenjang gochujang ponzu kecap ketjap""".split()
 _SOY_PHRASES = ["textured vegetable protein", "bean curd", "black bean sauce", "black bean paste",
                 "fermented black bean", "liquid aminos", "soy lecithin"]
-_SESAME = """sesame tahini tahina tehina benne benniseed gingelly gomasio gomashio halvah halva halwa sesamol til
+_SESAME = """sesame tahini tahina tehina benne benniseed gingelly gomasio gomashio halvah halva halwa sesamol
 zaatar dukkah duqqa furikake gomae hummus houmous tarator""".split()
-_SESAME_PHRASES = ["sim sim", "everything bagel seasoning", "baba ghanoush", "baba ganoush", "baba ghanouj"]
+_SESAME_PHRASES = ["sim sim", "til seed", "til oil", "everything bagel seasoning", "baba ghanoush", "baba ganoush",
+                   "baba ghanouj"]
 
 # Look-alikes: phrases that contain a term but do not carry that allergen; the span is ignored for that allergen.
 _NOT = {
@@ -135,15 +137,18 @@ _NOT = {
              "fruit butter", "cocoa butter", "shea butter", "butter bean", "butter lettuce", "butterhead lettuce",
              "cream of tartar", "cream soda", "ice cream maker", "cream sherry", "butter beans", "bean curd",
              "soy yogurt", "coconut yogurt", "almond yogurt", "cream of coconut", "ice cream scoop",
-             "butter knife", "creme de", "ice cream machine", "ice cream freezer", "bean curd", "coconut butter", "soy butter", "soy nut butter", "soynut butter",
-             "romano bean", "butter flavored extract", "cocoa butter"],
+             "butter knife", "creme de", "ice cream machine", "ice cream freezer", "bean curd", "coconut butter",
+             "soy butter", "soy nut butter", "soynut butter",
+             "romano bean", "butter flavored extract", "cocoa butter", "soybean curd"],
     "egg": ["egg replacer", "eggplant", "egg plant", "flax egg", "egg carton", "egg slicer"],
     "fish": ["seafood seasoning", "seafood rub", "fish spatula"],
-    "crustacean_shellfish": ["seafood seasoning", "seafood rub", "crab boil", "shrimp boil", "crab cracker", "crab apple",
+    "crustacean_shellfish": ["seafood seasoning", "seafood rub", "crab boil", "shrimp boil", "crab cracker",
+                             "crab apple",
                              "lobster cracker", "shrimp deveiner"],
     "molluscs": ["oyster mushroom", "oyster cracker", "oyster plant", "seafood seasoning", "seafood rub",
                  "oyster knife", "clam knife"],
-    "tree_nuts": ["water chestnut", "butternut squash", "butternut or acorn", "butternut pumpkin", "soy nut",
+    "tree_nuts": ["water chestnut", "butternut squash", "butternut or acorn", "butternut pumpkin", "winter butternut",
+                  "soy nut",
                   "tiger nut"],
     "peanuts": [],
     "wheat": ["buckwheat", "rice flour", "almond flour", "coconut flour", "chickpea flour", "garbanzo flour",
@@ -354,17 +359,22 @@ def recipe_evidence(lines: pd.DataFrame, recipes: pd.DataFrame | None = None) ->
     if recipes is not None and "title" in recipes.columns:
         for rid, title, directions in zip(recipes.recipe_id, recipes.title.fillna(""),
                                           recipes.get("directions", pd.Series([""] * len(recipes))).fillna("")):
+            named_nut = "tree_nuts" in out.get(rid, {}) and "'nut'" not in out[rid]["tree_nuts"]
             for where, text in (("title", title), ("directions", directions)):
                 for a, term in scan_tokens(_prose_tokens(text)).items():
+                    if a == "peanuts" and term == "nut (unspecified)" and named_nut:
+                        continue          # "toast the nuts" after a line of pine nuts: those nuts
                     out.setdefault(rid, {}).setdefault(a, f"{where}: {term!r}")
     return out
 
 
 # in prose (titles, directions) these are verbs, tools and sizes, not ingredients
-_PROSE_NOT = {tuple(tokens(p)) for p in ["size of a", "size of an", "coarse crumb", "fine crumb", "coarse meal",
+_PROSE_NOT = {tuple(tokens(p)) for p in ["size of a", "size of an", "size of", "coarse crumb", "fine crumb",
+                                          "coarse meal",
                                           "fish out", "cake tester", "cookie sheet", "baking sheet", "pie plate",
                                           "pie dish", "pie pan", "cream together", "cream until", "cream the",
-                                          "creamed together", "creamed until", "creaming", "ground nut"]}
+                                          "creamed together", "creamed until", "creaming", "ground nut",
+                                          "pizza topping"]}
 # prose words that are not ingredients there ("til" is sesame on a label, "until" in directions)
 _PROSE_DROP = {"til", "sized", "size", "creamy", "creamed", "creaming", "crumb", "crumbly"}
 
@@ -439,7 +449,8 @@ def _metrics(lab: pd.DataFrame, allergens: list[str], lex: dict, tags: dict, aud
         out[f"{a}.free_share"] = float(free.mean())
         out[f"{a}.uncertain_share"] = float((lab[a] == "uncertain").mean())
         out[f"{a}.contradictions"] = float(sum(c["allergen"] == a for c in audit.contradictions))
-        out[f"{a}.contradicted_recipes"] = float(len({c["recipe_id"] for c in audit.contradictions if c["allergen"] == a}))
+        hit = {c["recipe_id"] for c in audit.contradictions if c["allergen"] == a}
+        out[f"{a}.contradicted_recipes"] = float(len(hit))
         if a not in EPI_FREE:
             continue
         tp = fp = fn = 0
@@ -485,8 +496,8 @@ def sample_metrics(lab: pd.DataFrame, sample: list[dict], allergens: list[str]) 
     ids = [e for e in sample if e["recipe_id"] in lab.index]
     out["sample.recipes_in_db"] = float(len(ids))
     for a in allergens:
-        truth = np.array([sample_truth(e, a) == "free" for e in ids])
-        ours = np.array([lab.at[e["recipe_id"], a] == "free" for e in ids])
+        truth = np.array([sample_truth(e, a) == "free" for e in ids], dtype=bool)
+        ours = np.array([lab.at[e["recipe_id"], a] == "free" for e in ids], dtype=bool)
         tp = int((truth & ours).sum())
         out[f"{a}.sample_free_precision"] = tp / max(int(ours.sum()), 1)
         out[f"{a}.sample_free_recall"] = tp / max(int(truth.sum()), 1)
@@ -532,23 +543,44 @@ def audit_recipe_db(path: Path, allowlist_path: Path = ALLOWLIST, sample_path: P
 def audit_food(name: str, category: str = "") -> set[str]:
     """Allergens a KB food's name or category shows, by this module's lists (for checking foods and
     substitutes offered to a patient)."""
-    found = set(scan_text(name))
-    cat = _fold(category)
+    named = set(scan_text(name))
+    found = set(named)
+    if any(w in _fold(name) for w in _LEAVENING):     # a leavening agent is filed under baked products
+        return found
+    cat = " ".join(_fold(category).split(" excludes ")[0].split())       # "Pasta mixed dishes, excludes ..."
     for words, allergens in _CATEGORY_HINTS:
-        if any(w in cat.split() or w in cat for w in words):
-            found |= allergens
+        if any((w in cat) if " " in w else (w in cat.split()) for w in words):
+            # a group category (finfish and shellfish) whose food names its member carries that member only;
+            # a category named for an allergen carries it unless the name shows the food is something else
+            if not named & allergens and not (named and allergens == {"soybeans"}):
+                found |= allergens
+            break                                   # the first (most specific) hint that matches decides
     return found
 
 
+_LEAVENING = ("leavening", "baking soda", "baking powder", "yeast baker", "cream of tartar")
 _CATEGORY_HINTS = [  # category words -> allergens a food of that category may carry, whatever its name says
-    (("finfish", "shellfish", "seafood"), {"fish", "crustacean_shellfish", "molluscs"}),
+    (("finfish", "seafood"), {"fish", "crustacean_shellfish", "molluscs"}),
+    (("shellfish",), {"crustacean_shellfish", "molluscs"}),
     (("fish",), {"fish"}),
     (("cheese", "yogurt", "milk shake", "dairy drink", "ice cream", "flavored milk", "milk whole", "milk lowfat",
       "milk nonfat", "milk reduced"), {"milk"}),
     (("egg and omelet", "eggs and omelets"), {"egg"}),
-    (("soy",), {"soybeans"}),
+    (("processed soy", "soy and meat alternative", "soy based"), {"soybeans"}),
     (("yeast breads", "rolls and buns", "bagels", "crackers", "cakes and pies", "cookies and brownies",
       "doughnuts", "biscuits muffins", "pancakes waffles", "pasta mixed", "macaroni", "pretzels", "turnovers",
       "baked products"), {"wheat", "gluten"}),
     (("beer",), {"gluten"}),
 ]
+
+
+SAMPLE_SEED = 20251215
+SAMPLE_SIZE = 100
+
+
+def draw_sample(recipe_ids, n: int = SAMPLE_SIZE, seed: int = SAMPLE_SEED) -> list[str]:
+    """The hand-check sample: ``n`` recipe ids drawn uniformly without replacement from the sorted corpus ids
+    (``numpy.random.default_rng(seed)``), so anyone can redraw the same recipes."""
+    ids = sorted(set(recipe_ids))
+    rng = np.random.default_rng(seed)
+    return [ids[i] for i in sorted(rng.choice(len(ids), size=min(n, len(ids)), replace=False))]
