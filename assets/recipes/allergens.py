@@ -82,7 +82,8 @@ cultivated crisply mexico lady favorite surface wheel amber out stiffly grill gr
 mill tidbit tidbits info labeled their concentrated tentacle tentacles kitchen curly fruity shape com backbone
 before pony squeeze virgin seashell style type kind variety varieties assorted including other such colored
 fashioned old
-multicolored heirloom organic natural plain regular original classic traditional
+multicolored heirloom organic natural plain regular original classic traditional coarse coarsely cook cooking
+minute minutes converted debearded ribbon ribbons inner away pit pits scored snapped usually unfiltered unpopped
 market markets supermarket supermarkets grocery groceries specialty foods stores store shop shops online
 mail order sources source asian latin italian mexican indian middle eastern natural health section aisle
 international import imported kosher markets
@@ -112,7 +113,7 @@ pink smoked applewood mesquite hickory cherrywood juniper allspice cardamom fenu
 epazote culantro shiso perilla lovage chervil sorrel savory marjoram tarragon verbena lavender chamomile hibiscus
 rooibos matcha sencha genmaicha darjeeling assam earl oolong espresso kahlua zest dijon peppercorn
 peppercorns coloring confectioner confectioners jelly frond fronds vidalia gingerroot husk husks rabe kiwi kiwis
-citron maui dal dhal clover chick xanthan schnapps
+citron maui dal dhal clover chick xanthan schnapps pekoe madras bella seltzer
 """.split())
 
 _WORD = re.compile(r"[a-z]+")
@@ -127,7 +128,7 @@ def _stem(w: str) -> str:
         return w[:-3] + "y"
     if len(w) > 4 and w.endswith(("ches", "shes", "sses", "xes", "oes")):
         return w[:-2]
-    if len(w) > 3 and w.endswith("s") and not w.endswith(("ss", "us", "is")):
+    if len(w) > 3 and w.endswith("s") and not w.endswith(("ss", "us")):
         return w[:-1]
     return w
 
@@ -143,11 +144,15 @@ _SAFE = frozenset(_stem(w) for w in SAFE_FOOD_WORDS)
 
 def neutral_vocabulary(names: Iterable[str], categories: Iterable[str]) -> dict[str, frozenset[str]]:
     """Per allergen, the words of knowledge-base food names that are evidence of its absence: words that name at
-    least one food free of it and whose foods, by :func:`runtime.allergens.food_allergen_status`, carry it less
-    than ``NEUTRAL_SHARE`` of the time (prepared foods, ``uncertain`` for everything, count on neither side)."""
+    least one single (not prepared) food free of it and whose single foods, by
+    :func:`runtime.allergens.food_allergen_status`, carry it less than ``NEUTRAL_SHARE`` of the time. Prepared
+    foods say nothing about a word ("PREGO ... Garlic Italian Sauce" is no evidence about garlic), so a word only
+    they use vouches for nothing."""
     free: dict[str, Counter[str]] = {a: Counter() for a in ALLERGENS}
     contains: dict[str, Counter[str]] = {a: Counter() for a in ALLERGENS}
     for name, cat in zip(names, categories):
+        if is_prepared(name, name, cat or ""):
+            continue
         ws = words(name)
         for a, s in food_allergen_status(name, cat or "").items():
             if s == "free":
@@ -214,9 +219,10 @@ class LineLabeller:
     def _unexplained(self, text: str, explained: set[str]) -> set[str]:
         """Allergens for which some word of ``text`` is neither explained by the food's name nor known free."""
         out: set[str] = set()
-        for w in words(text) - explained:
-            if self._named(w):
-                continue
+        left = [w for w in words(text) - explained if not self._named(w)]
+        if left:                      # words inside a lexicon match ("creme fraiche") are accounted for by signal 1
+            left = [w for w in left if w not in _matched_words(text)]
+        for w in left:
             out |= {a for a in ALLERGENS if w not in self.vocab[a]}
             if len(out) == len(ALLERGENS):
                 break
@@ -229,7 +235,7 @@ NOT_IN_TEXT = re.compile(r"\b[\w'-]+[- ]free\b|\b(?:no|without|non)[- ](?:dairy|
                          r"balls?|over|around|a|an|back|gently|lightly|tightly|log|cylinder|on|onto|with|mixture|and|"
                          r"firmly|loosely|between|thin|flat|evenly))|\brolling\b|\bcrumbs?\b(?! (?:crust|topping))|"
                          r"\bcrumbly\b|"
-                         r"\bsize of (?:a |an )?\w+\b|\b\w+[- ]size[d]?\b|\bfish (?:out|it out|them out)\b|"
+                         r"\bsize of (?:a |an )?\w+\b|\b\w+[- ]size[d]?\b(?! of)|\bfish (?:out|it out|them out)\b|"
                          r"\bcake tester\b|\b(?:cookie|baking) sheets?\b|\bpie (?:plate|dish|pan)s?\b|"
                          r"\bcream(?:ed|ing)? (?:together|until|the)\b", re.IGNORECASE)
 
@@ -241,7 +247,22 @@ def text_allergens(title: str, directions: str, only: set[str] | None = None) ->
     t = NOT_IN_TEXT.sub(" ", str(title or ""))
     d = NOT_IN_TEXT.sub(" ", str(directions or ""))
     found = line_allergens(t, only) | composite_allergens(t) | line_allergens(d, only)
+    for rx, allergens in NON_FOOD_UNCERTAIN:                # "spray the pan with cooking spray": soy lecithin
+        if rx.search(d):
+            found |= allergens
     return found if only is None else found & set(only)
+
+
+def _matched_words(text: str) -> set[str]:
+    """The content words inside any span the lexicon of ``runtime.allergens`` matches in ``text``."""
+    out: set[str] = set()
+    for rx in _LEXICON:
+        for m in rx.finditer(text):
+            out |= words(m.group(0))
+    return out
+
+
+_LEXICON = [re.compile(p, re.IGNORECASE) for p in ALLERGENS.values()]
 
 
 def recipe_allergens(lines: pd.DataFrame, foods=None, recipes: pd.DataFrame | None = None) -> pd.DataFrame:
