@@ -31,8 +31,21 @@ def stated_servings(text: str) -> int | None:
     return n if 1 <= n <= 100 else None
 
 
+def recipe_servings(nutrition: pd.DataFrame, recipes: pd.DataFrame, lines: pd.DataFrame, tags: pd.DataFrame,
+                    data_dir: Path, nutrient_keys: list[str]) -> tuple[pd.DataFrame, dict[str, float]]:
+    """Servings estimated from the recipe's evidence and calibrated on Epicurious (``assets.recipes.servings``),
+    per-serving nutrition recomputed; returns the table and the held-out error figures."""
+    from assets.recipes.servings import estimate_servings
+
+    path = data_dir / EPICURIOUS_NUTRITION
+    epi = (pd.read_csv(path, usecols=["id", "calories"]).rename(columns={"id": "recipe_id"}) if path.exists()
+           else pd.DataFrame(columns=["recipe_id", "calories"]))
+    return estimate_servings(nutrition, recipes, lines, tags, epi, nutrient_keys)
+
+
 def recipe_nutrition(recipes: pd.DataFrame, lines: pd.DataFrame, grounder) -> pd.DataFrame:
-    """Per-recipe and per-serving nutrition, grounded mass share, servings and how they were obtained."""
+    """Per-recipe and per-serving nutrition, grounded mass share, servings and how they were obtained (the stated
+    servings, else the 300 g rule; :func:`recipe_servings` then replaces the rule by the evidence model)."""
     keys = grounder.catalog.nutrient_keys
     out = _totals(recipes, lines, grounder.catalog.per100, keys)
     stated = [stated_servings(t) for t in _recipe_texts(recipes, lines)]
