@@ -11,7 +11,7 @@ from assets.recipes.allergens import allergen_validation, recipe_allergens
 from assets.recipes.checks import recipe_checks
 from assets.recipes.corpus import load_corpus, parse_lines
 from assets.recipes.grounding import ground_lines
-from assets.recipes.nutrition import epicurious_validation, recipe_nutrition
+from assets.recipes.nutrition import epicurious_validation, recipe_nutrition, recipe_servings
 from assets.recipes.store import write_recipe_db
 from assets.recipes.tags import build_tags
 
@@ -40,12 +40,15 @@ def build_recipe_knowledge(data_dir: Path, grounder, db_path: Path, limit: int |
     lines = ground_lines(lines, grounder, progress=progress, log=log, cache=cache)
     nutrition = recipe_nutrition(recipes, lines, grounder)
     tags, tag_metrics = build_tags(recipes, lines, data_dir)
-    allergens = recipe_allergens(lines)
+    nutrition, servings_metrics = recipe_servings(nutrition, recipes, lines, tags, data_dir,
+                                                  grounder.catalog.nutrient_keys)
+    allergens = recipe_allergens(lines, grounder.catalog, recipes)
     checks = recipe_checks(lines, nutrition)
     validation = epicurious_validation(nutrition, data_dir)
-    allergen_metrics = allergen_validation(allergens, recipes)
+    allergen_metrics = allergen_validation(allergens, recipes, lines)
     write_recipe_db(db_path, recipes, lines, nutrition, tags, allergens)
     figures = {**{k: v for k, v in validation.items() if k != "worst_20"}, **tag_metrics, **allergen_metrics,
+               **servings_metrics,
                **{k: v[1] for k, v in checks.items()}, "recipes": len(recipes), "ingredient_lines": len(lines),
                "servings_stated_share": float((nutrition.servings_method == "stated").mean())}
     preview = nutrition.head(5)[["recipe_id", "servings", "energy_kcal_per_serving"]].to_markdown(index=False)
