@@ -5,7 +5,7 @@ from dagster import (AssetCheckResult, AssetExecutionContext, Config, Materializ
                      asset_check)
 from pydantic import Field
 
-from assets.recipes.checks import CHECKS, check_recipe_db
+from assets.recipes.checks import ALLERGEN_CHECK, ALLERGEN_CHECK_TEXT, CHECKS, allergen_audit_check, check_recipe_db
 from assets.recipes.knowledge import build_recipe_knowledge
 from resources import ArtifactStore, DataSources, MlflowTracker, TextEncoderResource
 from runtime.artifacts import write_json
@@ -46,4 +46,13 @@ def _recipe_check(name: str, threshold_text: str):
                        description=f"{name.replace('_', ' ')} {threshold_text}")(body)
 
 
-recipe_checks = [_recipe_check(name, threshold) for name, threshold in CHECKS.items()]
+@asset_check(asset=recipe_knowledge, blocking=True, name=ALLERGEN_CHECK, description=ALLERGEN_CHECK_TEXT)
+def allergen_labels_uncontradicted(store: ArtifactStore) -> AssetCheckResult:
+    passed, meta = allergen_audit_check(store.layout.root / RECIPE_DB)
+    table = meta.pop("contradictions_table")
+    return AssetCheckResult(passed=passed, metadata={**meta, "contradictions_table": MetadataValue.md(table),
+                                                     "threshold": ALLERGEN_CHECK_TEXT})
+
+
+recipe_checks = [*(_recipe_check(name, threshold) for name, threshold in CHECKS.items()),
+                 allergen_labels_uncontradicted]
