@@ -387,6 +387,8 @@ def _prose_tokens(text: str) -> list[str]:
         toks = tokens(clause)
         blank = [t in _PROSE_DROP for t in toks]
         for i in range(len(toks)):
+            if i > 0 and toks[i - 1] in ("no", "non", "without"):    # "No-Milk Pancakes" names an absence
+                blank[i] = True
             if i + 1 < len(toks) and toks[i + 1] in ("sized", "size"):
                 blank[i] = True
             for k in (1, 2, 3):
