@@ -207,6 +207,13 @@ TERMS: dict[str, set[tuple[str, ...]]] = {
     "soybeans": _grams(_SOY, _SOY_PHRASES), "sesame": _grams(_SESAME, _SESAME_PHRASES),
 }
 TERMS["gluten"] = TERMS["wheat"] | _grams(_GLUTEN_ONLY, _GLUTEN_ONLY_PHRASES)
+# The printed forms of the same lists ("couscous", "brewer's yeast"), for tests that write lines a person would
+SURFACE: dict[str, set[str]] = {a: {w.replace("_", " ") for w in [*ws, *ps]} for a, ws, ps in [
+    ("milk", _MILK, _MILK_PHRASES), ("egg", _EGG, _EGG_PHRASES), ("fish", _FISH, _FISH_PHRASES),
+    ("crustacean_shellfish", _CRUSTACEAN, _CRUSTACEAN_PHRASES), ("molluscs", _MOLLUSC, _MOLLUSC_PHRASES),
+    ("tree_nuts", _TREE_NUT, _TREE_NUT_PHRASES), ("peanuts", _PEANUT, _PEANUT_PHRASES),
+    ("wheat", _WHEAT, _WHEAT_PHRASES), ("soybeans", _SOY, _SOY_PHRASES), ("sesame", _SESAME, _SESAME_PHRASES),
+    ("gluten", _GLUTEN_ONLY, _GLUTEN_ONLY_PHRASES)]}
 NOT_TERMS = {a: {tuple(tokens(p)) for p in ps} for a, ps in _NOT.items()}
 NOT_TERMS["gluten"] |= NOT_TERMS["wheat"]
 _MAXN = max(len(g) for s in [*TERMS.values(), *NOT_TERMS.values()] for g in s)

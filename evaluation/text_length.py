@@ -9,7 +9,8 @@ sample of recipes with the one retrieval primitive (text term only, as Stage 4's
 * ``overlap@10``: the share of the reference's top 10 that the variant's top 10 keeps (mean over queries);
 * ``mean_cos``: the mean cosine between a recipe's variant vector and its reference vector;
 * ``coverage_at_10`` (a relevance proxy, not agreement): the mean share of a query's foods that each of the
-  variant's top 10 recipes has among its grounded ingredients (what Stage 4 is asked for);
+  variant's top 10 recipes has among its grounded ingredients (what Stage 4 is asked for), with the paired
+  bootstrap interval of its difference to the previous index (``foods`` at 48 tokens);
 * ``texts_per_s``: encoder throughput on a seeded 1,024-recipe subset, median over rounds, each round timing
   every variant back to back so the ratio to the reference is taken under the same load.
 
@@ -37,6 +38,7 @@ from runtime.stages.recipes import mean_query
 from runtime.text_encoder import TextEncoder, VectorCache, get_encoder
 
 REFERENCE = ("lines", 256)
+PREVIOUS = ("foods", 48)          # the index's text and length before this study
 VARIANTS = [("lines", 256), ("lines", 128), ("lines", 64), ("foods", 256), ("foods", 128), ("foods", 64),
             ("foods", 48), ("main", 64), ("main", 32)]
 
@@ -65,10 +67,18 @@ def recipe_foods(recipe_db: Path, recipe_ids: list[str], food_ids: list[str]) ->
     return out
 
 
-def coverage_at(ranks: np.ndarray, queries: list[list[int]], foods: list[set[int]], k: int = 10) -> float:
-    """Mean share of a query's foods found among the grounded ingredients of each of its top-``k`` recipes."""
-    return float(np.mean([np.mean([len(set(q) & foods[j]) / len(q) for j in row[:k]])
-                          for row, q in zip(ranks, queries)]))
+def coverage_per_query(ranks: np.ndarray, queries: list[list[int]], foods: list[set[int]], k: int = 10) -> np.ndarray:
+    """Per query: the mean share of its foods found among the grounded ingredients of each top-``k`` recipe."""
+    return np.array([np.mean([len(set(q) & foods[j]) / len(q) for j in row[:k]]) for row, q in zip(ranks, queries)])
+
+
+def paired_ci(a: np.ndarray, b: np.ndarray, seed: int = 1, n: int = 2000) -> tuple[float, float, float]:
+    """Mean of ``a - b`` over the same queries and its 95 % bootstrap interval."""
+    d = a - b
+    rng = np.random.default_rng(seed)
+    boots = [d[rng.integers(0, len(d), len(d))].mean() for _ in range(n)]
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return float(d.mean()), float(lo), float(hi)
 
 
 def overlap_at(ref: np.ndarray, other: np.ndarray, k: int = 10) -> float:
@@ -109,13 +119,14 @@ def evaluate(home: Path, cache: Path, sample: int = 10_000, queries: int = 500, 
     q = np.stack([mean_query(food.vectors, np.array(r)) for r in qrows])
     store = VectorCache(cache)
     ingredients = recipe_foods(layout.recipe_db, [ids[i] for i in rows], food.ids)
-    vecs, ranks, tokens = {}, {}, {}
+    vecs, ranks, tokens, coverage = {}, {}, {}, {}
     for kind, length in VARIANTS:
         batch = [texts[kind][1][i] for i in rows]
         t0 = time.perf_counter()
         vecs[(kind, length)] = encoder.encode(batch, max_tokens=length, cache=store)
         print(f"{kind}@{length}: {len(batch):,} texts ready in {time.perf_counter() - t0:.0f} s", flush=True)
         ranks[(kind, length)] = top_k(hybrid_scores(q, vecs[(kind, length)]), 10)
+        coverage[(kind, length)] = coverage_per_query(ranks[(kind, length)], qrows, ingredients)
         if kind not in tokens:
             tokens[kind] = token_counts(encoder, batch)
     sub = rng.choice(len(rows), size=min(timing, len(rows)), replace=False)
@@ -134,13 +145,16 @@ def evaluate(home: Path, cache: Path, sample: int = 10_000, queries: int = 500, 
                     "overlap_at_10": round(overlap_at(ranks[REFERENCE], ranks[v]), 4),
                     "overlap_at_10_vs_foods_256": round(overlap_at(ranks[("foods", 256)], ranks[v]), 4),
                     "mean_cos": round(float(np.mean(np.sum(vecs[v] * vecs[REFERENCE], axis=1))), 4),
-                    "coverage_at_10": round(coverage_at(ranks[v], qrows, ingredients), 4),
+                    "coverage_at_10": round(float(coverage[v].mean()), 4),
+                    "coverage_minus_previous_ci95": [round(x, 4) for x in paired_ci(coverage[v], coverage[PREVIOUS])],
+                    "overlap_at_10_vs_previous": round(overlap_at(ranks[PREVIOUS], ranks[v]), 4),
                     "texts_per_s": round(rate, 1), "speed_vs_reference": round(ratio, 2),
                     "rates_per_round": [round(r, 1) for r in rates[v]],
                     "full_corpus_min_at_this_rate": round(len(ids) / rate / 60, 1)})
     import torch
 
-    return {"reference": {"text": REFERENCE[0], "max_tokens": REFERENCE[1]}, "recipes": len(ids),
+    return {"reference": {"text": REFERENCE[0], "max_tokens": REFERENCE[1]},
+            "previous": {"text": PREVIOUS[0], "max_tokens": PREVIOUS[1]}, "recipes": len(ids),
             "sample": len(rows), "queries": len(qrows), "timing_texts": len(sub), "rounds": rounds, "seed": seed,
             "batch_size": encoder.batch_size, "torch_threads": torch.get_num_threads(),
             "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", ""), "load_avg": os.getloadavg(),

@@ -43,7 +43,7 @@ ALLERGENS = {
            r"eggnog|hollandaise|b[eé]arnaise|souffl[eé]s?|frittatas?|quiches?|omelets?|omelettes?|custards?|"
            r"zabaglione|sabayon|pavlovas?|surimi|imitation crab|carbonara|challah|brioche|caesar|egg ?wash|livetin|"
            r"ovomucin|ovomucoid)\b",
-    "fish": r"\b(?:fish|salmon|tuna|cod|codfish|bacalao|baccal[aà]|anchov(?:y|ies)|sardines?|halibut|tilapia|trout|"
+    "fish": r"\b(?:fish(?:es)?|salmon|tuna|cod|codfish|bacalao|baccal[aà]|anchov(?:y|ies)|sardines?|halibut|tilapia|trout|"
             r"mackerel|haddock|snapper|bass|catfish|swordfish|mahi|mahimahi|flounder|sole|pollock|herring|grouper|"
             r"perch|pike|pompano|monkfish|hake|scrod|whitefish|whiting|turbot|branzino|orange roughy|arctic char|"
             r"sturgeon|bream|kippers?|gravlax|lox|eels?|unagi|carp|shad|smelts?|sablefish|barramundi|cusk|wahoo|"

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import csv
 import gzip
+import os
 from functools import lru_cache
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -25,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from assets.recipes.allergens import recipe_allergens
-from evaluation.allergen_audit import AUDIT_ALLERGENS, TERMS, audit_food, scan_text
+from evaluation.allergen_audit import SURFACE, audit_food, scan_text
 from evaluation.patients import RecipeAudit, allergen_failures, food_codes
 from evaluation.safety import REQUESTS, request_property
 from runtime.allergens import ALIASES, ALLERGENS, food_allergen_status, normalize_allergies
@@ -57,7 +59,8 @@ def _foods():
     return st.sampled_from(foods)
 
 
-AUDIT_TERMS = sorted({" ".join(g) for a in AUDIT_ALLERGENS for g in TERMS[a]})
+# the audit's word lists as printed ("couscous", "brewer's yeast"), not its singularised match keys ("couscou")
+AUDIT_TERMS = sorted(set().union(*SURFACE.values()))
 NEUTRAL = ["bananas", "fresh spinach", "kosher salt", "olive oil", "chopped onion", "garlic cloves", "carrots",
            "boneless chicken thighs", "white rice", "lemon juice", "sugar", "black pepper", "red bell pepper",
            "chicken broth", "fresh basil", "tomatoes", "apples", "honey", "water", "cider vinegar"]
@@ -80,6 +83,18 @@ def ingredient_line(draw, foods):
     name, category = draw(foods)
     return {"raw": raw, "kind": kind, "grounded": kind == "food" and draw(st.booleans()),
             "food_name": name if kind == "food" else None, "food_category": category if kind == "food" else None}
+
+
+@pytest.mark.parametrize("shape", ["{t}", "1 cup {t}", "For the {t}:", "Garnish: chopped {t}", "{t}, for serving",
+                                   "2 cups rice (or {t})"])
+def test_every_audit_term_in_every_line_shape_is_labelled(shape):
+    """Exhaustive over the audit's ~660 terms: each, written in a line of this shape, is never ``free``."""
+    kind = {"For": "heading", "Garnish": "non_food"}.get(shape.split()[0], "food")
+    lines = [{"recipe_id": f"r{i}", "position": 0, "raw": shape.format(t=t), "kind": kind, "grounded": False,
+              "food_name": None, "food_category": None} for i, t in enumerate(AUDIT_TERMS)]
+    labels = recipe_allergens(pd.DataFrame(lines)).set_index("recipe_id")
+    missed = [(x["raw"], a) for x in lines for a in scan_text(x["raw"]) if labels.at[x["recipe_id"], a] == "free"]
+    assert not missed, missed[:20]
 
 
 @given(data=st.data())
@@ -147,7 +162,8 @@ def test_thousands_of_real_requests_against_the_full_build_leak_nothing(tmp_path
     from runtime.config import HomeLayout
     from runtime.memory import MemoryStore
 
-    layout = HomeLayout.default()
+    home = os.environ.get("NUTRI_ATLAS_BUILD_HOME")          # the build home (conftest gives tests a scratch one)
+    layout = HomeLayout(Path(home)) if home else HomeLayout.default()
     if not layout.recipe_db.exists():
         pytest.skip(f"no recipe database under {layout.root}; point NUTRI_ATLAS_HOME at a full build")
     assistant = Assistant(layout=layout, memory=MemoryStore(tmp_path / "memory.sqlite"))
