@@ -15,14 +15,18 @@ import duckdb
 import numpy as np
 
 from runtime.allergens import ALLERGENS, food_allergen_status
-from runtime.artifacts import FOOD_INDEX_NAME, GAT_INDEX_NAME, GAT_NODE_INDEX_NAME, EmbeddingIndex
+from runtime.artifacts import FOOD_INDEX_NAME, GAT_INDEX_NAME, GAT_NODE_INDEX_NAME, EmbeddingIndex, serving_path
 from runtime.config import HomeLayout, MissingInputError
+from runtime.food_groups import group_matrix
 from runtime.kb import KnowledgeBase, Portion, kb_checksum
 
 # The FDC nutrient ids the runtime reads, by the key used everywhere else (the per-100 g matrix columns).
 NUTRIENTS = {"energy_kcal": 1008, "protein_g": 1003, "fat_g": 1004, "carb_g": 1005, "sugars_g": 2000,
              "fiber_g": 1079, "sodium_mg": 1093, "sat_fat_g": 1258}
-KB_SETTINGS = {"full": None, "paper": ("sr28", "foundation")}   # "paper": SR Legacy + Foundation only
+# Knowledge-base settings: the sources a setting's foods and portions may come from (``None``: all). "paper" is
+# SR Legacy (SR28 foods, their SR Legacy portions) + Foundation only: no FNDDS food, and no FNDDS portion either,
+# including the FNDDS portions that deduplication merged onto SR or Foundation foods.
+KB_SETTINGS = {"full": None, "paper": ("sr28", "sr_legacy", "foundation")}
 ALLERGEN_KEYS = list(ALLERGENS)
 ALLERGEN_CODE = {"free": 0, "uncertain": 1, "contains": 2}
 
@@ -32,7 +36,7 @@ NOT_MEAL_CATEGORY = (r"baby|formula|spices|fats and oils|butter|margarine|sugar 
                      r"dressings|mayonnaise|dips, gravies|sport and energy|diet |nutritional beverages|alaska native|"
                      r"cream and cream substitutes|leavening")
 NOT_MEAL_NAME = (r"\b(?:raw|dry|dried|uncooked|unprepared|powder|flour|mix|concentrate|dehydrated|frozen|"
-                 r"infant|supplement|imitation|with added|fortified|industrial|commercial|"
+                 r"infant|supplement|imitation|with added|fortified|industrial|commercial|hulled|corn grain|rye grain|sorghum grain|millet grain|"
                  # condensed soups and bare condiments are not something one eats as part of a meal
                  r"condensed|sauce|gravy|syrup|dressing|seasoning|spread|extract|vinegar|ketchup|catsup|relish|"
                  r"jelly|jams?|topping|frosting|icing|bouillon|broth|stock|gelatin|shortening|lard|margarine|"
@@ -81,6 +85,13 @@ class FoodCatalog:
         if not hasattr(self, "_pos"):
             self._pos = {f: i for i, f in enumerate(self.ids)}
         return self._pos
+
+    @property
+    def groups(self) -> np.ndarray:
+        """(n_foods, 5) MyPlate group shares of every food (``runtime.food_groups``), computed once."""
+        if not hasattr(self, "_groups"):
+            self._groups = group_matrix(self.names, self.categories)
+        return self._groups
 
     @property
     def mode(self) -> str:
@@ -139,6 +150,20 @@ class FoodCatalog:
         allowed = KB_SETTINGS[kb_setting]
         return None if allowed is None else np.flatnonzero(np.isin(self.sources, allowed))
 
+    def kb_portions(self, kb_setting: str) -> dict[int, list[Portion]]:
+        """Household portions a knowledge-base setting may use: for ``paper``, only the foods of its pool and
+        only portions whose own source is in the setting (an FNDDS portion merged onto an SR food is dropped)."""
+        pool = self.kb_pool(kb_setting)
+        if pool is None:
+            return self.portions
+        allowed = KB_SETTINGS[kb_setting]
+        out = {}
+        for i in pool.tolist():
+            kept = [p for p in self.portions.get(i, []) if p.source in allowed]
+            if kept:
+                out[i] = kept
+        return out
+
     def per_100g(self, i: int) -> dict[str, float]:
         return {k: float(v) for k, v in zip(self.nutrient_keys, self.per100[i])}
 
@@ -191,7 +216,7 @@ def _read_kb(kb: KnowledgeBase, ids: list[str]):
 
 def _aligned_gat(layout: HomeLayout, ids: list[str]) -> np.ndarray | None:
     """GAT food vectors in index row order, ``None`` when not materialized; stale vectors are an error."""
-    gat_dir = layout.index_dir(GAT_INDEX_NAME)
+    gat_dir = serving_path(layout.index_dir(GAT_INDEX_NAME))
     if not (gat_dir / "manifest.json").exists():
         return None
     g = EmbeddingIndex.load(gat_dir)
@@ -205,7 +230,7 @@ def _aligned_gat(layout: HomeLayout, ids: list[str]) -> np.ndarray | None:
 
 
 def _nutrient_vectors(layout: HomeLayout) -> dict[str, np.ndarray]:
-    folder = layout.index_dir(GAT_NODE_INDEX_NAME)
+    folder = serving_path(layout.index_dir(GAT_NODE_INDEX_NAME))
     if not (folder / "manifest.json").exists():
         return {}
     idx = EmbeddingIndex.load(folder)

@@ -12,13 +12,17 @@
 
 Every write is one ``BEGIN IMMEDIATE`` transaction and counters are incremented in SQL
 (``offered = offered + 1``), so concurrent writers — threads or processes — lose no update. WAL journaling lets
-readers proceed while one writer holds the lock.
+readers proceed while one writer holds the lock; a busy database is waited on (``busy_timeout``) and the
+transaction start retried until ``timeout_s``. A process killed mid-write leaves the file as of its last commit
+(SQLite's journal rolls the torn transaction back). A connection is never used across ``fork``: a child process
+opens its own (``evaluation.durability`` measures all three).
 
 Over 250 lines because every store shares one SQLite file and one transaction helper; splitting them would duplicate that.
 """
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import threading
 import time
@@ -89,7 +93,7 @@ class MemoryStore:
         self.timeout_s = timeout_s
         self._local = threading.local()
         con = self._con()
-        con.executescript(SCHEMA)
+        self._retry(lambda: con.executescript(SCHEMA))
         for table, column, ddl in MIGRATIONS:
             if column not in {r[1] for r in con.execute(f"pragma table_info({table})")}:
                 try:
@@ -100,33 +104,39 @@ class MemoryStore:
         con.execute("create index if not exists pantry_session on pantry(session, present)")
 
     def _con(self) -> sqlite3.Connection:
+        """This thread's connection (a new one in a forked child: SQLite connections must not cross ``fork``)."""
         con = getattr(self._local, "con", None)
-        if con is None:
+        if con is None or self._local.pid != os.getpid():
             con = sqlite3.connect(self.path, timeout=self.timeout_s, isolation_level=None, check_same_thread=True)
-            con.execute("pragma journal_mode=wal")
             con.execute(f"pragma busy_timeout={int(self.timeout_s * 1000)}")
+            self._retry(lambda: con.execute("pragma journal_mode=wal"))
+            # WAL + NORMAL: a killed process loses nothing committed; only a power cut may lose the last commits
             con.execute("pragma synchronous=normal")
-            self._local.con = con
+            self._local.con, self._local.pid = con, os.getpid()
         return con
+
+    def _retry(self, step):
+        """Run ``step`` until it gets past a busy or locked database, for at most ``timeout_s``."""
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            try:
+                return step()
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) and "busy" not in str(exc) or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.005)
 
     @contextmanager
     def _tx(self) -> Iterator[sqlite3.Connection]:
         """One write transaction (``BEGIN IMMEDIATE`` takes the write lock up front; retried while busy)."""
         con = self._con()
-        deadline = time.monotonic() + self.timeout_s
-        while True:
-            try:
-                con.execute("begin immediate")
-                break
-            except sqlite3.OperationalError as exc:
-                if "locked" not in str(exc) or time.monotonic() > deadline:
-                    raise
-                time.sleep(0.01)
+        self._retry(lambda: con.execute("begin immediate"))
         try:
             yield con
-            con.execute("commit")
+            self._retry(lambda: con.execute("commit"))
         except BaseException:
-            con.execute("rollback")
+            if con.in_transaction:
+                con.execute("rollback")
             raise
 
     # ------------------------------------------------------------------ users and constraints

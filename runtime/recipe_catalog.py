@@ -10,7 +10,7 @@ import duckdb
 import numpy as np
 from scipy import sparse
 
-from runtime.artifacts import GAT_RECIPE_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex
+from runtime.artifacts import GAT_RECIPE_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex, serving_path
 from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FoodCatalog
 from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
 from runtime.filters import Constraints, hard_filter, within_limits
@@ -162,7 +162,7 @@ class RecipeCatalog:
             self.food_meal_lift[m] = np.log(share / base)
 
     def _aligned(self, layout: HomeLayout, name: str, required: bool) -> np.ndarray | None:
-        folder = layout.index_dir(name)
+        folder = serving_path(layout.index_dir(name))
         if not (folder / "manifest.json").exists():
             if required:
                 raise MissingInputError(f"{folder} is missing: materialize `{name}` with `make run`.")

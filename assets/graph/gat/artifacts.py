@@ -3,7 +3,6 @@ and the food, node and recipe embedding indexes, each written atomically."""
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +47,6 @@ def export(result: TrainResult, data: HeteroData, tables, artifacts: Path, manif
     with atomic_path(model_dir) as tmp:
         tmp.mkdir()
         _write_model(result, data, tmp, manifest)
-        if model_dir.exists():
-            shutil.rmtree(model_dir)
     emb = result.embeddings
     base = dict(model="gatv2", **manifest)
     EmbeddingIndex.build(list(data["food"].ids), emb["food"], kind="food", **base).save(artifacts / GAT_INDEX_NAME)
