@@ -128,11 +128,16 @@ def _recommend(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace) -> int:
+    """The HTTP API; a host other than loopback needs ``NUTRI_ATLAS_API_TOKEN`` (checked before anything loads)."""
+    import os
+
+    from runtime.server import API_TOKEN_ENV, check_bind, create_app
+
+    token = os.environ.get(API_TOKEN_ENV) or None
+    check_bind(args.host, token)                     # ValueError: main prints it and exits 2
     import uvicorn
 
-    from runtime.server import create_app
-
-    uvicorn.run(create_app(_assistant(args)), host=args.host, port=args.port, log_level="info")
+    uvicorn.run(create_app(_assistant(args), token=token), host=args.host, port=args.port, log_level="info")
     return 0
 
 
@@ -333,8 +338,11 @@ def _add_assistant_commands(sub) -> None:
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=_recommend)
 
-    sv = sub.add_parser("serve", help="the HTTP API (FastAPI; docs at /docs)")
-    sv.add_argument("--host", default="127.0.0.1")
+    sv = sub.add_parser("serve", help="the HTTP API (FastAPI; docs at /docs)",
+                        description="Serves on 127.0.0.1 by default. Any other host needs NUTRI_ATLAS_API_TOKEN "
+                                    "(at least 16 characters); with a token, writes and reads of a user's stored "
+                                    "data need `Authorization: Bearer <token>`.")
+    sv.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1; others need a token)")
     sv.add_argument("--port", type=int, default=8000)
     sv.add_argument("--llm", default=None)
     sv.set_defaults(func=_serve)

@@ -313,7 +313,7 @@ def test_http_api_and_its_error_paths(assistant):
     assert r.status_code == 200 and r.json()["recipes"]
     assert c.post("/recommend", json={"request": ""}).status_code == 422
     bad = c.post("/recommend", json={"request": "suggest a lunch", "allergies": ["kryptonite"]})
-    assert bad.status_code == 422 and "Unknown allergy" in bad.json()["detail"]
+    assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][:2] == ["body", "allergies"]   # a closed list
     assert c.post("/recommend", json={"request": "x", "surprise": 1}).status_code == 422
     assert c.post("/recommend", content=b"{" + b" " * (MAX_BODY_BYTES + 10) + b"}",
                   headers={"content-type": "application/json"}).status_code == 413
