@@ -115,7 +115,7 @@ def _bench_foodness(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    """Add ``bench nutribench|patients|latency|requests|foodness`` to the ``nutri-atlas`` subcommands."""
+    """Add ``bench nutribench|patients|latency|requests|foodness|safety`` to the ``nutri-atlas`` subcommands."""
     bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
     nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
     nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
@@ -143,6 +143,26 @@ def register(sub) -> None:
     bf.add_argument("--data", default=None, help="annotated requests whose dev intake mentions are food phrases")
     bf.add_argument("-n", type=int, default=600, help="food phrases to sample (default 600)")
     bf.set_defaults(func=_bench_foodness)
+    _register_safety(bench)
+
+
+# ---------------------------------------------------------------------------------------------- bench safety
+
+def _bench_safety(args: argparse.Namespace) -> int:
+    from evaluation.safety import run_from_args
+    from runtime.config import HomeLayout
+
+    layout = HomeLayout.default()
+    return run_from_args(args, layout.root, layout.reports / "safety.json")
+
+
+def _register_safety(bench) -> None:
+    from evaluation.safety import add_arguments
+
+    bs = bench.add_parser("safety", help="reports/safety.json: allergen labels and validator, patient gate, "
+                          "property test, API and LLM fuzzing, durability")
+    add_arguments(bs)
+    bs.set_defaults(func=_bench_safety)
 
 
 def _agent_bench(args: argparse.Namespace) -> int:

@@ -209,3 +209,45 @@ def embodied_benchmark(context: AssetExecutionContext, config: EmbodiedBenchmark
                            "tasks": str(tasks)})
         run_id = tracker.active_run_id()
     return MaterializeResult(metadata={**metadata, "mlflow_run_id": run_id})
+
+
+class SafetyReportConfig(Config):
+    """How much of each part the safety report measures (defaults: the full protocol)."""
+
+    requests: int = Field(default=2000, description="Drawn requests with stored allergies for the property test.")
+    api_examples: Optional[int] = Field(default=None, description="Schemathesis examples per operation "
+                                        "(default: evaluation.api_fuzz's own).")
+    fuzz: int = Field(default=1000, description="Malformed model outputs per structured LLM call.")
+    writers: int = Field(default=8, description="Concurrent writer processes over the preference memory.")
+    ops_per_writer: int = Field(default=10_000, description="Writes per writer process.")
+    kills: int = Field(default=50, description="Memory writers killed mid-write.")
+    build_kills: int = Field(default=3, description="Killed artifact writers per artifact and kill point.")
+    seed: int = Field(default=13, description="Seed of every drawn part.")
+
+
+@asset(group_name="benchmarks", deps=["recipe_knowledge", "gat_embeddings", "recipe_text_index", "food_text_index",
+                                      "patient_study"],
+       description="reports/safety.json: allergen label audit, independent validator, patient gate, property "
+                   "test, API schemathesis run, LLM-output fuzzing and durability figures.")
+def safety_report(context: AssetExecutionContext, config: SafetyReportConfig, store: ArtifactStore,
+                  tracker: MlflowTracker) -> MaterializeResult:
+    from evaluation.safety import headline, safety_report as measure
+    from runtime.artifacts import write_json
+
+    report = measure(store.layout.root, requests=config.requests, patients="report", api_examples=config.api_examples,
+                     fuzz_n=config.fuzz, writers=config.writers, ops_per_writer=config.ops_per_writer,
+                     kills=config.kills, build_kills=config.build_kills, seed=config.seed, progress=False)
+    out = store.layout.reports / "safety.json"
+    write_json(out, report)
+    lines = headline(report)
+    figures = {k: v for k, v in {
+        "validator_blocking": report["validator"].get("blocking"),
+        "property_leaks": report["property_test"].get("leaks"),
+        "durability_lost_updates": report["durability"].get("lost_updates"),
+        "durability_corrupt_reads": report["durability"].get("corrupt_reads")}.items() if v is not None}
+    with tracker.run(context) as mlflow:
+        mlflow.log_metrics(figures)
+        mlflow.log_artifact(str(out))
+        run_id = tracker.active_run_id()
+    return MaterializeResult(metadata={**figures, "report": str(out), "mlflow_run_id": run_id,
+                                       "parts": MetadataValue.md("\n".join(f"- **{k}**: {v}" for k, v in lines.items()))})
