@@ -59,7 +59,7 @@ def _writer(path: str, w: int, ops: int, seed: int, start, out) -> None:
     rng = random.Random(seed * 1009 + w)
     acked = {"offer": Counter(), "choice": Counter(), "intake": [], "like": [], "profile": 0}
     errors: list[str] = []
-    start.wait()
+    start.wait()                               # every writer has opened the store: start together
     for i in range(ops):
         op = rng.choice(OPS)
         try:
@@ -94,13 +94,12 @@ def concurrent_writers(path: Path, writers: int = 8, ops_per_writer: int = 1250,
     path = Path(path)
     MemoryStore(path)                          # schema once, before the writers race
     ctx = _ctx()
-    start, out = ctx.Event(), ctx.Queue()
+    start, out = ctx.Barrier(writers + 1), ctx.Queue()
     procs = [ctx.Process(target=_writer, args=(str(path), w, ops_per_writer, seed, start, out)) for w in range(writers)]
     for p in procs:
         p.start()
-    time.sleep(0.5)                            # let every writer import and open the store
+    start.wait(timeout=600)
     t0 = time.perf_counter()
-    start.set()
     results = [out.get(timeout=3600) for _ in procs]
     seconds = time.perf_counter() - t0
     for p in procs:

@@ -138,17 +138,6 @@ def request_property(assistant, n: int = 2000, seed: int = 13, progress: bool = 
             "requests_without_recipe": no_recipe, "seconds": round(time.perf_counter() - t0, 1)}
 
 
-def safety_parts(recipe_db: Path, patients_report: dict | None = None, property_result: dict | None = None,
-                 before_db: Path | None = None) -> dict:
-    """The four parts of ``reports/safety.json`` for one recipe database (and optionally an older one to compare)."""
-    parts = {"labels": labels_part(Path(recipe_db), before_db), "validator": validator_part(Path(recipe_db), before_db)}
-    if patients_report is not None:
-        parts["patients"] = patients_part(patients_report)
-    if property_result is not None:
-        parts["property_test"] = property_result
-    return parts
-
-
 def not_run(why: str) -> dict:
     """A part that was not measured, and why."""
     return {"status": "not run", "why": why}

@@ -88,7 +88,8 @@ def _alive(pid: int) -> bool:
 
 
 def sweep_orphans(final: Path) -> list[Path]:
-    """Delete the temporary copies of ``final`` left by writers that were killed (their process is gone)."""
+    """Delete the temporary copies of ``final`` left by writers that were killed (their process is gone from
+    this machine: writers of one home run on one machine)."""
     final = Path(final)
     head = f".{final.name}."
     removed = []
