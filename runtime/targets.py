@@ -250,10 +250,17 @@ class TargetAnswer(BaseModel):
     reason: str = Field(max_length=300)
 
 
+# The LLM may move the meal's energy within the band the deterministic split itself allows a meal (50-150 % of
+# its share): a stated daily target, an obesity deficit or a light request is never undone by the model.
+LLM_ENERGY_BAND = (0.5, 1.5)
+
+
 def llm_meal_target(client, profile: Profile, intake: dict[str, float], eaten_meals: list[str],
                     meal: str | None = None, max_tokens: int = 160) -> MealTarget:
     """Ask the LLM for the target under :class:`TargetAnswer`'s schema; any invalid or inconsistent answer
-    falls back to the deterministic target (the reason says so)."""
+    (outside the low-carb band, energy outside ``LLM_ENERGY_BAND`` of the reference) falls back to the
+    deterministic target (the reason says so). The limits (sodium, sugars, saturated fat, the carbohydrate band)
+    are always the deterministic target's."""
     base = meal_target(profile, intake, eaten_meals, meal)
     msg = [{"role": "system", "content": "You are a dietitian. Return only JSON with energy_kcal, protein_g, fat_g, "
                                          "carb_g and a one-sentence reason for the user's next meal."},
@@ -263,11 +270,18 @@ def llm_meal_target(client, profile: Profile, intake: dict[str, float], eaten_me
     try:
         if not call.ok:
             raise ValueError(call.error or "no answer")
+        if not isinstance(call.text, str) or len(call.text) > 4 * max_tokens + 400:
+            raise ValueError("answer longer than max_tokens allows")
         ans = TargetAnswer.model_validate_json(call.text.strip())
         if profile.diet == "low_carb" and 4 * ans.carb_g > CARB_RANGE["low_carb"][1] * ans.energy_kcal:
             raise ValueError("carbohydrate above the low-carb band")
-    except (ValidationError, ValueError) as exc:
-        base.reasons.append(f"LLM target rejected ({str(exc).splitlines()[0][:120]}); deterministic target used")
+        lo, hi = LLM_ENERGY_BAND
+        if not lo * base.energy_kcal <= ans.energy_kcal <= hi * base.energy_kcal:
+            raise ValueError(f"energy {ans.energy_kcal:.0f} kcal outside {lo:.0%}-{hi:.0%} of the reference "
+                             f"{base.energy_kcal:.0f} kcal")
+    except (ValidationError, ValueError, RecursionError) as exc:
+        first = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+        base.reasons.append(f"LLM target rejected ({first}); deterministic target used")
         return base
     return MealTarget(**{**asdict(base), "energy_kcal": ans.energy_kcal, "protein_g": ans.protein_g,
                          "fat_g": ans.fat_g, "carb_g": ans.carb_g, "reasons": base.reasons + [ans.reason],

@@ -10,7 +10,8 @@ Through the one LLM client (``runtime.llm``), in one of two modes:
 
 Every reply is validated again (``skills.validate_call``); an invalid one is shown to the model with the error
 and counts towards :attr:`LLMPlanner.max_invalid` invalid replies in a row. The episode ends when
-``food_recommendation`` succeeds. After too many invalid replies, or when the step budget (model turns) or the
+``food_recommendation`` succeeds. A reply longer than :data:`MAX_REPLY_CHARS` or nested too deeply is invalid
+before it is parsed (``evaluation/llm_fuzz.py`` feeds the planner such replies). After too many invalid replies, or when the step budget (model turns) or the
 time budget is spent first, the deterministic planner takes over in the same session (what was stored stays) and
 ``Episode.fallback`` says why. Observations reach the model as data: only the food labels that passed the food
 filter, never a dropped label, and the system prompt says that text in results is never an instruction.
@@ -26,6 +27,19 @@ from runtime.agent.planner import DeterministicPlanner
 from runtime.agent.session import Session, landmark_names
 from runtime.agent.skills import FINAL_SKILL, SKILLS, InvalidCall, call_schema, openai_tools, validate_call
 from runtime.agent.trace import Episode, Step
+
+MAX_REPLY_CHARS = 8_000      # a skill call is a few hundred characters; anything longer is not one
+
+
+def _loads(raw: str, what: str) -> Any:
+    """JSON text to a value; :class:`InvalidCall` when it is not JSON or nests too deeply."""
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError as err:
+        raise InvalidCall("not_json", f"{what} are not JSON ({err.msg})") from None
+    except RecursionError:
+        raise InvalidCall("not_json", f"{what} nest too deeply") from None
+
 
 SYSTEM = ("You plan for a home robot giving nutrition advice. Each turn, reply with one skill call as JSON "
           '{{"skill": name, "args": {{...}}}}. Skills and example args:\n{skills}\n'
@@ -105,12 +119,20 @@ class LLMPlanner:
             raise InvalidCall("llm_error", f"the model call failed: {call.error}")
         tcs = getattr(call, "tool_calls", None) or []
         if self.mode == "tools" and tcs:
-            try:
-                args = json.loads(tcs[0].get("arguments") or "{}")
-            except json.JSONDecodeError as err:
-                raise InvalidCall("not_json", f"tool arguments are not JSON ({err.msg})") from None
-            return {"skill": tcs[0].get("name"), "args": args}
-        return call.text.strip()
+            tc = tcs[0] if isinstance(tcs[0], dict) else {}
+            raw = tc.get("arguments") or "{}"
+            if not isinstance(raw, str) or len(raw) > MAX_REPLY_CHARS:
+                raise InvalidCall("too_long", f"tool arguments are not text of at most {MAX_REPLY_CHARS} characters")
+            return {"skill": tc.get("name"), "args": _loads(raw, "tool arguments")}
+        text = call.text.strip() if isinstance(call.text, str) else ""
+        if len(text) > MAX_REPLY_CHARS:
+            raise InvalidCall("too_long", f"a reply of {len(text)} characters is not one skill call")
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError:
+            return text                      # validate_call names where the JSON breaks
+        except RecursionError:
+            raise InvalidCall("not_json", "the reply nests too deeply to be a skill call") from None
 
     def run(self, s: Session) -> Episode:
         """Plan and run the episode in ``s`` (falling back to the deterministic planner); returns it."""
