@@ -114,8 +114,73 @@ def _bench_foodness(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------------------ bench api-fuzz, llm-fuzz
+
+def _fuzz_assistant(home: str | None):
+    """An assistant over a built project home, or None (the fuzz modules then use the tests' fixture home)."""
+    if home is None:
+        return None
+    from pathlib import Path
+
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout
+
+    return Assistant(layout=HomeLayout(Path(home)))
+
+
+def _fuzz_report(report: dict, default_name: str, out: str | None, headline: tuple[str, ...]) -> int:
+    from pathlib import Path
+
+    from runtime.artifacts import write_json
+    from runtime.config import HomeLayout
+
+    path = Path(out) if out else HomeLayout.default().reports / default_name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(path, report)
+    print(json.dumps({k: report[k] for k in headline}, indent=2))
+    print(f"report: {path}")
+    return 0
+
+
+def _bench_api_fuzz(args: argparse.Namespace) -> int:
+    from evaluation.api_fuzz import schemathesis_part
+
+    report = schemathesis_part(_fuzz_assistant(args.home), max_examples=args.max_examples, seed=args.seed,
+                               progress=True)
+    return _fuzz_report(report, "api_fuzz.json", args.out, ("operations", "test_cases", "server_errors_5xx",
+                                                            "schema_violations", "input_mismatches", "auth_failures"))
+
+
+def _bench_llm_fuzz(args: argparse.Namespace) -> int:
+    from evaluation.llm_fuzz import fuzz_part
+
+    report = fuzz_part(n=args.n, seed=args.seed, assistant=_fuzz_assistant(args.home), progress=True)
+    for name, part in report["calls"].items():
+        print(f"{name:<9} cases {part['cases']:>5}  fallbacks {part['fallbacks']:>5}  crashes {part['crashes']}  "
+              f"relaxed {part['relaxed']}")
+    return _fuzz_report(report, "llm_fuzz.json", args.out, ("cases", "fallbacks", "crashes", "relaxed"))
+
+
+def _register_fuzz(bench) -> None:
+    """``bench api-fuzz`` (schemathesis over the HTTP API) and ``bench llm-fuzz`` (hostile model output)."""
+    home_help = "a built project home (default: the tests' small fixture home in a temporary folder)"
+    ba = bench.add_parser("api-fuzz", help="schemathesis over the HTTP API's OpenAPI schema: 5xx, schema violations")
+    ba.add_argument("--max-examples", type=int, default=200, help="examples per operation and phase (default 200)")
+    ba.add_argument("--seed", type=int, default=0)
+    ba.add_argument("--home", default=None, help=home_help)
+    ba.add_argument("--out", default=None, help="report path (default <home>/reports/api_fuzz.json)")
+    ba.set_defaults(func=_bench_api_fuzz)
+    bz = bench.add_parser("llm-fuzz", help="hostile LLM replies through every structured LLM call: crashes, "
+                          "fallbacks, relaxed constraints")
+    bz.add_argument("-n", type=int, default=1000, help="replies per call (default 1000)")
+    bz.add_argument("--seed", type=int, default=0)
+    bz.add_argument("--home", default=None, help=home_help + " (for the planner's episodes)")
+    bz.add_argument("--out", default=None, help="report path (default <home>/reports/llm_fuzz.json)")
+    bz.set_defaults(func=_bench_llm_fuzz)
+
+
 def register(sub) -> None:
-    """Add ``bench nutribench|patients|latency|requests|foodness|safety`` to the ``nutri-atlas`` subcommands."""
+    """Add ``bench nutribench|patients|latency|requests|foodness|safety|api-fuzz|llm-fuzz`` to the ``nutri-atlas`` subcommands."""
     bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
     nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
     nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
@@ -144,6 +209,7 @@ def register(sub) -> None:
     bf.add_argument("-n", type=int, default=600, help="food phrases to sample (default 600)")
     bf.set_defaults(func=_bench_foodness)
     _register_safety(bench)
+    _register_fuzz(bench)
 
 
 # ---------------------------------------------------------------------------------------------- bench safety
