@@ -10,12 +10,18 @@ import time
 def _bench_nutribench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from evaluation.nutribench import run_nutribench, summary_table
+    from evaluation.nutribench import DISCLOSURE, breakdown_table, error_breakdown, run_nutribench, split_label, \
+        summary_table
     from runtime.config import data_dir
 
     data = Path(args.data) if args.data else data_dir() / "nutribench" / "nutribench_v2_dev.csv.gz"
-    _, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm)
+    pred, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm)
+    print(f"{split_label(data)}, kb {args.kb}")
     print(summary_table(metrics))
+    print()
+    print(breakdown_table(error_breakdown(pred)))
+    print()
+    print(DISCLOSURE[args.kb])
     extra = ""
     if args.estimator == "llm":
         extra = (f"; LLM {config['llm']}: valid {100 * metrics['llm_valid_share']:.1f} %, p50 "
@@ -74,8 +80,9 @@ def _bench_requests(args: argparse.Namespace) -> int:
     from runtime.config import HomeLayout
 
     path = Path(args.data) if args.data else DEFAULT_DATA
-    report = run_request_benchmark(Assistant(), path, limit=args.limit)
-    name = "requests.json" if args.limit is None else f"requests_first{args.limit}.json"
+    report = run_request_benchmark(Assistant(), path, limit=args.limit, variety=not args.no_variety)
+    name = ("requests" + ("" if args.limit is None else f"_first{args.limit}")
+            + ("_no_variety" if args.no_variety else "") + ".json")
     out = HomeLayout.default().reports / name
     write_json(out, report)
     if args.json:
@@ -186,7 +193,8 @@ def register(sub) -> None:
     nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
     nb.add_argument("--estimator", choices=["deterministic", "llm"], default="deterministic")
     nb.add_argument("--kb", choices=["paper", "full"], default="full",
-                    help="paper: SR Legacy + Foundation only; full: adds FNDDS")
+                    help="paper: SR Legacy + Foundation only (no FNDDS food or portion); full: adds FNDDS 2017-2018 "
+                    "and 2021-2023, whose 2017-2018 foods and portions are the USA rows' ground truth")
     nb.add_argument("--limit", type=int, default=None, help="first N rows only")
     nb.add_argument("--llm", default="tiny", help="for --estimator llm: 'tiny', a .gguf path, or an "
                     "OpenAI-compatible base URL (http://host:port/v1#model)")
@@ -202,6 +210,8 @@ def register(sub) -> None:
     br = bench.add_parser("requests", help="free-text requests: intake, constraints, meals, compliance, diversity")
     br.add_argument("--data", default=None, help="annotated requests, JSON lines (default evaluation/data/requests.jsonl)")
     br.add_argument("--limit", type=int, default=None, help="first N requests of each split (report requests_firstN.json)")
+    br.add_argument("--no-variety", action="store_true",
+                    help="plain score order, no draw among near-equal suggestions (report requests_no_variety.json)")
     br.add_argument("--json", action="store_true", help="print the whole report as JSON instead of the table")
     br.set_defaults(func=_bench_requests)
     bf = bench.add_parser("foodness", help="calibrate the food-ness gate (food vs non-food phrases through Stage 1)")

@@ -6,10 +6,17 @@ Metric conventions follow the official NutriBench code for carbohydrate (see
 all rows, and the answer rate is the share of rows whose prediction is not −1. The same convention is used
 for protein and fat (7.5 g) and energy (50 kcal); the stricter third-party bands (protein 2 g, fat 2.5 g)
 are reported beside them.
+
+Every report also carries what the knowledge base shares with the ground truth (:data:`DISCLOSURE`), the split's
+label ("dev (tuned)" for the development split the rules were written from), USA and other countries side by
+side, and an error breakdown (:func:`error_breakdown`) that puts every row in one kind: correct, parse miss,
+grounding miss, portion miss or nutrient-value disagreement, with the 20 worst rows of each kind.
 """
 from __future__ import annotations
 
 import hashlib
+import json
+import re
 import time
 from pathlib import Path
 from typing import Callable
@@ -24,6 +31,31 @@ STRICT_BANDS = {"protein": 2.0, "fat": 2.5}
 ABSTAIN = -1.0
 
 Estimator = Callable[[list[str]], list[dict | None]]
+
+DISCLOSURE = {
+    "full": ("The USA rows' ground truth (WWEIA meals) was computed from FNDDS 2017-2018, and the full knowledge base "
+             "contains those very FNDDS 2017-2018 foods, nutrient values and portion weights (and FNDDS 2021-2023). "
+             "On USA rows the full KB can therefore look up the ground truth's own food and portion: its USA figures "
+             "measure parsing and retrieval against the labeller's database, not estimation from an independent "
+             "one. The other countries' rows were labelled from FAO/WHO GIFT national food tables, which neither KB "
+             "contains."),
+    "paper": ("The paper knowledge base is SR Legacy + Foundation only: no FNDDS food and no FNDDS portion (the FNDDS "
+              "portions deduplication merged onto SR or Foundation foods are dropped too). The USA rows' ground truth "
+              "comes from FNDDS 2017-2018, much of which was itself built from SR values, so the two are related but "
+              "not shared. The GAT vectors of the hybrid retrieval were trained on the full food graph (FNDDS foods "
+              "are nodes); no FNDDS value or portion reaches an estimate."),
+}
+DEV_FILE = "nutribench_v2_dev"
+MASS_IN_TEXT = re.compile(r"(?<![\w.])\d+(?:\.\d+)?\s*-?\s*(?:g|grams?|gr)\b", re.IGNORECASE)
+FALLBACK_GRAMS = ("default", "no volume portion", " ml at ", "first portion")
+ERROR_KINDS = ["correct", "parse_miss", "grounding_miss", "portion_miss", "value_disagreement"]
+
+
+def split_label(data_path: Path) -> str:
+    """"dev (tuned)" for the development split (the parser's rules and tests quote its rows), else the file's
+    name: the harness cannot know whether other rows were seen, so it does not call them held out."""
+    name = Path(data_path).name
+    return "dev (tuned)" if name.startswith(DEV_FILE) else f"{name} (not the dev split)"
 
 
 def load_nutribench(path: Path, limit: int | None = None) -> pd.DataFrame:
@@ -92,10 +124,81 @@ def run_benchmark(df: pd.DataFrame, estimator: Estimator, batch_size: int = 64,
     for nut, key in TARGETS.items():
         out[f"pred_{nut}"] = [float(p[key]) if p is not None and p.get(key) is not None else ABSTAIN for p in preds]
     out["items"] = [p.get("items", "") if p is not None else "" for p in preds]
+    out["trace"] = [p.get("trace", []) if p is not None else [] for p in preds]
+    out["not_grounded"] = ["; ".join(f"{t['phrase']}: {t['reason']}" for t in tr if not t.get("grounded", True))
+                           for tr in out.trace]
+    for nut in ("carb", "energy"):
+        out[f"error_kind_{nut}"] = [error_kind(r, nut) for r in out.itertuples(index=False)]
     metrics = score(out)
     metrics["wall_s"] = wall
     metrics["meals_per_s"] = len(texts) / wall if wall > 0 else float("nan")
     return out, metrics
+
+
+def error_kind(row, nutrient: str = "carb") -> str:
+    """One kind per row, from the estimator's trace (works on any CSV, no item-level truth needed):
+
+    * ``correct``: within the tolerance;
+    * ``parse_miss``: nothing was parsed (abstention), or the text writes more gram amounts than were read;
+    * ``grounding_miss``: a mention is not grounded (its best food shares no word with it, or scores low);
+    * ``portion_miss``: a mention's grams are a fallback (no matching portion: 100 g default, a density, a
+      container size, the food's first portion);
+    * ``value_disagreement``: parsed, grounded and portioned, and still off: the KB's values for those foods
+      differ from the ground truth's (or a grounded food is the wrong one)."""
+    pred, gt = getattr(row, f"pred_{nutrient}"), getattr(row, nutrient)
+    if abs(pred - gt) < TOLERANCES[nutrient]:
+        return "correct"
+    trace = row.trace or []
+    if not trace:
+        return "parse_miss"
+    from runtime.meal_parser import RESTATED
+
+    written = len(MASS_IN_TEXT.findall(RESTATED.sub(" ", str(row.meal_description))))
+    read = len({(t.get("part_of") or t["phrase"], t["grams"] if not t.get("part_of") else 0) for t in trace
+                if t["grams_method"] == "mass as written"})
+    if read < written:
+        return "parse_miss"
+    if any(not t.get("grounded", True) for t in trace):
+        return "grounding_miss"
+    if any(f in t["grams_method"] for t in trace for f in FALLBACK_GRAMS):
+        return "portion_miss"
+    return "value_disagreement"
+
+
+def error_breakdown(pred: pd.DataFrame, n: int = 20) -> dict:
+    """Counts and shares of each error kind over all rows (all, USA, other countries; carb and energy), and the
+    ``n`` worst rows of each kind by carbohydrate error, with their items and not-grounded reasons."""
+    groups = {"all": pred, "usa": pred[pred.country == "USA"], "other": pred[pred.country != "USA"]}
+    counts = {}
+    for nut in ("carb", "energy"):
+        for gname, g in groups.items():
+            vc = g[f"error_kind_{nut}"].value_counts()
+            counts[f"{gname}/{nut}"] = {k: {"rows": int(vc.get(k, 0)),
+                                            "share": float(vc.get(k, 0) / len(g)) if len(g) else float("nan")}
+                                        for k in ERROR_KINDS}
+    err = (pred.pred_carb - pred.carb).abs()
+    worst = {}
+    for kind in ERROR_KINDS[1:]:
+        sub = pred.assign(abs_err=err)[pred.error_kind_carb == kind].sort_values("abs_err", ascending=False).head(n)
+        worst[kind] = sub[["id", "country", "serving_type", "meal_description", "carb", "pred_carb", "abs_err",
+                           "items", "not_grounded"]].to_dict(orient="records") if "id" in sub else \
+            sub[["country", "serving_type", "meal_description", "carb", "pred_carb", "abs_err", "items",
+                 "not_grounded"]].to_dict(orient="records")
+    ng = pred.trace.map(lambda tr: sum(not t.get("grounded", True) for t in tr))
+    return {"counts": counts, "worst_20_by_kind": worst,
+            "mentions": int(pred.trace.map(len).sum()), "mentions_not_grounded": int(ng.sum()),
+            "rows_with_a_mention_not_grounded": int((ng > 0).sum()),
+            "mentions_from_dish_decomposition": int(pred.trace.map(lambda tr: sum(bool(t.get("part_of")) for t in tr)).sum())}
+
+
+def breakdown_table(breakdown: dict, nutrient: str = "carb") -> str:
+    """The error breakdown as a Markdown table: rows per kind, USA and other countries side by side."""
+    c = breakdown["counts"]
+    rows = [f"| {nutrient} error kind | all | USA | other countries |", "|---|---|---|---|"]
+    for k in ERROR_KINDS:
+        rows.append(f"| {k} | " + " | ".join(f"{c[f'{g}/{nutrient}'][k]['rows']} ({100 * c[f'{g}/{nutrient}'][k]['share']:.1f} %)"
+                                          for g in ("all", "usa", "other")) + " |")
+    return "\n".join(rows)
 
 
 def worst_meals(pred: pd.DataFrame, n: int = 20, nutrient: str = "carb") -> pd.DataFrame:
@@ -107,8 +210,9 @@ def worst_meals(pred: pd.DataFrame, n: int = 20, nutrient: str = "carb") -> pd.D
 
 def write_report(pred: pd.DataFrame, metrics: dict[str, float], config: dict, data_path: Path,
                  reports_dir: Path, estimator: str, kb: str) -> dict[str, Path]:
-    """Write ``nutribench_<estimator>_<kb>.json`` (metrics, config, data checksum), the per-row predictions
-    (CSV) and the 20 worst meals (Markdown) under ``reports_dir``; every file atomically."""
+    """Write ``nutribench_<estimator>_<kb>.json`` (metrics, split label, disclosure, USA vs other countries, error
+    breakdown, config, data checksum), the per-row predictions (CSV) and the 20 worst meals (Markdown) under
+    ``reports_dir``; every file atomically."""
     from runtime.artifacts import atomic_path, write_json
 
     reports_dir.mkdir(parents=True, exist_ok=True)
@@ -116,24 +220,38 @@ def write_report(pred: pd.DataFrame, metrics: dict[str, float], config: dict, da
     paths = {"report": reports_dir / f"{stem}.json", "predictions": reports_dir / f"{stem}_predictions.csv",
              "worst": reports_dir / f"{stem}_worst20.md"}
     worst = worst_meals(pred)
-    write_json(paths["report"], {"metrics": metrics, "config": config, "data_path": str(data_path),
-                                 "data_sha256": file_checksum(data_path), "rows": int(len(pred)),
-                                 "wall_s": metrics.get("wall_s"), "meals_per_s": metrics.get("meals_per_s"),
+    breakdown = error_breakdown(pred)
+    label = split_label(data_path)
+    write_json(paths["report"], {"split": label, "kb": kb, "disclosure": DISCLOSURE.get(kb, ""),
+                                 "usa_vs_other": usa_vs_other(metrics), "table": summary_table(metrics),
+                                 "error_breakdown_table": {n: breakdown_table(breakdown, n) for n in ("carb", "energy")},
+                                 "metrics": metrics, "error_breakdown": breakdown, "config": config,
+                                 "data_path": str(data_path), "data_sha256": file_checksum(data_path),
+                                 "rows": int(len(pred)), "wall_s": metrics.get("wall_s"),
+                                 "meals_per_s": metrics.get("meals_per_s"),
                                  "worst_20_carb": worst.to_dict(orient="records")})
     with atomic_path(paths["predictions"]) as tmp:
-        pred.to_csv(tmp, index=False)
+        pred.assign(trace=pred.trace.map(json.dumps)).to_csv(tmp, index=False)
     with atomic_path(paths["worst"]) as tmp:
-        tmp.write_text(worst.to_markdown(index=False))
+        tmp.write_text(f"Split: {label}; KB: {kb}\n\n" + worst.to_markdown(index=False))
     return paths
+
+
+def usa_vs_other(metrics: dict[str, float]) -> dict[str, dict[str, float]]:
+    """Accuracy per nutrient for USA rows and for the other countries' rows, side by side."""
+    return {g: {"rows": metrics.get(f"{k}/rows", 0.0),
+                **{n: metrics.get(f"{k}/{n}_acc", float("nan")) for n in ("carb", "protein", "fat", "energy")}}
+            for g, k in (("usa", "usa"), ("other", "non_usa"))}
 
 
 def summary_table(metrics: dict[str, float]) -> str:
     """Accuracy by split as a Markdown table (carb/protein/fat at their tolerances, energy at 50 kcal)."""
     rows = ["| split | rows | carb | protein | fat | energy | protein ±2 g | fat ±2.5 g |", "|---|---|---|---|---|---|---|---|"]
+    labels = {"non_usa": "other countries"}
     for g in ("all", "metric", "natural", "usa", "non_usa"):
         if metrics.get(f"{g}/rows", 0) == 0:
             continue
-        rows.append(f"| {g} | {int(metrics[f'{g}/rows'])} | " + " | ".join(
+        rows.append(f"| {labels.get(g, g)} | {int(metrics[f'{g}/rows'])} | " + " | ".join(
             f"{100 * metrics[f'{g}/{n}_acc']:.1f} %" for n in ("carb", "protein", "fat", "energy"))
             + f" | {100 * metrics[f'{g}/protein_acc_strict_2']:.1f} % | {100 * metrics[f'{g}/fat_acc_strict_2.5']:.1f} % |")
     return "\n".join(rows)

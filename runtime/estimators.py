@@ -10,19 +10,29 @@ OUTPUT_KEYS = ("carb_g", "protein_g", "fat_g", "energy_kcal")
 
 
 def _items_summary(items: list[GroundedItem]) -> str:
-    return "; ".join(f"{it.mention.phrase} -> {it.name} [{it.food_id}] {it.grams:.0f} g ({it.grams_method})"
-                     for it in items)
+    return "; ".join(f"{it.mention.phrase}{f' (in {it.part_of})' if it.part_of else ''} -> {it.name} "
+                     f"[{it.food_id}] {it.grams:.0f} g ({it.grams_method})" for it in items)
+
+
+def items_trace(items: list[GroundedItem]) -> list[dict]:
+    """Per item, what the NutriBench error breakdown reads: the phrase, its food, grams and how they were found,
+    whether it was grounded (and why not), and the dish it was decomposed from."""
+    return [{"phrase": it.mention.phrase, "food": it.name, "food_id": it.food_id, "grams": round(it.grams, 1),
+             "grams_method": it.grams_method, "score": round(it.confidence, 3), "grounded": it.grounded,
+             "reason": it.reason, "part_of": it.part_of, "carb_g": round(it.nutrients.get("carb_g", 0.0), 2),
+             "energy_kcal": round(it.nutrients.get("energy_kcal", 0.0), 1)} for it in items]
 
 
 def ground_meals(grounder: Grounder, texts: list[str]) -> list[list[GroundedItem]]:
-    """Parse and ground a batch of meal descriptions (an empty description grounds to no items)."""
+    """Parse and ground a batch of meal descriptions (an empty description grounds to no items), in cuisine
+    mode: meals may come from any country (aliases, wet-state check, dish decomposition)."""
     mentions = []
     for t in texts:
         try:
             mentions.append(parse_meal(t))
         except ValueError:
             mentions.append([])
-    return grounder.ground(mentions)
+    return grounder.ground(mentions, cuisine=True)
 
 
 class DeterministicEstimator:
@@ -41,7 +51,7 @@ class DeterministicEstimator:
                 out.append(None)         # nothing recognised: abstain (scored as -1)
                 continue
             tot = totals(items)
-            out.append({k: tot[k] for k in OUTPUT_KEYS} | {"items": _items_summary(items)})
+            out.append({k: tot[k] for k in OUTPUT_KEYS} | {"items": _items_summary(items), "trace": items_trace(items)})
         return out
 
 
@@ -106,7 +116,8 @@ class LLMEstimator:
                                     timeout_s=self.timeout_s)
             answer = parse_answer(call.text) if call.ok else None
             self.calls.append({**call.to_dict(), "valid": answer is not None})
-            out.append(None if answer is None else answer | {"items": _items_summary(items)})
+            out.append(None if answer is None else answer | {"items": _items_summary(items),
+                                                             "trace": items_trace(items)})
         return out
 
     def call_stats(self) -> dict[str, float]:

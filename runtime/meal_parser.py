@@ -87,8 +87,16 @@ _MASS = r"\d+(?:\.\d+)?\s*-?\s*(?:g|grams?|gr|kg|oz|ounces?|ml|milliliters?|mill
 POSTFIX_WEIGHT = re.compile(
     rf"(?:\b(?:a|an|one|the|my|some)\s+)?(?P<food>[^,.;:()]+?)\s*(?:,\s*)?(?:\(\s*(?:about\s+|around\s+|roughly\s+)?"
     rf"(?P<q1>{_MASS})\s*\)|\b(?:that|which)?\s*(?:weighs|weighing|weighed|weighs in at|weighing in at|totaling|"
-    rf"totalling|amounting to)\s+(?:about\s+|around\s+|roughly\s+|approximately\s+)?(?P<q2>{_MASS}))",
+    rf"totalling|amounting to|that's|that is|which is|at)\s+(?:about\s+|around\s+|roughly\s+|approximately\s+)?"
+    rf"(?P<q2>{_MASS}))",
     re.IGNORECASE)
+
+
+# "22.2g of fresh chicken wings (22.2g of chicken fresh meat, wing)": a bracketed restatement of the same food
+RESTATED = re.compile(rf"\(\s*{_MASS}\s+of\s+[^()]*\)", re.IGNORECASE)
+# clauses that carry no food ("to wash it down", "additionally", "a snack that consists of")
+NO_FOOD_CLAUSE = re.compile(r"\b(?:to wash it (?:all )?down|to go with it|topped it (?:all )?off(?: with)?|additionally|"
+                            r"that consists of|which consists of|consisting of|for flavou?r(?:ing)?)\b", re.IGNORECASE)
 
 
 def _move_postfix_weights(t: str) -> str:
@@ -183,6 +191,7 @@ def parse_meal(text: str) -> list[Mention]:
         raise ValueError("Empty meal description.")
     t = text.replace("’", "'").replace("–", "-")
     t = MEAL_CONTEXT.sub(" , ", t)
+    t = NO_FOOD_CLAUSE.sub(" , ", RESTATED.sub(" ", t))
     mentions: list[Mention] = []
     for seg in SPLIT.split(t):
         seg = _move_postfix_weights(seg).strip()
@@ -222,6 +231,11 @@ def parse_meal(text: str) -> list[Mention]:
             if last.quantity is None:
                 last.quantity, last.unit, last.unit_kind, last.size, last.grams_as_written = q, unit, kind, size, grams
     mentions = [m for m in mentions if m.phrase and m.phrase.lower() not in NOT_FOODS]
+    if any(m.unit_kind == "mass" for m in mentions):
+        # "105 white sorghum flour" among gram amounts: a bare number of 50 or more is grams, not a count
+        for m in mentions:
+            if m.unit is None and m.unit_kind == "count" and m.quantity is not None and m.quantity >= 50:
+                m.unit, m.unit_kind, m.grams_as_written = "g", "mass", m.quantity
     # "1014 g of bottled, unsweetened water": a one-word phrase with an amount, then an amount-less phrase
     merged: list[Mention] = []
     for m in mentions:

@@ -17,6 +17,7 @@ import numpy as np
 
 from runtime.catalog import NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
+from runtime.cuisine import Dish, alias_phrase, match_dish
 from runtime.meal_parser import Mention
 from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
@@ -37,6 +38,22 @@ LEXICAL_WEIGHT = 0.10
 # A candidate whose family (the name before the first comma: "Pie" in "Pie, oatmeal") is absent from the
 # mention is a different food that merely mentions it; pushed down by FAMILY_PENALTY × the absent share.
 FAMILY_PENALTY = 0.08
+# A drink or a cooked, water-holding dish ("maize porridge", "fruit punch", "boiled sorghum") cannot be a food
+# that is over ``WET_MAX_CARB`` g carbohydrate per 100 g (a flour, a powder mix, a dry cereal, a candy); such a
+# candidate is pushed down by WET_PENALTY (cuisine mode only). Words that say the food is dry switch it off.
+WET_WORDS = {"porridge", "soup", "drink", "drinks", "beverage", "juice", "infusion", "brewed", "tea", "coffee",
+             "punch", "boiled", "cooked", "stew", "stewed", "broth", "gruel", "steamed", "reconstituted", "water",
+             "milk", "lemonade", "soda", "smoothie", "shake", "cocktail", "wine", "beer", "nectar", "prepared"}
+DRY_WORDS = {"flour", "powder", "powdered", "dry", "dried", "raw", "uncooked", "mix", "meal", "flakes", "cereal",
+             "bread", "crackers", "cookies", "biscuits", "cake", "chips", "roasted", "toasted", "fried", "baked",
+             "bar", "bars", "granola"}
+DRY_NAME_WORDS = {"raw", "dry", "uncooked", "unprepared", "mix", "powder", "dehydrated", "instant"}
+WET_MAX_CARB = 45.0
+WET_PENALTY = 0.15
+CUISINE_K = 30        # cuisine mode re-ranks a deeper top-k, so a cooked form ranked below its dry forms is reached
+# A mention is reported as not grounded when its best food shares none of its content words, or when the best
+# re-ranked score is under GROUNDED_MIN_SCORE (measured on dev: 46 % of such mentions miss by over 7.5 g carb).
+GROUNDED_MIN_SCORE = 0.70
 _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
          "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
@@ -66,6 +83,37 @@ def family_mismatch(phrase: str, name: str) -> float:
         return 0.0
     pw = {_stem(w) for w in _WORD.findall(phrase.lower())}
     return len(fam - pw) / len(fam)
+
+
+def wet_conflict(phrase: str, name: str, carb_per_100g: float) -> float:
+    """1 when candidate ``name`` is a dry, carbohydrate-dense food (over ``WET_MAX_CARB`` g per 100 g) that the
+    mention does not call dry, and either the mention names a drink or a cooked dish or the candidate's name
+    says it is raw, dry or a mix (grains and pulses are eaten cooked unless the meal says otherwise)."""
+    if carb_per_100g <= WET_MAX_CARB:
+        return 0.0
+    pw = set(_WORD.findall(phrase.lower()))
+    if pw & DRY_WORDS:
+        return 0.0
+    if pw & WET_WORDS:
+        return 1.0
+    return 1.0 if set(_WORD.findall(name.lower())) & DRY_NAME_WORDS else 0.0
+
+
+def names_dish(name: str, dish: Dish) -> bool:
+    """Whether a food's name names the dish itself (all content words of the dish's name are in it)."""
+    words = {_stem(w) for w in _WORD.findall(dish.name.lower()) if w not in _STOP}
+    nw = {_stem(w) for w in _WORD.findall(name.lower())}
+    return words <= nw
+
+
+def grounding_verdict(query: str, name: str, score: float, kb_setting: str) -> tuple[bool, str]:
+    """Whether a mention counts as grounded to its best food, and if not, why (the per-row reason a report shows)."""
+    if lexical_overlap(query, name) == 0.0 and any(w not in _STOP for w in _WORD.findall(query.lower())):
+        return False, (f"no food of the {kb_setting} KB shares a word with '{query}'; nearest is '{name}' "
+                       f"(score {score:.2f})")
+    if score < GROUNDED_MIN_SCORE:
+        return False, f"best food '{name}' scores {score:.2f} < {GROUNDED_MIN_SCORE:.2f}"
+    return True, ""
 
 
 def lexical_overlap(phrase: str, name: str) -> float:
@@ -102,6 +150,9 @@ class GroundedItem:
     nutrients: dict[str, float]
     candidates: list[Candidate] = field(default_factory=list)
     meal: str | None = None            # the meal it was eaten at, when the request says or implies it
+    grounded: bool = True              # False: the best food is only a guess (``reason`` says why)
+    reason: str = ""
+    part_of: str | None = None         # the dish this ingredient was decomposed from ("ugali"), if any
 
     def to_dict(self) -> dict:
         return {"mention": self.mention.to_dict(), "food_id": self.food_id, "name": self.name, "source": self.source,
@@ -120,6 +171,7 @@ class Grounder:
         self.alpha = alpha
         self.kb_setting = kb_setting
         self.pool = catalog.kb_pool(kb_setting)
+        self.portions = catalog.kb_portions(kb_setting)
 
     @classmethod
     def load(cls, layout: HomeLayout | None = None, encoder: TextEncoder | None = None, alpha: float = DEFAULT_ALPHA,
@@ -145,20 +197,27 @@ class Grounder:
         rows = idx if self.pool is None else self.pool[idx]
         return rows, scores
 
-    def rerank(self, phrases: list[str], rows: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def rerank(self, phrases: list[str], rows: np.ndarray, scores: np.ndarray,
+               wet_check: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Re-score the hybrid top-k: plus ``LEXICAL_WEIGHT`` × word overlap, minus ``STATE_PENALTY`` per food-state
-        conflict and ``FAMILY_PENALTY`` × family mismatch; re-sort each row."""
+        conflict and ``FAMILY_PENALTY`` × family mismatch (and, with ``wet_check``, ``WET_PENALTY`` for a dry,
+        carbohydrate-dense food named for a drink or a cooked dish); re-sort each row."""
         names = self.catalog.names
+        carb = self.catalog.per100[:, self.catalog.col["carb_g"]]
         adj = scores + np.array([[LEXICAL_WEIGHT * lexical_overlap(p, names[i]) - STATE_PENALTY *
                                   state_penalty(p, names[i]) - FAMILY_PENALTY * family_mismatch(p, names[i])
+                                  - (WET_PENALTY * wet_conflict(p, names[i], carb[i]) if wet_check else 0.0)
                                   for i in r] for p, r in zip(phrases, rows)])
         order = np.argsort(-adj, axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 
-    def rank_phrases(self, phrases: list[str], k: int = 10) -> tuple[np.ndarray, np.ndarray]:
-        """Encode ``phrases`` as queries, rank (hybrid primitive) and re-rank."""
+    def rank_phrases(self, phrases: list[str], k: int = 10, cuisine: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Encode ``phrases`` as queries, rank (hybrid primitive) and re-rank. With ``cuisine``, the words of other
+        cuisines are first put in USDA's words (``runtime/cuisine.py``) and the wet-state check is on."""
+        if cuisine:
+            phrases = [alias_phrase(p) for p in phrases]
         q = self.encoder.encode(phrases, query=True)
-        return self.rerank(phrases, *self.rank(q, k))
+        return self.rerank(phrases, *self.rank(q, k), wet_check=cuisine)
 
     def candidates_for(self, rows: np.ndarray, scores: np.ndarray, min_score: float = 0.60) -> list[Candidate]:
         cat = self.catalog
@@ -167,28 +226,59 @@ class Grounder:
             if s < min_score and out:
                 break
             out.append(Candidate(cat.ids[i], cat.names[i], str(cat.sources[i]), float(s), cat.per_100g(i),
-                                 [p.__dict__ for p in cat.portions.get(int(i), [])[:6]]))
+                                 [p.__dict__ for p in self.portions.get(int(i), [])[:6]]))
         return out
 
-    def ground(self, mentions_per_meal: list[list[Mention]], k: int = 10,
-               min_candidate_score: float = 0.60) -> list[list[GroundedItem]]:
-        """Ground every mention of every meal (one batched encoder call)."""
+    def _item(self, m: Mention, row_ids: np.ndarray, row_scores: np.ndarray, min_candidate_score: float,
+              query: str, part_of: str | None = None) -> GroundedItem:
+        cat = self.catalog
+        best = int(row_ids[0])
+        grams, method = grams_for(m, self.portions.get(best, []), cat.categories[best], cat.names[best])
+        nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[best])}
+        ok, reason = grounding_verdict(query, cat.names[best], float(row_scores[0]), self.kb_setting)
+        return GroundedItem(m, cat.ids[best], cat.names[best], str(cat.sources[best]), cat.source_ids[best], grams,
+                            method, float(row_scores[0]), nutrients,
+                            self.candidates_for(row_ids, row_scores, min_candidate_score),
+                            grounded=ok, reason=reason, part_of=part_of)
+
+    def ground(self, mentions_per_meal: list[list[Mention]], k: int = 10, min_candidate_score: float = 0.60,
+               cuisine: bool = False) -> list[list[GroundedItem]]:
+        """Ground every mention of every meal (batched encoder calls).
+
+        With ``cuisine`` (meal descriptions from any country): aliases and the wet-state check in the ranking, and
+        a composite dish (``runtime/cuisine.py``) whose best food does not name it is replaced by its standard
+        recipe's ingredients, each grounded on its own (``GroundedItem.part_of`` names the dish); a meal may then
+        have more items than mentions. Without it, one item per mention, in order."""
         flat = [m for ms in mentions_per_meal for m in ms]
         if not flat:
             return [[] for _ in mentions_per_meal]
-        cat = self.catalog
-        rows, scores = self.rank_phrases([m.phrase for m in flat], k)
-        items = []
+        queries = [alias_phrase(m.phrase) if cuisine else m.phrase for m in flat]
+        k = max(k, CUISINE_K) if cuisine else k
+        rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine)
+        per_mention: list[list[GroundedItem]] = []
+        parts: list[tuple[int, Mention, str, str]] = []    # (mention index, ingredient mention, query, dish)
         for j, m in enumerate(flat):
-            best = int(rows[j, 0])
-            grams, method = grams_for(m, cat.portions.get(best, []), cat.categories[best], cat.names[best])
-            nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[best])}
-            items.append(GroundedItem(m, cat.ids[best], cat.names[best], str(cat.sources[best]),
-                                      cat.source_ids[best], grams, method, float(scores[j, 0]), nutrients,
-                                      self.candidates_for(rows[j], scores[j], min_candidate_score)))
+            dish = match_dish(m.phrase) if cuisine else None
+            if dish is not None and not names_dish(self.catalog.names[int(rows[j, 0])], dish):
+                if m.grams_as_written is not None:
+                    grams = m.grams_as_written
+                elif m.unit_kind == "volume":
+                    grams = grams_for(m, [], "", "")[0]          # porridges and drinks at 1 g/ml
+                else:
+                    grams = dish.typical_g * (m.quantity or 1.0)
+                for phrase, share in dish.parts:
+                    parts.append((j, Mention(phrase, grams * share, "g", "mass", None, grams * share, m.text),
+                                  phrase, dish.name))
+                per_mention.append([])
+                continue
+            per_mention.append([self._item(m, rows[j], scores[j], min_candidate_score, queries[j])])
+        if parts:
+            prow, pscore = self.rank_phrases([q for _, _, q, _ in parts], k, cuisine=True)
+            for (j, pm, q, dname), r, sc in zip(parts, prow, pscore):
+                per_mention[j].append(self._item(pm, r, sc, min_candidate_score, q, part_of=dname))
         out, pos = [], 0
         for ms in mentions_per_meal:
-            out.append(items[pos: pos + len(ms)])
+            out.append([it for items in per_mention[pos: pos + len(ms)] for it in items])
             pos += len(ms)
         return out
 
@@ -198,7 +288,10 @@ class Grounder:
         toast; "peach" → "Peaches, yellow, raw", not peach nectar); ``None`` when there is none."""
         if not hasattr(self, "_by_name"):
             self._by_name, self._by_head = {}, {}
+            allowed = None if self.pool is None else set(self.pool.tolist())
             for i, n in enumerate(self.catalog.names):
+                if allowed is not None and i not in allowed:
+                    continue
                 self._by_name.setdefault(n.lower(), i)
                 self._by_head.setdefault(n.split(",")[0].strip().lower(), []).append(i)
         p = " ".join(phrase.lower().split())
@@ -222,14 +315,14 @@ class Grounder:
         """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
         through the ranking; the same grams and nutrients either way."""
         rows = [self.plain_row(m.phrase) for m in mentions]
-        ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]])[0])
+        ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]], cuisine=False)[0])
         cat = self.catalog
         out = []
         for m, r in zip(mentions, rows):
             if r is None:
                 out.append(next(ranked))
                 continue
-            grams, method = grams_for(m, cat.portions.get(r, []), cat.categories[r], cat.names[r])
+            grams, method = grams_for(m, self.portions.get(r, []), cat.categories[r], cat.names[r])
             nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[r])}
             out.append(GroundedItem(m, cat.ids[r], cat.names[r], str(cat.sources[r]), cat.source_ids[r], grams, method,
                                     1.0, nutrients))

@@ -1,0 +1,134 @@
+"""Words of other cuisines for Stage 1: aliases into the knowledge base's vocabulary, dishes as ingredients.
+
+USDA names foods in American English ("corn", "peanuts", "eggplant", "cookies"), while meals written in or
+about other countries say "maize", "groundnuts", "brinjal", "biscuits", and name dishes ("ugali", "congee",
+"dhal") that the knowledge base has no single food for. Three tables close part of that gap:
+
+* :data:`ALIASES`: a word or phrase of another cuisine or of British/Commonwealth English → the words USDA
+  uses for the same food. The rewritten phrase is what Stage 1 encodes and re-ranks on.
+* :data:`DISHES`: composite dishes → a standard recipe as ingredient phrases with mass shares, used only when
+  no food of the knowledge-base setting names the dish itself (the full KB's FNDDS has many of these
+  dishes; SR Legacy and Foundation have almost none). Shares are typical home recipes (e.g. stiff maize
+  porridge: about one part flour to two of water, so a third of the cooked mass is flour), not fitted values.
+* :data:`PORTION_WORDS`: household measures of those cuisines, in grams or millilitres each.
+
+Every entry was written from the dev split's non-USA meals and general culinary knowledge, so dev figures
+measured with them are tuned figures.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+# (pattern, replacement): applied in order, whole words, case-insensitive
+ALIASES: list[tuple[str, str]] = [
+    (r"chapp?att?is?|chapathis?|phulkas?", "chapati or roti bread"),
+    (r"rotis?(?! canai)", "chapati or roti bread"),
+    (r"parathas?|parottas?|roti canai", "paratha bread"),
+    (r"maize meal|mealie meal|maize flour", "corn flour"),
+    (r"maize grains?|maize", "corn"),
+    (r"groundnuts?", "peanuts"),
+    (r"sweetpotato(?:es)?", "sweet potato"),
+    (r"brinjals?|aubergines?", "eggplant"),
+    (r"courgettes?", "zucchini"),
+    (r"capsicums?", "sweet peppers"),
+    (r"lady'?s? fingers?|bhindi", "okra"),
+    (r"beetroots?", "beets"),
+    (r"spring onions?", "onions, spring or scallions"),
+    (r"coriander leaves|fresh coriander", "coriander (cilantro) leaves"),
+    (r"prawns?", "shrimp"),
+    (r"minced meat|mince", "ground beef"),
+    (r"biscuits?", "cookies"),
+    (r"crisps", "potato chips"),
+    (r"curd", "yogurt"),
+    (r"dh?als?|dh?aal", "lentils, cooked"),
+    (r"red gram|pigeon peas?|toor|arhar", "pigeon peas"),
+    (r"bengal gram|chana|garbanzos?", "chickpeas"),
+    (r"green gram|moong|mung", "mung beans"),
+    (r"black gram|urad", "mung beans"),
+    (r"cassava roots?|manioc|yuca", "cassava"),
+    (r"cocoyams?|eddoes?|dasheen", "taro"),
+    (r"irish potato(?:es)?", "potatoes"),
+    (r"kale leaves|sukuma wiki|sukuma", "kale"),
+    (r"amaranth leaves|callaloo", "amaranth leaves"),
+    (r"pumpkin leaves|sweet ?potato leaves|cassava leaves|rape leaves|bean leaves", "leaves, cooked greens"),
+    (r"paw ?paws?", "papaya"),
+    (r"soursop", "soursop"),
+    (r"tinned", "canned"),
+    (r"sultanas?", "raisins"),
+    (r"tap water|mineral water|spring water|drinking water|bottled water|plain water|boiled water", "water, tap"),
+    (r"infusions?|herbal tea|herb tea|mat[eé]", "tea, herb, brewed"),
+    (r"black tea|fermented tea", "tea, black, brewed"),
+    (r"ghee", "butter oil, anhydrous (ghee)"),
+    (r"cooking oil|vegetable oil", "vegetable oil"),
+    (r"table salt|iodi[sz]ed salt", "salt, table"),
+    (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
+    (r"fizzy drinks?|sodas?|soft drinks?", "carbonated beverage"),
+]
+_ALIAS_RE = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in ALIASES]
+
+
+def alias_phrase(phrase: str) -> str:
+    """``phrase`` with the words of other cuisines replaced by USDA's words ("maize porridge" → "corn porridge")."""
+    out = phrase
+    for rx, rep in _ALIAS_RE:
+        out = rx.sub(rep, out)
+    return out
+
+
+@dataclass(frozen=True)
+class Dish:
+    """A composite dish as ingredient phrases (as Stage 1 would ground them) and their mass shares."""
+
+    name: str
+    pattern: str                         # words that name the dish in a mention
+    parts: tuple[tuple[str, float], ...]  # (ingredient phrase, share of the dish's mass)
+    typical_g: float = 250.0             # the mass of one serving when the meal gives no amount
+
+
+DISHES: list[Dish] = [
+    # maize, sorghum, millet and cassava staples: cooked flour and water
+    Dish("stiff maize porridge", r"ugali|nshima|sadza|posho|pap|banku|kenkey|hard (?:corn|maize)(?: grain)? porridge",
+         (("corn flour, whole-grain, white", 0.30), ("water, tap", 0.70)), 400),
+    Dish("soft maize porridge", r"soft (?:corn|maize)(?: grain)? porridge|uji|maize gruel|corn gruel|atole",
+         (("corn flour, whole-grain, white", 0.12), ("water, tap", 0.88)), 300),
+    Dish("maize porridge", r"(?:corn|maize)(?: grain)?(?: meal| flour)? porridge|porridge (?:of|made (?:from|with)) (?:hard )?(?:corn|maize)",
+         (("corn flour, whole-grain, white", 0.30), ("water, tap", 0.70)), 350),
+    Dish("sorghum porridge", r"sorghum (?:flour )?porridge|sorghum (?:flour )?(?:mixed|cooked) with water",
+         (("sorghum flour, whole-grain", 0.25), ("water, tap", 0.75)), 350),
+    Dish("millet porridge", r"millet (?:flour )?porridge|millet (?:flour )?(?:mixed|cooked) with water",
+         (("millet flour", 0.22), ("water, tap", 0.78)), 350),
+    Dish("cassava porridge", r"fufu|garri porridge|eba|cassava (?:flour )?porridge",
+         (("flour, cassava", 0.35), ("water, tap", 0.65)), 300),
+    Dish("rice porridge", r"rice porridge|congee|jook|chok|lugaw|arroz caldo|rice gruel|kanji",
+         (("rice, white, cooked", 0.30), ("water, tap", 0.70)), 300),
+    # drinks that are a base and what was stirred into it
+    Dish("coffee with sugar", r"coffee (?:mixed |sweetened )?with sugar|sweet(?:ened)? coffee",
+         (("coffee, brewed", 0.95), ("sugars, granulated", 0.05)), 240),
+    Dish("tea with sugar", r"tea (?:mixed |sweetened )?with sugar|sweet(?:ened)? tea",
+         (("tea, black, brewed", 0.95), ("sugars, granulated", 0.05)), 240),
+    Dish("tea with milk", r"(?:tea with (?:\w+ )?milk|milk tea|chai)(?: and sugar)?",
+         (("tea, black, brewed", 0.78), ("milk, whole", 0.18), ("sugars, granulated", 0.04)), 240),
+    Dish("coffee with milk", r"caf[eé] au lait|caf[eé] con leche|coffee with (?:\w+ )?milk|white coffee",
+         (("coffee, brewed", 0.60), ("milk, whole", 0.40)), 240),
+    Dish("coffee with condensed milk", r"coffee with (?:sweetened )?condensed milk",
+         (("coffee, brewed", 0.85), ("milk, canned, condensed, sweetened", 0.15)), 240),
+]
+_DISH_RE = [(d, re.compile(rf"\b(?:{d.pattern})\b", re.IGNORECASE)) for d in DISHES]
+
+
+def match_dish(phrase: str) -> Dish | None:
+    """The dish a mention names (on its USDA-worded form), or ``None``."""
+    p = alias_phrase(phrase)
+    for d, rx in _DISH_RE:
+        if rx.search(phrase) or rx.search(p):
+            return d
+    return None
+
+
+# Household measures of other cuisines (grams of the food, or millilitres for a liquid), one each.
+PORTION_WORDS: dict[str, tuple[str, float]] = {
+    "ladle": ("volume", 120.0), "ladleful": ("volume", 120.0), "katori": ("volume", 150.0),
+    "calabash": ("volume", 500.0), "gourd": ("volume", 250.0), "tumbler": ("volume", 250.0),
+    "morsel": ("mass", 30.0), "ball": ("mass", 150.0), "lump": ("mass", 150.0),
+}

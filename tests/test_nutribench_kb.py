@@ -1,0 +1,144 @@
+"""NutriBench: the paper KB holds no FNDDS food or portion, the report's error kinds and labels, cuisine-aware
+Stage 1 (aliases, the wet-state check, dish decomposition) and the parser's metric-meal rules."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from runtime.config import HomeLayout
+from runtime.cuisine import alias_phrase, match_dish
+from runtime.kb import Portion
+from runtime.meal_parser import parse_meal
+from runtime.stages.ground import Grounder, names_dish, wet_conflict
+
+
+@pytest.fixture(scope="module")
+def catalog(mini_home):
+    from runtime.catalog import FoodCatalog
+
+    return FoodCatalog.load(HomeLayout(mini_home), use_gat=False)
+
+
+def test_paper_kb_has_no_fndds_food_and_no_fndds_portion(catalog, encoder):
+    full = Grounder(catalog, encoder, kb_setting="full")
+    assert any(str(s).startswith("fndds") for s in catalog.sources)        # the full KB does hold FNDDS foods
+    # an FNDDS portion merged onto an SR food, as deduplication leaves it (added here if the build had none)
+    sr_row = next(i for i, s in enumerate(catalog.sources) if s == "sr28")
+    catalog.portions.setdefault(sr_row, []).append(Portion("1 banana", 1.0, 126.0, "fndds_2017_2018"))
+    merged = [i for i, ps in catalog.portions.items() if catalog.sources[i] in ("sr28", "foundation")
+              and any(p.source.startswith("fndds") for p in ps)]
+    assert merged
+    paper = Grounder(catalog, encoder, kb_setting="paper")
+    pool = set(paper.pool.tolist())
+    assert pool and all(catalog.sources[i] in ("sr28", "foundation") for i in pool)
+    assert not any(str(catalog.sources[i]).startswith("fndds") for i in pool)
+    assert set(paper.portions) <= pool
+    assert all(not p.source.startswith("fndds") for ps in paper.portions.values() for p in ps)
+    assert all(p.source in ("sr28", "sr_legacy", "foundation") for ps in paper.portions.values() for p in ps)
+    # what grounding hands out under paper: foods of the pool, portions without FNDDS
+    for item in paper.ground([parse_meal("a banana and a slice of cheese pizza")])[0]:
+        assert item.source in ("sr28", "foundation")
+        assert all(not c.source.startswith("fndds") for c in item.candidates)
+        assert all(not p["source"].startswith("fndds") for c in item.candidates for p in c.portions)
+        assert "FNDDS" not in item.grams_method
+    assert any(p.source.startswith("fndds") for ps in full.portions.values() for p in ps)
+    assert paper.plain_row("pizza") is None or catalog.sources[paper.plain_row("pizza")] in ("sr28", "foundation")
+    catalog.portions[sr_row].pop()
+
+
+def test_grounded_items_say_why_they_were_not_grounded(catalog, encoder):
+    g = Grounder(catalog, encoder, kb_setting="paper")
+    items = g.ground([parse_meal("100 g of zorblax")], cuisine=True)[0]
+    assert len(items) == 1 and not items[0].grounded
+    assert "zorblax" in items[0].reason and "paper KB" in items[0].reason
+
+
+def _row(desc, carb, pred, trace):
+    return pd.Series({"meal_description": desc, "carb": carb, "pred_carb": pred, "energy": 0.0, "pred_energy": 0.0,
+                      "trace": trace}).to_frame().T.itertuples(index=False).__next__()
+
+
+def _t(phrase, grams, method="mass as written", grounded=True, part_of=None):
+    return {"phrase": phrase, "grams": grams, "grams_method": method, "grounded": grounded, "reason": "",
+            "part_of": part_of}
+
+
+def test_error_kinds():
+    from evaluation.nutribench import error_kind
+
+    assert error_kind(_row("100g of rice", 28, 30, [_t("rice", 100)])) == "correct"
+    assert error_kind(_row("100g of rice", 28, -1, [])) == "parse_miss"
+    assert error_kind(_row("100g of rice and 50g of beans", 40, 28, [_t("rice", 100)])) == "parse_miss"
+    assert error_kind(_row("100g of zorblax", 40, 0, [_t("zorblax", 100, grounded=False)])) == "grounding_miss"
+    assert error_kind(_row("a cup of rice", 45, 20, [_t("rice", 100, "default 100 g (no portion)")])) == "portion_miss"
+    assert error_kind(_row("100g of rice", 80, 28, [_t("rice", 100)])) == "value_disagreement"
+    # a decomposed dish reads its written amount once
+    parts = [_t("corn flour", 90, part_of="ugali"), _t("water", 210, part_of="ugali")]
+    assert error_kind(_row("300g of ugali", 80, 60, parts)) == "value_disagreement"
+
+
+def test_report_labels_dev_as_tuned_and_carries_the_disclosure(tmp_path):
+    from evaluation.nutribench import run_benchmark, split_label, write_report
+
+    assert split_label(tmp_path / "nutribench_v2_dev.csv.gz") == "dev (tuned)"
+    assert "dev" not in split_label(tmp_path / "heldout.csv").split(" (")[0]
+    df = pd.DataFrame({"id": [1, 2], "meal_description": ["100g of rice", "a banana"], "carb": [28, 23],
+                       "protein": [2, 1], "fat": [0, 0], "energy": [130, 90], "country": ["IND", "USA"],
+                       "serving_type": ["metric", "natural"]})
+    data = tmp_path / "rows.csv"
+    df.to_csv(data, index=False)
+    trace = [_t("rice", 100)]
+    preds = iter([{"carb_g": 28, "protein_g": 2, "fat_g": 0, "energy_kcal": 130, "trace": trace}, None])
+    pred, metrics = run_benchmark(df, lambda texts: [next(preds) for _ in texts], progress=False)
+    paths = write_report(pred, metrics, {}, data, tmp_path / "reports", "deterministic", "full")
+    rep = json.loads(paths["report"].read_text())
+    assert rep["split"].endswith("(not the dev split)") and "FNDDS 2017-2018" in rep["disclosure"]
+    assert rep["usa_vs_other"]["usa"]["carb"] == 0.0 and rep["usa_vs_other"]["other"]["carb"] == 1.0
+    counts = rep["error_breakdown"]["counts"]["all/carb"]
+    assert counts["correct"]["rows"] == 1 and counts["parse_miss"]["rows"] == 1
+    assert len(rep["error_breakdown"]["worst_20_by_kind"]["parse_miss"]) == 1
+
+
+def test_cuisine_aliases_and_dishes():
+    assert alias_phrase("boiled maize") == "boiled corn"
+    assert alias_phrase("groundnuts") == "peanuts"
+    assert "chapati or roti" in alias_phrase("chapatti")
+    assert alias_phrase("rotisserie chicken") == "rotisserie chicken"
+    assert match_dish("whole maize flour ugali").name == "stiff maize porridge"
+    assert match_dish("hard maize grain porridge").name == "stiff maize porridge"
+    assert match_dish("coffee mixed with sugar").name == "coffee with sugar"
+    assert match_dish("tea with buffalo milk").name == "tea with milk"
+    assert match_dish("boiled rice") is None
+    assert names_dish("Porridge, maize, stiff", match_dish("ugali"))
+    assert not names_dish("Corn flour, whole-grain, white", match_dish("ugali"))
+
+
+def test_wet_state_check():
+    assert wet_conflict("maize porridge", "Cereals ready-to-eat, corn flakes", 84.0) == 1.0
+    assert wet_conflict("fruit punch", "Candied fruit", 82.7) == 1.0
+    assert wet_conflict("maize flour", "Corn flour, whole-grain, white", 76.9) == 0.0
+    assert wet_conflict("black beans", "Beans, black, mature seeds, raw", 62.4) == 1.0
+    assert wet_conflict("black beans", "Beans, black, mature seeds, cooked, boiled", 23.7) == 0.0
+    assert wet_conflict("white bread", "Bread, white", 49.0) == 0.0
+
+
+def test_dish_decomposition_splits_the_written_mass(catalog, encoder):
+    g = Grounder(catalog, encoder, kb_setting="paper")
+    items = g.ground([parse_meal("300g of ugali and a banana")], cuisine=True)[0]
+    parts = [it for it in items if it.part_of]
+    assert parts and {it.part_of for it in parts} == {"stiff maize porridge"}
+    assert sum(it.grams for it in parts) == pytest.approx(300.0)
+    assert len(g.ground([parse_meal("300g of ugali and a banana")])[0]) == 2   # without cuisine: one per mention
+
+
+def test_parser_rules_for_metric_meals():
+    phrases = [(m.phrase, m.grams_as_written) for m in
+               parse_meal("I had 22.2g of fresh chicken wings (22.2g of chicken fresh meat, wing) and a piece of "
+                          "pineapple pie that's 44.8g, plus 325g of water to wash it down.")]
+    assert phrases == [("fresh chicken wings", 22.2), ("pineapple pie", 44.8), ("water", 325.0)]
+    ms = parse_meal("3g of salt, 105 white sorghum flour and 1g of stock cubes")
+    assert [(m.phrase, m.grams_as_written) for m in ms][1] == ("white sorghum flour", 105.0)
+    assert parse_meal("3 eggs and 10g of butter")[0].unit_kind == "count"
