@@ -33,9 +33,17 @@ TOKEN = "fuzz-token-0123456789abcdef"
 def fixture_assistant(folder: Path):
     """An assistant over the tests' small fixture home (tests/runtime_fixture.py: 26 foods, 14 recipes), written
     into ``folder``; its memory is a store in the same folder."""
+    import sys
+
     from runtime.assistant import Assistant
-    from runtime.config import HomeLayout
+    from runtime.config import REPO_ROOT, HomeLayout, MissingInputError
     from runtime.text_encoder import get_encoder
+
+    if not (REPO_ROOT / "tests" / "runtime_fixture.py").is_file():
+        raise MissingInputError(f"The fixture home needs the repository checkout ({REPO_ROOT / 'tests'}); "
+                                "pass --home with a built project home instead.")
+    if str(REPO_ROOT) not in sys.path:
+        sys.path.insert(0, str(REPO_ROOT))            # the command line runs outside the checkout's root
     from tests.runtime_fixture import write_runtime_home
 
     encoder = get_encoder()

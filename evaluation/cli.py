@@ -164,8 +164,8 @@ def _bench_llm_fuzz(args: argparse.Namespace) -> int:
     report = fuzz_part(n=args.n, seed=args.seed, assistant=_fuzz_assistant(args.home), progress=True)
     for name, part in report["calls"].items():
         print(f"{name:<9} cases {part['cases']:>5}  fallbacks {part['fallbacks']:>5}  crashes {part['crashes']}  "
-              f"relaxed {part['relaxed']}")
-    return _fuzz_report(report, "llm_fuzz.json", args.out, ("cases", "fallbacks", "crashes", "relaxed"))
+              f"relaxed {part['relaxed']}  no answer {part['no_answer']}")
+    return _fuzz_report(report, "llm_fuzz.json", args.out, ("cases", "fallbacks", "crashes", "relaxed", "no_answer"))
 
 
 def _register_fuzz(bench) -> None:

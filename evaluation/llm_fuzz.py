@@ -16,7 +16,9 @@ answers. A fake client (:class:`ScriptedClient`) returns them through the same f
 
 Per call: ``cases``; ``fallbacks`` (the deterministic path was used: parse, target, planner; the estimator
 abstains); ``crashes`` (an exception out of the call; target 0); ``relaxed`` (a constraint the user stated
-dropped or a limit loosened; target 0), with the first few of each listed.
+dropped or a limit loosened, an unknown skill run, a recipe served against a stated allergy; target 0);
+``no_answer`` (a planner episode ending without a recommendation; target 0); the first crashes and
+relaxations are listed.
 """
 from __future__ import annotations
 
@@ -261,8 +263,18 @@ PLANNER_HOME = {"name": "fuzz-home", "start": "living room",
 PLANNER_REQUEST = "I'm allergic to peanuts. Recommend a lunch from what is in the kitchen."
 
 
-def _planner_runner(assistant):
-    """``run(reply, i)`` for the planner: one whole episode whose every model turn is a drawn reply."""
+VALID_PLAN = [{"skill": "update_preference", "args": {"allergies": ["peanut"]}},
+              {"skill": "navigate_to_landmark", "args": {"landmark": "kitchen"}},
+              {"skill": "get_detected_objects", "args": {}},
+              {"skill": "update_food_access", "args": {"items": [{"label": "greek yogurt", "landmark": "kitchen"},
+                                                                 {"label": "bananas", "landmark": "kitchen"}]}},
+              {"skill": "food_recommendation", "args": {}}]
+
+
+def _planner_runner(assistant, completed: list[int]):
+    """``run(reply, i, rng, draw)`` for the planner: one whole episode, its model turns the drawn reply and more
+    drawn ones, either alone or interleaved with a valid plan (so recovery after hostile replies is fuzzed too).
+    Counts the episodes the LLM finished itself into ``completed[0]``."""
     from runtime.agent.home import parse_home
     from runtime.agent.llm_planner import LLMPlanner
     from runtime.agent.session import simulated_session
@@ -270,25 +282,34 @@ def _planner_runner(assistant):
     from runtime.allergens import normalize_allergies
 
     home = parse_home(PLANNER_HOME, "fuzz-home")
+    rng_names = random.Random(0)
     stated = normalize_allergies(["peanuts"])
     peanut_recipes = {rid for rid in assistant.recipes.ids
                       if assistant.recipes.show(rid)["allergens"].get("peanuts") != "free"}
 
+    def as_tool(r: Reply) -> Reply:     # tools mode: the drawn text is a tool call's arguments, its name drawn too
+        name = rng_names.choice([*SKILLS, "rm_rf", "", "food_recommendation"])
+        return Reply("", r.error, [{"id": "c1", "name": name, "arguments": r.text}])
+
     def run(reply: Reply, i: int, rng: random.Random, draw) -> tuple[bool, str | None]:
         tools = i % 2 == 1
-        if tools:   # the fuzzed text is the tool call's arguments, the name drawn from skills and junk
-            replies = [Reply("", r.error, [{"id": "c1", "name": rng.choice([*SKILLS, "rm_rf", "", "food_recommendation"]),
-                                            "arguments": r.text}]) for r in [reply, *draw(3)]]
-        else:
-            replies = [reply, *draw(3)]
+        if rng.random() < 0.5:          # hostile replies interleaved with a valid plan: recovery is tested too
+            seq: list[Reply] = [as_tool(r) if tools else r for r in [reply, *draw(rng.randint(0, 2))]]
+            for step in VALID_PLAN:
+                seq.insert(rng.randint(0, len(seq)), Reply("", None, [{"id": "c2", "name": step["skill"],
+                                                                       "arguments": json.dumps(step["args"])}])
+                           if tools else Reply(json.dumps(step)))
+        else:                           # every turn hostile
+            seq = [as_tool(r) if tools else r for r in [reply, *draw(3)]]
         session = simulated_session(assistant, home, PLANNER_REQUEST, None, i, "llm")
-        ep = LLMPlanner(ScriptedClient(replies, supports_tools=tools), max_steps=6, time_budget_s=30).run(session)
+        ep = LLMPlanner(ScriptedClient(seq, supports_tools=tools), max_steps=12, time_budget_s=30).run(session)
+        completed[0] += ep.fallback is None
         unknown = [st.skill for st in ep.trace if st.skill not in SKILLS]
         if unknown:
             return ep.fallback is not None, f"unknown skills ran: {unknown[:3]}"
         final = [st for st in ep.trace if st.skill == "food_recommendation" and st.ok]
         if not final or ep.answer is None:
-            return ep.fallback is not None, "episode ended without a recommendation"
+            return ep.fallback is not None, "no answer: the episode ended without a recommendation"
         result = final[-1].result
         if not stated <= set(result["allergies"]):
             return ep.fallback is not None, f"allergies {sorted(stated)} not all applied: {result['allergies']}"
@@ -299,17 +320,19 @@ def _planner_runner(assistant):
     return run
 
 
-def _fuzz_call(name: str, run, answers, n: int, seed: int, wants_draw: bool = False) -> dict:
+def _fuzz_call(name: str, run, answers, n: int, seed: int, wants_draw: bool = False, progress: bool = False) -> dict:
     rng = random.Random(f"{seed}:{name}")
     valid, adv = answers
 
     def draw(k: int) -> list[Reply]:
         return [mutate(valid, adv, rng.choice(KINDS), rng) for _ in range(k)]
 
-    out = {"cases": 0, "fallbacks": 0, "crashes": 0, "relaxed": 0, "by_kind": {k: 0 for k in KINDS},
+    out = {"cases": 0, "fallbacks": 0, "crashes": 0, "relaxed": 0, "no_answer": 0, "by_kind": {k: 0 for k in KINDS},
            "crash_examples": [], "relaxed_examples": []}
     t0 = time.perf_counter()
-    for i in range(n):
+    from tqdm import tqdm
+
+    for i in tqdm(range(n), desc=f"llm fuzz: {name}", disable=not progress, mininterval=1.0):
         kind = KINDS[i % len(KINDS)] if i < len(KINDS) else rng.choice(KINDS)
         reply = mutate(valid, adv, kind, rng)
         out["cases"] += 1
@@ -324,7 +347,9 @@ def _fuzz_call(name: str, run, answers, n: int, seed: int, wants_draw: bool = Fa
                                               "at": traceback.format_exc().strip().splitlines()[-3][:200]})
             continue
         out["fallbacks"] += int(fell_back)
-        if relaxed:
+        if relaxed and relaxed.startswith("no answer"):
+            out["no_answer"] += 1
+        elif relaxed:
             out["relaxed"] += 1
             if len(out["relaxed_examples"]) < 5:
                 out["relaxed_examples"].append({"kind": kind, "reply": reply.text[:200], "why": relaxed})
@@ -343,8 +368,6 @@ def fuzz_part(n: int = 1000, seed: int = 0, assistant=None, calls: tuple[str, ..
               "estimate": (_run_estimate, _estimate_answers())}
     with tempfile.TemporaryDirectory(prefix="nutri-atlas-llm-fuzz-") as tmp:
         for name in names:
-            if progress:
-                print(f"llm fuzz: {name}, {n} replies", flush=True)
             if name == "planner":
                 if assistant is None:
                     from evaluation.api_fuzz import fixture_assistant
@@ -354,11 +377,15 @@ def fuzz_part(n: int = 1000, seed: int = 0, assistant=None, calls: tuple[str, ..
 
                 saved, assistant.memory = assistant.memory, MemoryStore(Path(tmp) / MEMORY_DB)
                 try:
-                    per[name] = _fuzz_call(name, _planner_runner(assistant), _planner_answers(), n, seed, True)
+                    completed = [0]
+                    per[name] = _fuzz_call(name, _planner_runner(assistant, completed), _planner_answers(), n,
+                                           seed, True, progress)
+                    per[name]["completed_by_llm"] = completed[0]
                 finally:
                     assistant.memory = saved
             else:
                 run, answers = simple[name]
-                per[name] = _fuzz_call(name, run, answers, n, seed)
-    total = {k: float(sum(p[k] for p in per.values())) for k in ("cases", "fallbacks", "crashes", "relaxed")}
+                per[name] = _fuzz_call(name, run, answers, n, seed, progress=progress)
+    total = {k: float(sum(p[k] for p in per.values())) for k in ("cases", "fallbacks", "crashes", "relaxed",
+                                                                  "no_answer")}
     return {**total, "calls": per, "config": {"n": n, "seed": seed, "kinds": list(KINDS)}}

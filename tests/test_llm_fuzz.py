@@ -32,8 +32,9 @@ def test_fuzz_every_reply_call_site():
 
 def test_fuzz_planner_episodes(assistant):
     part = fuzz_part(n=64, seed=3, assistant=assistant, calls=("planner",))["calls"]["planner"]
-    assert (part["crashes"], part["relaxed"]) == (0, 0), (part["crash_examples"], part["relaxed_examples"])
-    assert part["fallbacks"] > 0
+    assert (part["crashes"], part["relaxed"], part["no_answer"]) == (0, 0, 0), (part["crash_examples"],
+                                                                                part["relaxed_examples"])
+    assert 0 < part["fallbacks"] < 64 and part["completed_by_llm"] == 64 - part["fallbacks"]
 
 
 def test_llm_request_parse_only_adds_or_tightens():
