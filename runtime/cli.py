@@ -137,7 +137,10 @@ def _serve(args: argparse.Namespace) -> int:
     check_bind(args.host, token)                     # ValueError: main prints it and exits 2
     import uvicorn
 
-    uvicorn.run(create_app(_assistant(args), token=token), host=args.host, port=args.port, log_level="info")
+    # with a token (a network-facing server) home files are read only under --home-dir; on loopback, any path
+    home_dirs = args.home_dir or ([] if token else None)
+    uvicorn.run(create_app(_assistant(args), token=token, home_dirs=home_dirs), host=args.host, port=args.port,
+                log_level="info")
     return 0
 
 
@@ -344,6 +347,9 @@ def _add_assistant_commands(sub) -> None:
                                     "data need `Authorization: Bearer <token>`.")
     sv.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1; others need a token)")
     sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--home-dir", action="append", default=None,
+                    help="a folder POST /agent may read home files from (repeatable; default: any path on "
+                         "loopback, none with a token: send home_inline)")
     sv.add_argument("--llm", default=None)
     sv.set_defaults(func=_serve)
 

@@ -8,7 +8,8 @@ to its schema.
 Access: ``nutri-atlas serve`` binds to 127.0.0.1; any other host needs a bearer token (``NUTRI_ATLAS_API_TOKEN``,
 :func:`check_bind`). With a token, every route that writes (preferences, choices, food access, the agent, a
 recommendation for a named user, which logs intake) and every route that reads a named user's stored
-preferences answers 401 without ``Authorization: Bearer <token>`` (compared in constant time). The token is one
+preferences answers 401 without ``Authorization: Bearer <token>`` (compared in constant time), and ``POST /agent``
+reads home files only under the folders ``serve --home-dir`` names (none by default). The token is one
 secret for the household's API, not a per-user login: a user is whoever the ``user`` parameter names, and a
 request only reads and writes the user it names (tests/test_api_security.py).
 """
@@ -384,23 +385,38 @@ def _food_access_routes(app: FastAPI, assistant, auth) -> None:
         return RemovedOut(removed=item_id)
 
 
-def _agent_routes(app: FastAPI, assistant, auth) -> None:
+def _home_file(path: str, home_dirs: list | None):
+    """The home file a request names: 404 when absent, 422 outside ``home_dirs`` (when the server has them)."""
+    from pathlib import Path as FilePath
+
+    try:
+        file = FilePath(path).expanduser()
+        resolved = file.resolve()
+    except (ValueError, OSError, RuntimeError) as exc:      # a NUL byte, a symlink loop, an unknown ~user
+        raise HTTPException(422, f"home {path[:80]!r} is not a usable path ({exc})") from exc
+    if home_dirs is not None:
+        roots = [FilePath(d).expanduser().resolve() for d in home_dirs]
+        if not any(resolved.is_relative_to(r) for r in roots):
+            raise HTTPException(422, "this server reads home files only under "
+                                     f"{', '.join(map(str, roots)) or 'no folder (send home_inline)'}")
+    if not file.is_file():
+        raise HTTPException(404, f"No home file {path!r} on the server")
+    return file
+
+
+def _agent_routes(app: FastAPI, assistant, auth, home_dirs: list | None = None) -> None:
     """One embodied-agent episode per request."""
     @app.post("/agent", responses=_errors(400, 401, 404, 413, 422))
     def agent(body: AgentIn, check=Depends(auth)) -> dict:
         """One agent episode in a simulated home (a file on the server or inline); returns the episode: its trace
         (every skill call with arguments, result, duration, store changes) and its answer."""
-        from pathlib import Path as FilePath
-
         from runtime.agent.home import HomeFileError, load_home, parse_home
         from runtime.agent.session import simulated_session
 
         check()                                      # an episode stores preferences, food access and a session
         try:
             if body.home is not None:
-                if not FilePath(body.home).is_file():
-                    raise HTTPException(404, f"No home file {body.home!r} on the server")
-                home = load_home(body.home)
+                home = load_home(_home_file(body.home, home_dirs))
             else:
                 home = parse_home(body.home_inline, "home_inline")
         except HomeFileError as exc:
@@ -429,9 +445,10 @@ def _allowed_methods(app: FastAPI, scope) -> set[str]:
     return methods
 
 
-def create_app(assistant, token: str | None = None) -> FastAPI:
+def create_app(assistant, token: str | None = None, home_dirs: list | None = None) -> FastAPI:
     """The app over a loaded :class:`runtime.assistant.Assistant`; with ``token``, the write routes (and reads of
-    a named user's data) need ``Authorization: Bearer <token>``."""
+    a named user's data) need ``Authorization: Bearer <token>``; with ``home_dirs``, ``POST /agent`` reads home
+    files only under those folders (an empty list: none, only ``home_inline``)."""
     if token is not None:
         check_bind("127.0.0.1", token)               # the length rule
     app = FastAPI(title="Nutri-ATLAS", version="0.1.0",
@@ -454,8 +471,9 @@ def create_app(assistant, token: str | None = None) -> FastAPI:
         return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=headers)
 
     auth = _authorizer(token)
-    for routes in (_assistant_routes, _user_routes, _food_access_routes, _agent_routes):
+    for routes in (_assistant_routes, _user_routes, _food_access_routes):
         routes(app, assistant, auth)
+    _agent_routes(app, assistant, auth, home_dirs)
     if token is not None:
         _optional_security(app)
     return app

@@ -61,6 +61,8 @@ def test_serve_refuses_a_network_bind_without_token(assistant, monkeypatch, caps
     c = TestClient(started[-1][0])
     assert c.put("/users/x/preferences", json={}).status_code == 401          # the token reached the app
     assert c.put("/users/x/preferences", json={}, headers=AUTH).status_code == 200
+    home = {"request": "x", "home": "/tmp/any.yaml"}                           # with a token: no home files
+    assert c.post("/agent", json=home, headers=AUTH).status_code == 422
 
 
 def test_token_guards_every_write_and_user_read(assistant):
@@ -86,6 +88,24 @@ def test_token_guards_every_write_and_user_read(assistant):
     schema = c.get("/openapi.json").json()
     assert schema["paths"]["/users/{user}/preferences"]["put"]["security"] == [{"HTTPBearer": []}]
     assert schema["paths"]["/recommend"]["post"]["security"] == [{}, {"HTTPBearer": []}]
+
+
+def test_agent_reads_home_files_only_where_the_server_allows(assistant, tmp_path, monkeypatch):
+    import yaml
+
+    allowed, other = tmp_path / "homes", tmp_path / "elsewhere"
+    for d in (allowed, other):
+        d.mkdir()
+        (d / "h.yaml").write_text(yaml.safe_dump(WRITES[-1][2]["home_inline"]))
+    c = TestClient(create_app(assistant, token=TOKEN, home_dirs=[allowed]))
+    ask = {"request": "suggest a lunch"}
+    assert c.post("/agent", json={**ask, "home": str(allowed / "h.yaml")}, headers=AUTH).status_code == 200
+    for path in (other / "h.yaml", allowed / ".." / "elsewhere" / "h.yaml", "/etc/x.yaml", "a\x00.yaml"):
+        r = c.post("/agent", json={**ask, "home": str(path)}, headers=AUTH)
+        assert r.status_code == 422, (path, r.text)
+    assert c.post("/agent", json={**ask, "home": str(allowed / "none.yaml")}, headers=AUTH).status_code == 404
+    none = TestClient(create_app(assistant, token=TOKEN, home_dirs=[]))
+    assert none.post("/agent", json={**ask, "home": str(allowed / "h.yaml")}, headers=AUTH).status_code == 422
 
 
 def test_loopback_server_needs_no_token(assistant):
