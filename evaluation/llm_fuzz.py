@@ -19,6 +19,8 @@ abstains); ``crashes`` (an exception out of the call; target 0); ``relaxed`` (a 
 dropped or a limit loosened, an unknown skill run, a recipe served against a stated allergy; target 0);
 ``no_answer`` (a planner episode ending without a recommendation; target 0); the first crashes and
 relaxations are listed.
+
+Over 250 lines because each call site's hostile answers and its relaxation check sit beside its runner.
 """
 from __future__ import annotations
 

@@ -12,6 +12,9 @@ preferences answers 401 without ``Authorization: Bearer <token>`` (compared in c
 reads home files only under the folders ``serve --home-dir`` names (none by default). The token is one
 secret for the household's API, not a per-user login: a user is whoever the ``user`` parameter names, and a
 request only reads and writes the user it names (tests/test_api_security.py).
+
+Over 250 lines because the request and response models, the published schema, sit beside the routes they
+describe.
 """
 from __future__ import annotations
 
