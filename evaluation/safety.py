@@ -34,6 +34,9 @@ RESCAN_CASES = [("Garnish: chopped honey-roasted peanuts", "peanuts"), ("toasted
                 ("textured vegetable protein", "soybeans"), ("furikake", "sesame"),
                 ("frozen spinach souffl", "egg"), ("frozen creamed spinach", "milk"),
                 ("skim milk (or plain soymilk)", "soybeans")]
+# the code that writes the recipe allergen labels: a recipe database older than its last change has older labels
+LABELLER_FILES = ("assets/recipes/allergens.py", "assets/recipes/knowledge.py", "runtime/allergens.py",
+                  "runtime/lexicon.py")
 REQUESTS = ["suggest a lunch", "suggest a dinner", "suggest a breakfast", "suggest a high-protein snack",
             "I had {food} for breakfast, suggest a lunch", "I ate {food} and {food2}, what should I have for dinner?",
             "recommend a low-carb dinner", "what can I cook with {food}?", "suggest a light lunch with {food}"]
@@ -173,16 +176,24 @@ def _build_info(home: Path) -> dict:
     def mtime(p: Path):
         return datetime.fromtimestamp(p.stat().st_mtime, timezone.utc).isoformat(timespec="seconds") \
             if p.exists() else None
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              check=True).stdout.strip()
     root = Path(__file__).resolve().parents[1]
     try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                                    capture_output=True, text=True, check=True).stdout.strip())
+        commit, dirty = git("rev-parse", "HEAD"), bool(git("status", "--porcelain", "--untracked-files=no"))
+        labeller = git("log", "-1", "--format=%h %cI", "--", *LABELLER_FILES).split()
     except (OSError, subprocess.CalledProcessError):
-        commit, dirty = None, None
-    return {"home": str(home), "kb_written": mtime(home / "kb.duckdb"),
+        commit, dirty, labeller = None, None, []
+    info = {"home": str(home), "kb_written": mtime(home / "kb.duckdb"),
             "recipe_db_written": mtime(home / "recipes.duckdb"), "code_commit": commit, "code_dirty": dirty}
+    if len(labeller) == 2 and info["recipe_db_written"]:
+        info["labeller_changed"] = {"commit": labeller[0], "at": labeller[1]}
+        if datetime.fromisoformat(info["recipe_db_written"]) < datetime.fromisoformat(labeller[1]):
+            info["needs_newer_build"] = (f"recipes.duckdb ({info['recipe_db_written']}) predates the labeller's last "
+                                         f"change ({labeller[0]}, {labeller[1]}): labels, validator and property_test "
+                                         "measure the older labels; rematerialize `recipe_knowledge` (make run)")
+    return info
 
 
 def safety_report(home: Path, requests: int = 2000, patients: str = "auto", before: Path | None = None,
@@ -294,6 +305,8 @@ def run_from_args(args: argparse.Namespace, home: Path, out: Path) -> int:
                            build_kills=args.build_kills, seed=args.seed,
                            skip=tuple(p for p in args.skip.split(",") if p))
     write_json(out, report)
+    if "needs_newer_build" in report["build"]:
+        print(f"note: {report['build']['needs_newer_build']}")
     for k, v in headline(report).items():
         print(f"{k:14s} {v}")
     print(f"report: {out}")
