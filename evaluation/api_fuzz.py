@@ -137,8 +137,10 @@ def schemathesis_part(assistant=None, max_examples: int = 200, seed: int = 0, pr
     from runtime.server import create_app
 
     with tempfile.TemporaryDirectory(prefix="nutri-atlas-api-fuzz-") as tmp:
+        home = "the tests' fixture home (tests/runtime_fixture.py)" if assistant is None else None
         if assistant is None:
             assistant = fixture_assistant(Path(tmp))
+        home = home or str(assistant.layout.root)
         saved = assistant.memory
         runs = {}
         try:
@@ -157,7 +159,7 @@ def schemathesis_part(assistant=None, max_examples: int = 200, seed: int = 0, pr
     return {**total, "runs": {n: {k: v for k, v in r.items() if k != "failures"} for n, r in runs.items()},
             "failures": [f | {"run": n} for n, r in runs.items() for f in r["failures"]],
             "config": {"max_examples": max_examples, "seed": seed, "phases": list(PHASES),
-                       "home": str(assistant.layout.root), "foods": len(assistant.foods.ids),
+                       "home": home, "foods": len(assistant.foods.ids),
                        "recipes": len(assistant.recipes.ids), "schemathesis": _version()}}
 
 

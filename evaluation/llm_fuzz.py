@@ -371,7 +371,8 @@ def fuzz_part(n: int = 1000, seed: int = 0, assistant=None, calls: tuple[str, ..
     with tempfile.TemporaryDirectory(prefix="nutri-atlas-llm-fuzz-") as tmp:
         for name in names:
             if name == "planner":
-                if assistant is None:
+                built = assistant is None
+                if built:
                     from evaluation.api_fuzz import fixture_assistant
 
                     assistant = fixture_assistant(Path(tmp))
@@ -390,4 +391,7 @@ def fuzz_part(n: int = 1000, seed: int = 0, assistant=None, calls: tuple[str, ..
                 per[name] = _fuzz_call(name, run, answers, n, seed, progress=progress)
     total = {k: float(sum(p[k] for p in per.values())) for k in ("cases", "fallbacks", "crashes", "relaxed",
                                                                   "no_answer")}
-    return {**total, "calls": per, "config": {"n": n, "seed": seed, "kinds": list(KINDS)}}
+    planner_home = None if "planner" not in names else ("the tests' fixture home (tests/runtime_fixture.py)"
+                                                         if built else str(assistant.layout.root))
+    return {**total, "calls": per, "config": {"n": n, "seed": seed, "kinds": list(KINDS),
+                                              "planner_home": planner_home}}
