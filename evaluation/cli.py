@@ -15,7 +15,8 @@ def _bench_nutribench(args: argparse.Namespace) -> int:
     from runtime.config import data_dir
 
     data = Path(args.data) if args.data else data_dir() / "nutribench" / "nutribench_v2_dev.csv.gz"
-    pred, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm)
+    pred, metrics, config, paths = run_nutribench(data, args.estimator, args.kb, args.limit, args.llm,
+                                                  retrieval=args.retrieval)
     print(f"{split_label(data)}, kb {args.kb}")
     print(summary_table(metrics))
     print()
@@ -195,6 +196,9 @@ def register(sub) -> None:
     nb.add_argument("--kb", choices=["paper", "full"], default="full",
                     help="paper: SR Legacy + Foundation only (no FNDDS food or portion); full: adds FNDDS 2017-2018 "
                     "and 2021-2023, whose 2017-2018 foods and portions are the USA rows' ground truth")
+    nb.add_argument("--retrieval", choices=["hybrid", "text"], default=None,
+                    help="Stage 1 ranking: hybrid (text + GAT) or text only; default text for --kb paper (its GAT "
+                         "vectors were trained with FNDDS foods in the graph), hybrid for --kb full")
     nb.add_argument("--limit", type=int, default=None, help="first N rows only")
     nb.add_argument("--llm", default="tiny", help="for --estimator llm: 'tiny', a .gguf path, or an "
                     "OpenAI-compatible base URL (http://host:port/v1#model)")

@@ -605,10 +605,11 @@ def score_requests(rows: Sequence[dict], answers: Sequence[dict]) -> dict[str, f
 
 
 REQUEST_HOUR = 12.5   # the clock every request is asked at (the next meal, when none is named, follows the clock)
+REQUEST_DAY = "2026-06-15"   # the day every request is asked on (it seeds the draw among near-equal suggestions)
 
 
 def answer_all(assistant, rows: Sequence[dict], progress: bool = True, desc: str = "requests",
-               hour: float = REQUEST_HOUR) -> tuple[list[dict], list[float]]:
+               hour: float = REQUEST_HOUR, variety: bool = True) -> tuple[list[dict], list[float]]:
     """Answer every request with the product's code path, at a fixed clock so runs repeat; a request the
     assistant raises on is scored as an empty answer (and listed under the ``error`` failures) so one bad
     request does not hide the others."""
@@ -616,7 +617,8 @@ def answer_all(assistant, rows: Sequence[dict], progress: bool = True, desc: str
     for row in tqdm(rows, desc=desc, disable=not progress):
         t0 = time.perf_counter()
         try:
-            ans = assistant.recommend(row["text"], user=None, record=False, hour=hour)
+            ans = assistant.recommend(row["text"], user=None, record=False, hour=hour, day=REQUEST_DAY,
+                                      variety=variety)
         except Exception as e:      # noqa: BLE001 - any failure of the product is a scored miss, not a crash
             ans = empty_answer(row["text"], f"{type(e).__name__}: {e}")
         check_answer_shape(ans, row["id"])      # a format mismatch is a bug: stop at the first request
@@ -631,7 +633,7 @@ def _percentile(values: Sequence[float], q: float) -> float:
 
 
 def run_request_benchmark(assistant, path: Path | str = DEFAULT_DATA, splits: Sequence[str] = SPLITS,
-                          limit: int | None = None, progress: bool = True) -> dict:
+                          limit: int | None = None, progress: bool = True, variety: bool = True) -> dict:
     """Answer and score every request of the chosen splits (``limit``: the first N of each split).
 
     Returns the report: config (path, data checksum, splits, counts), per-split metrics, the test split's
@@ -643,7 +645,7 @@ def run_request_benchmark(assistant, path: Path | str = DEFAULT_DATA, splits: Se
     path = Path(path)
     rows = load_requests(path)
     report: dict = {"config": {"path": str(path), "sha256": file_checksum(path), "splits": list(splits),
-                               "limit": limit, "n_rows": {}}}
+                               "limit": limit, "variety": variety, "n_rows": {}}}
     all_seconds = []
     failures: dict[str, list[dict]] = {}
     t0 = time.perf_counter()
@@ -653,7 +655,8 @@ def run_request_benchmark(assistant, path: Path | str = DEFAULT_DATA, splits: Se
         if not part:
             report[split] = {"n_requests": 0.0}
             continue
-        answers, seconds = answer_all(assistant, part, progress=progress, desc=f"requests ({split})")
+        answers, seconds = answer_all(assistant, part, progress=progress, desc=f"requests ({split})",
+                                      variety=variety)
         all_seconds += seconds
         report[split], split_failures = evaluate_requests(part, answers)
         if split == "test":

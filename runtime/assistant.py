@@ -10,8 +10,11 @@ It is a little over 250 lines because the explanation text is built here, beside
 """
 from __future__ import annotations
 
+import datetime
 import re
 import time
+
+import numpy as np
 
 from runtime.allergens import normalize_allergies
 from runtime.catalog import FoodCatalog
@@ -23,6 +26,7 @@ from runtime.meal_parser import parse_meal
 from runtime.recipe_catalog import RecipeCatalog
 from runtime.request import ParsedRequest, parse_request
 from runtime.request_llm import llm_parse_request
+from runtime.retrieval import request_seed
 from runtime.stages.foods import rank_foods
 from runtime.stages.ground import DEFAULT_ALPHA, GroundedItem, Grounder, totals
 from runtime.stages.recipes import rank_recipes
@@ -34,6 +38,7 @@ from runtime.text_encoder import TextEncoder, get_encoder
 # Food-ness gate: a mention grounded below this confidence is "not understood" rather than a food eaten
 # (calibrated on food and non-food phrases: `nutri-atlas bench foodness`, evaluation/results/foodness.json).
 MIN_FOOD_CONFIDENCE = 0.77
+SUGGESTED_GRAMS = 100.0   # how much of each suggested food the next asked meal assumes was eaten
 
 
 class Assistant:
@@ -117,11 +122,18 @@ class Assistant:
 
     def recommend(self, request: str, user: str | None = None, allergies=(), restrictions=(), dislikes=(), likes=(),
                   profile: Profile | None = None, k_foods: int = 5, k_recipes: int = 3, record: bool = True,
-                  hour: float | None = None) -> dict:
-        """Answer one request: every meal it asks for (the second conditioned on the first), as JSON."""
+                  hour: float | None = None, day: str | None = None, variety: bool = True) -> dict:
+        """Answer one request: every meal it asks for (the second conditioned on the first), as JSON.
+
+        ``variety``: near-equal foods and recipes are drawn with a seed of the user, the request and the ``day``
+        (default today), so the same question gets the same answer that day and other questions other good ones;
+        ``False`` gives the plain score order."""
         t0 = time.perf_counter()
         req = self.parse(request)
         ctx, stored = self.context(user, allergies, restrictions, dislikes, likes, req)
+        if variety:
+            ctx.variety_seed = request_seed(user or "", " ".join(request.lower().split()),
+                                            day or datetime.date.today().isoformat())
         profile = self.profile(profile, stored, ctx.cons)
         if profile.condition != "none":                 # a stored or given condition is a constraint too
             ctx.cons.conditions.add(profile.condition)
@@ -134,6 +146,8 @@ class Assistant:
         eaten = list(dict.fromkeys(stored_meals + req.eaten_meals + self.unlabelled_meal(req, grounded, hour)))
         ctx.eaten_rows = [self.foods.pos[it.food_id] for it in grounded]
         ctx.eaten_families = {int(self.foods.family[i]) for i in ctx.eaten_rows}
+        ctx.eaten_group_grams = sum((self.foods.groups[self.foods.pos[it.food_id]] * float(it.grams) for it in grounded),
+                                    np.zeros(self.foods.groups.shape[1]))
         meals = []
         for wanted in req.meals or [None]:
             target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None
@@ -147,6 +161,8 @@ class Assistant:
                           **{k: comp.get(k) for k in ("recipes", "tier", "tier_index", "relaxed", "reason")}})
             intake = plus_meal(intake, comp["recipes"])          # the next meal is conditioned on this one
             ctx.eaten_families |= {int(self.foods.family[self.foods.pos[f["food_id"]]]) for f in foods}
+            ctx.eaten_group_grams = ctx.eaten_group_grams + sum(     # the plate just suggested, ~100 g a food
+                (self.foods.groups[self.foods.pos[f["food_id"]]] * SUGGESTED_GRAMS for f in foods), 0.0)
             eaten.append(target.meal)
         if user and record:
             self.remember(user, req, grounded, meals, eaten)

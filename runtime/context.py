@@ -28,8 +28,10 @@ class RequestContext:
     emphasis: list[str] = field(default_factory=list)     # "high-protein", "light", …
     from_home: bool = False                               # the request asks for what the home has
     wanted: list[str] = field(default_factory=list)       # ingredients the ask names
-    eaten_families: set[int] = field(default_factory=set)
-    eaten_rows: list[int] = field(default_factory=list)   # food rows eaten today (Stage 2 and 4 complement them)  # food families eaten today (Stage 2 suggests others)
+    eaten_families: set[int] = field(default_factory=set)  # food families eaten today (Stage 2 suggests others)
+    eaten_rows: list[int] = field(default_factory=list)   # food rows eaten today (Stage 2 and 4 complement them)
+    eaten_group_grams: np.ndarray | None = None           # grams per MyPlate group eaten today (the plate term)
+    variety_seed: int | None = None                       # near-ties drawn with this seed (None: plain order)
 
     def allowed_foods(self) -> np.ndarray:
         """Foods that pass the hard filter and name no disliked word (Stages 2 and 3)."""

@@ -48,3 +48,31 @@ def top_k(scores: np.ndarray, k: int) -> np.ndarray:
     part = np.argpartition(-scores, k - 1, axis=-1)[..., :k]
     order = np.take_along_axis(scores, part, axis=-1).argsort(axis=-1)[..., ::-1]
     return np.take_along_axis(part, order, axis=-1)
+
+
+def dithered_order(scores: np.ndarray, seed: int | None, margin: float, temperature: float) -> np.ndarray:
+    """Candidates best first, with the near-ties shuffled: the ones scoring within ``margin`` of the best are
+    drawn without replacement with weights ``exp(score / temperature)`` (a Plackett-Luce draw), the rest follow
+    by score. ``seed=None`` is the plain score order.
+
+    Why: for the same kind of request the scorer's best few are often within its own noise of each other, and
+    always showing the first one makes every answer the same. Each request (and user and day) gets its own
+    seed, so the same question asked twice gets the same answer, and another question gets another of the
+    equally good ones; nothing outside the margin can move ahead of anything inside it."""
+    order = np.argsort(-scores, kind="stable")
+    if seed is None or len(order) < 2:
+        return order
+    near = order[scores[order] >= scores[order[0]] - margin]
+    if len(near) < 2:
+        return order
+    g = np.random.default_rng(seed).gumbel(size=len(near))      # Gumbel-max trick = Plackett-Luce sampling
+    drawn = near[np.argsort(-(scores[near] / temperature + g), kind="stable")]
+    return np.concatenate([drawn, order[len(near):]])
+
+
+def request_seed(*parts: object) -> int:
+    """A stable 64-bit seed from the parts of a request (user, text, meal, day)."""
+    import hashlib
+
+    h = hashlib.sha256("\x1f".join(str(p) for p in parts).encode("utf-8")).digest()
+    return int.from_bytes(h[:8], "little")

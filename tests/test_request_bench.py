@@ -317,7 +317,7 @@ class _FakeAssistant:
     def __init__(self, table):
         self.table, self.calls = table, []
 
-    def recommend(self, text, user=None, record=False, hour=None):
+    def recommend(self, text, user=None, record=False, hour=None, day=None, variety=True):
         self.calls.append((text, user, record))
         if text == "boom":
             raise RuntimeError("exploded")
@@ -360,7 +360,7 @@ def _fake_assistant_module(monkeypatch, answer: dict):
         def __init__(self, layout=None):
             self.layout = layout
 
-        def recommend(self, text, user=None, record=False, hour=None):
+        def recommend(self, text, user=None, record=False, hour=None, day=None, variety=True):
             return copy.deepcopy(answer)
 
     monkeypatch.setitem(sys.modules, "runtime.assistant", types.SimpleNamespace(Assistant=Assistant))

@@ -2,7 +2,10 @@
 
 The text query is a prose description of the target; the graph query is the magnitude-weighted blend of the
 nutrient nodes' GAT vectors. Score = hybrid + γ·macro_match (γ = 0.5) + β·(p − 0.5) from the preference memory
-(+ a small bonus for liked words); one food per family, so the list is not five kinds of chicken.
+(+ a small bonus for liked words) + the plate term: the MyPlate groups the day is still short of
+(``runtime.food_groups``; after oatmeal and an apple, grains and fruit are covered and protein foods, vegetables
+and dairy lead). The list is built as a plate: one food per family, and each pick lowers what its group still
+needs, so five foods spread over the groups instead of five kinds of chicken.
 """
 from __future__ import annotations
 
@@ -10,8 +13,9 @@ import numpy as np
 
 from runtime.context import RequestContext
 from runtime.filters import words_rx
-from runtime.retrieval import hybrid_scores
-from runtime.targets import MealTarget
+from runtime.food_groups import GROUPS, group_need
+from runtime.retrieval import dithered_order, hybrid_scores, request_seed
+from runtime.targets import MEAL_SHARES, MealTarget
 
 GAMMA = 0.5          # macro-match weight (the paper's γ)
 BETA = 0.2           # preference weight on p − 0.5
@@ -23,7 +27,13 @@ EMPHASIS_PROSE = {"high-protein": "high in protein", "low-carb": "low in carbohy
                   "low-fat": "low in fat", "light": "low in calories"}
 W_EATEN = 0.30       # × (cosine to the most similar food eaten today − 0.5)⁺: complement the day, don't repeat it
 MMR_LAMBDA = 0.7     # diversity re-rank: λ·score − (1 − λ)·max cosine to the foods already chosen
-MMR_POOL = 60        # candidates the diversity re-rank chooses from
+MMR_POOL = 72        # candidates the diversity re-rank chooses from
+W_PLATE = 0.25       # × the food's group shares · what the meal still needs of each group (0..1)
+FAMILY_SHARE = 0.8   # a food inherits this share of its family's recipe popularity
+PLATE_PER_GROUP = 12  # candidate families per MyPlate group (and as many ungrouped) for the plate pick
+# near-ties (within the margin of the best) drawn per request: Stage 2's first pick, Stage 4 inside a tier
+DITHER_MARGIN, DITHER_TEMPERATURE = 0.04, 0.02
+PLATE_FILL = 0.6     # a pick lowers its groups' need by this much (the next pick leans on another group)
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
 
 
@@ -36,11 +46,21 @@ def macro_match(p: np.ndarray, f: np.ndarray, c: np.ndarray, target: tuple[float
     return np.where(e > 0, 1.0 - 0.5 * d, 0.0)
 
 
-def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = (), diets: set[str] = frozenset()) -> str:
-    """The text side of the target: the meal, the emphasis, the diet and the ingredients the ask wants. Amounts
-    are left to the macro-match term and the graph side (digits in a text query match food names that carry
-    numbers, such as "12 grams protein per 8 ounce", not foods that fit the amounts)."""
-    parts = [f"{target.meal} food", *(EMPHASIS_PROSE.get(e, e) for e in emphasis),
+GROUP_PROSE = {"fruit": "fruit", "vegetables": "vegetables", "grains": "grains", "protein": "protein foods",
+               "dairy": "dairy"}
+
+
+def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = (), diets: set[str] = frozenset(),
+                 need: np.ndarray | None = None) -> str:
+    """The text side of the target: the meal, the groups the day is short of (when some are covered), the
+    emphasis, the diet and the ingredients the ask wants. Amounts are left to the macro-match term and the graph
+    side (digits in a text query match food names that carry numbers, such as "12 grams protein per 8 ounce", not
+    foods that fit the amounts)."""
+    short = []
+    if need is not None and need.min() < 0.5:             # some group is covered today: name what is not
+        short = [GROUP_PROSE[GROUPS[g]] for g in np.argsort(-need) if need[g] >= 0.5]
+    parts = [f"{target.meal} food" + (f" with {' and '.join(short)}" if short else ""),
+             *(EMPHASIS_PROSE.get(e, e) for e in emphasis),
              *sorted(d.replace("_", " ") for d in diets), *wanted]
     if target.diet == "low_carb":
         parts.append("low carbohydrate")
@@ -50,7 +70,7 @@ def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = ()
 def target_queries(ctx: RequestContext, target: MealTarget) -> tuple[np.ndarray, np.ndarray | None]:
     """The target encoded twice: prose for the text side, nutrient-node blend for the graph side."""
     prose = target_prose(target, ctx.emphasis, [*ctx.wanted, *sorted(ctx.cons.likes)],
-                         ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
+                         ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"}, plate_need(ctx, target))
     q_text = ctx.encoder.encode([prose], query=True)[0]
     nv = ctx.foods.nutrient_vectors
     if not nv or ctx.foods.gat is None:
@@ -61,12 +81,14 @@ def target_queries(ctx: RequestContext, target: MealTarget) -> tuple[np.ndarray,
 
 
 def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
-    """Rows Stage 2 may suggest: the meal (or snack) pool under the hard filter, narrowed to what the home has
-    when the request asks for it and the home has any such food."""
+    """Rows Stage 2 may suggest: the meal (or snack) pool under the hard filter, foods that recipes use (or of a
+    family they use) or FNDDS foods as eaten, narrowed to what the home has when the request asks for it and the
+    home has any such food."""
     f = ctx.foods
     base = (f.snack_ok if target.meal == "snack" else f.meal_ok) & ctx.allowed_foods()
     if ctx.recipes is not None:     # what people eat: an FNDDS food as eaten, or an ingredient some recipe uses
-        base &= (ctx.recipes.food_popularity > 0) | np.array([str(x).startswith("fndds") for x in f.sources])
+        used = family_popularity(f.family, ctx.recipes.food_popularity) > 0     # its family: cooked chicken counts
+        base &= used | np.array([str(x).startswith("fndds") for x in f.sources])
     if ctx.from_home and ctx.available:
         avail = f.mask(ctx.available)
         if (base & avail).any():
@@ -91,15 +113,39 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
     prior = 0.0
     if ctx.recipes is not None:
         prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)
-                 + W_POPULAR * ctx.recipes.food_meal_popularity[target.meal][pool])
+                 + W_POPULAR * family_popularity(f.family, ctx.recipes.food_meal_popularity[target.meal])[pool])
     eaten = 0.0
     if ctx.eaten_rows:
         eaten = W_EATEN * np.clip((f.text[pool] @ f.text[ctx.eaten_rows].T).max(axis=1) - 0.5, 0.0, None)
     total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior - eaten
-    chosen = mmr_select(ctx, pool, total, k)
+    need = plate_need(ctx, target)
+    chosen = mmr_select(ctx, pool, total, k, need)
+    groups = f.groups[pool]
     return [f.food_dict(int(pool[j])) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
-                                         "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3)}
+                                         "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3),
+                                         "group": _group_name(groups[j])}
             for j in chosen]
+
+
+def family_popularity(family: np.ndarray, popularity: np.ndarray) -> np.ndarray:
+    """A food's popularity, or ``FAMILY_SHARE`` of its family's best: recipes name "chicken breast", which
+    grounds to the raw entry, so the cooked chicken a person is served would otherwise count as unused."""
+    best = np.zeros(int(family.max()) + 1 if len(family) else 0)
+    np.maximum.at(best, family, popularity)
+    return np.maximum(popularity, FAMILY_SHARE * best[family])
+
+
+def plate_need(ctx: RequestContext, target: MealTarget) -> np.ndarray:
+    """What this meal should bring of each MyPlate group, given the groups eaten today (all 1 when nothing was).
+    A snack is not a plate: its need is flat."""
+    eaten = ctx.eaten_group_grams if ctx.eaten_group_grams is not None else np.zeros(len(GROUPS))
+    if target.meal == "snack":
+        return np.full(len(GROUPS), 0.5)
+    return group_need(eaten, MEAL_SHARES[target.meal], target.daily_energy_kcal or 2000.0)
+
+
+def _group_name(shares: np.ndarray) -> str | None:
+    return GROUPS[int(np.argmax(shares))] if shares.max() > 0 else None
 
 
 def _name_bonus(names: list[str], pool: np.ndarray, words: set[str], bonus: float) -> np.ndarray | float:
@@ -107,26 +153,39 @@ def _name_bonus(names: list[str], pool: np.ndarray, words: set[str], bonus: floa
     return np.array([bonus if rx.search(names[i]) else 0.0 for i in pool]) if rx else 0.0
 
 
-def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int) -> list[int]:
+def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int,
+               need: np.ndarray | None = None) -> list[int]:
     """Positions in ``pool`` chosen greedily by maximal marginal relevance over the best ``MMR_POOL``, one per
-    food family and none of the families eaten today."""
+    food family and none of the families eaten today; with ``need`` (per MyPlate group) each pick also scores
+    ``W_PLATE`` × its groups' remaining need, which the pick then lowers."""
     f = ctx.foods
+    groups = f.groups[pool]
+    need = np.ones(len(GROUPS)) if need is None else np.asarray(need, dtype=float).copy()
+    total = total + W_PLATE * (groups @ need)          # the candidate pool is cut on the day's needs
     order = [int(j) for j in np.argsort(-total)]
     families, cand = set(ctx.eaten_families), []
-    for j in order:                      # the best candidate of each new family
+    main = np.where(groups.max(axis=1) > 0, groups.argmax(axis=1), len(GROUPS))
+    per_group = np.zeros(len(GROUPS) + 1, dtype=int)
+    for j in order:                      # the best candidates of each new family, a few of every group
         fam = f.family[pool[j]]
-        if fam not in families:
+        if fam not in families and per_group[main[j]] < PLATE_PER_GROUP:
             families.add(fam)
             cand.append(j)
+            per_group[main[j]] += 1
         if len(cand) == MMR_POOL:
             break
     chosen: list[int] = []
+    base = total - W_PLATE * (groups @ np.asarray(need))
+    seed = None if ctx.variety_seed is None else request_seed(ctx.variety_seed, "foods")
     while cand and len(chosen) < k:
+        value = base[cand] + W_PLATE * (groups[cand] @ need)
         if chosen:
             sim = f.text[pool[cand]] @ f.text[pool[chosen]].T
-            value = MMR_LAMBDA * total[cand] - (1 - MMR_LAMBDA) * sim.max(axis=1)
+            value = MMR_LAMBDA * value - (1 - MMR_LAMBDA) * sim.max(axis=1)
             best = int(np.argmax(value))
-        else:
-            best = 0
-        chosen.append(cand.pop(best))
+        else:                            # the first pick: near-ties drawn with the request's seed
+            best = int(dithered_order(value, seed, DITHER_MARGIN, DITHER_TEMPERATURE)[0])
+        j = cand.pop(best)
+        chosen.append(j)
+        need = np.clip(need - PLATE_FILL * groups[j], 0.0, None)
     return chosen

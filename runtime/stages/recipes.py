@@ -13,8 +13,8 @@ import numpy as np
 from runtime.catalog import ALLERGEN_KEYS
 from runtime.context import RequestContext
 from runtime.filters import without_words
-from runtime.retrieval import hybrid_scores
-from runtime.stages.foods import macro_match, target_prose
+from runtime.retrieval import dithered_order, hybrid_scores, request_seed
+from runtime.stages.foods import DITHER_MARGIN, DITHER_TEMPERATURE, macro_match, target_prose
 from runtime.targets import MealTarget
 
 W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.60
@@ -119,12 +119,15 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
              "drop_dislikes": np.ones(len(pool), bool)}
     counts = [int(masks[name].sum()) for name in TIERS]
     # fill from the tiers in order: every recipe of a stricter tier comes before any of a looser one, and the
-    # cascade goes only as far as it must to reach k (the last tier holds every hard-compliant recipe)
+    # cascade goes only as far as it must to reach k (the last tier holds every hard-compliant recipe); inside a
+    # tier the near-ties are drawn with the request's seed
     chosen: list[tuple[int, str]] = []
+    seed = None if ctx.variety_seed is None else request_seed(ctx.variety_seed, target.meal, "recipes")
     for name in TIERS:
         cand = np.flatnonzero(masks[name])
         taken = {j for j, _ in chosen}
-        chosen += [(int(j), name) for j in cand[np.argsort(-t["score"][cand])] if j not in taken][: k - len(chosen)]
+        order = cand[dithered_order(t["score"][cand], seed, DITHER_MARGIN, DITHER_TEMPERATURE)]
+        chosen += [(int(j), name) for j in order if j not in taken][: k - len(chosen)]
         if len(chosen) >= k:
             break
     last = chosen[-1][1] if chosen else TIERS[-1]

@@ -1,0 +1,48 @@
+"""The plate term of Stage 2 (MyPlate groups the day is short of) and the draw among near-equal suggestions."""
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.food_groups import GROUPS, food_group, group_need
+from runtime.retrieval import dithered_order, request_seed
+
+
+def test_food_groups_from_usda_and_wweia_categories():
+    assert food_group("Apples, raw, with skin", "Fruits and Fruit Juices") == {"fruit": 1.0}
+    assert food_group("Broccoli, cooked", "Vegetables and Vegetable Products") == {"vegetables": 1.0}
+    assert food_group("Rice, brown, long-grain, cooked", "Cereal Grains and Pasta") == {"grains": 1.0}
+    assert food_group("Oatmeal, regular, cooked", "Oatmeal") == {"grains": 1.0}
+    assert food_group("Chicken, broilers or fryers, breast, roasted", "Poultry Products") == {"protein": 1.0}
+    assert food_group("Egg, whole, cooked, hard-boiled", "Dairy and Egg Products") == {"protein": 1.0}
+    assert food_group("Milk, lowfat, fluid, 1% milkfat", "Dairy and Egg Products") == {"dairy": 1.0}
+    assert food_group("Ice cream sandwich", "Dairy and Egg Products") == {}
+    assert food_group("Butter, salted", "Dairy and Egg Products") == {}
+    assert food_group("Cookies, chocolate chip", "Cookies and brownies") == {}
+    pizza = food_group("Pizza, cheese, thin crust", "Pizza")
+    assert set(pizza) >= {"grains", "protein"} and abs(sum(pizza.values()) - 1.0) < 1e-9
+
+
+def test_group_need_follows_what_was_eaten():
+    nothing = group_need(np.zeros(len(GROUPS)), 0.35)
+    assert np.allclose(nothing, 1.0)                     # an empty day needs every group
+    eaten = np.zeros(len(GROUPS))
+    eaten[GROUPS.index("grains")] = 240.0                # a big bowl of oatmeal: the day's grains
+    eaten[GROUPS.index("fruit")] = 180.0                 # and an apple
+    need = dict(zip(GROUPS, group_need(eaten, 0.35)))
+    assert need["grains"] == 0.0 and 0.0 < need["fruit"] < 1.0
+    assert need["protein"] == need["vegetables"] == need["dairy"] == 1.0
+
+
+def test_dither_only_reorders_near_ties_and_repeats_for_the_same_seed():
+    scores = np.array([1.00, 0.99, 0.985, 0.70, 0.60, 0.98])
+    plain = dithered_order(scores, None, 0.04, 0.02)
+    assert list(plain) == [0, 1, 2, 5, 3, 4]
+    seen = set()
+    for seed in range(200):
+        order = dithered_order(scores, seed, 0.04, 0.02)
+        assert sorted(order[:4]) == [0, 1, 2, 5] and list(order[4:]) == [3, 4]   # nothing outside the margin moves up
+        seen.add(int(order[0]))
+        assert list(order) == list(dithered_order(scores, seed, 0.04, 0.02))      # same seed, same order
+    assert len(seen) >= 3                                  # and the near-ties do take turns
+    assert request_seed("u", "lunch?", "2026-06-15") == request_seed("u", "lunch?", "2026-06-15")
+    assert request_seed("u", "lunch?", "2026-06-15") != request_seed("u", "lunch?", "2026-06-16")
