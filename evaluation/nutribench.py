@@ -42,13 +42,23 @@ DISCLOSURE = {
     "paper": ("The paper knowledge base is SR Legacy + Foundation only: no FNDDS food and no FNDDS portion (the FNDDS "
               "portions deduplication merged onto SR or Foundation foods are dropped too). The USA rows' ground truth "
               "comes from FNDDS 2017-2018, much of which was itself built from SR values, so the two are related but "
-              "not shared. The GAT vectors of the hybrid retrieval were trained on the full food graph (FNDDS foods "
-              "are nodes); no FNDDS value or portion reaches an estimate."),
+              "not shared. Its retrieval is text-only by default: the GAT vectors of the hybrid retrieval were "
+              "trained on the full food graph, where FNDDS foods are nodes."),
 }
 DEV_FILE = "nutribench_v2_dev"
 MASS_IN_TEXT = re.compile(r"(?<![\w.])\d+(?:\.\d+)?\s*-?\s*(?:g|grams?|gr)\b", re.IGNORECASE)
 FALLBACK_GRAMS = ("default", "no volume portion", " ml at ", "first portion")
 ERROR_KINDS = ["correct", "parse_miss", "grounding_miss", "portion_miss", "value_disagreement"]
+
+
+# Retrieval per KB setting when not given: the paper KB ranks by text alone (the GAT vectors were trained on a
+# graph with FNDDS foods in it, so using them would bring FNDDS back); the full KB uses the product's hybrid.
+DEFAULT_RETRIEVAL = {"paper": "text", "full": "hybrid"}
+
+
+def report_stem(estimator: str, kb: str, retrieval: str) -> str:
+    """``nutribench_<estimator>_<kb>``, with ``_<retrieval>`` when it is not the KB setting's default."""
+    return f"nutribench_{estimator}_{kb}" + ("" if retrieval == DEFAULT_RETRIEVAL.get(kb) else f"_{retrieval}")
 
 
 def split_label(data_path: Path) -> str:
@@ -209,14 +219,14 @@ def worst_meals(pred: pd.DataFrame, n: int = 20, nutrient: str = "carb") -> pd.D
 
 
 def write_report(pred: pd.DataFrame, metrics: dict[str, float], config: dict, data_path: Path,
-                 reports_dir: Path, estimator: str, kb: str) -> dict[str, Path]:
+                 reports_dir: Path, estimator: str, kb: str, retrieval: str | None = None) -> dict[str, Path]:
     """Write ``nutribench_<estimator>_<kb>.json`` (metrics, split label, disclosure, USA vs other countries, error
     breakdown, config, data checksum), the per-row predictions (CSV) and the 20 worst meals (Markdown) under
     ``reports_dir``; every file atomically."""
     from runtime.artifacts import atomic_path, write_json
 
     reports_dir.mkdir(parents=True, exist_ok=True)
-    stem = f"nutribench_{estimator}_{kb}"
+    stem = report_stem(estimator, kb, retrieval or DEFAULT_RETRIEVAL.get(kb, "hybrid"))
     paths = {"report": reports_dir / f"{stem}.json", "predictions": reports_dir / f"{stem}_predictions.csv",
              "worst": reports_dir / f"{stem}_worst20.md"}
     worst = worst_meals(pred)
@@ -258,10 +268,13 @@ def summary_table(metrics: dict[str, float]) -> str:
 
 
 def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = "full", limit: int | None = None,
-                   llm: str = "tiny", layout=None, progress: bool = True) -> tuple[pd.DataFrame, dict, dict, dict]:
+                   llm: str = "tiny", layout=None, progress: bool = True,
+                   retrieval: str | None = None) -> tuple[pd.DataFrame, dict, dict, dict]:
     """Build the estimator, run it over ``data_path`` and write the reports.
 
-    Returns (predictions, metrics, config, report paths). Shared by the CLI and the benchmark assets.
+    ``retrieval``: "hybrid" (text + GAT, the product's Stage 1) or "text"; default per KB setting
+    (:data:`DEFAULT_RETRIEVAL`). Returns (predictions, metrics, config, report paths). Shared by the CLI and the
+    benchmark assets.
     """
     from runtime.config import HomeLayout
     from runtime.estimators import DeterministicEstimator, LLMEstimator
@@ -269,7 +282,10 @@ def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = 
 
     layout = layout or HomeLayout.default()
     df = load_nutribench(data_path, limit)
-    grounder = Grounder.load(layout, kb_setting=kb)
+    retrieval = retrieval or DEFAULT_RETRIEVAL.get(kb, "hybrid")
+    if retrieval not in ("hybrid", "text"):
+        raise ValueError(f"Unknown retrieval {retrieval!r}; use 'hybrid' or 'text'.")
+    grounder = Grounder.load(layout, kb_setting=kb, use_gat=retrieval == "hybrid")
     if estimator == "deterministic":
         est = DeterministicEstimator(grounder)
     elif estimator == "llm":
@@ -283,10 +299,10 @@ def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = 
               "llm": getattr(est, "client", None) and est.client.name, "alpha": grounder.alpha}
     if estimator == "llm":
         metrics.update(est.call_stats())
-    paths = write_report(pred, metrics, config, Path(data_path), layout.reports, estimator, kb)
+    paths = write_report(pred, metrics, config, Path(data_path), layout.reports, estimator, kb, retrieval)
     if estimator == "llm":
         from runtime.artifacts import write_json
 
-        paths["calls"] = layout.reports / f"nutribench_{estimator}_{kb}_calls.json"
+        paths["calls"] = layout.reports / f"{report_stem(estimator, kb, retrieval)}_calls.json"
         write_json(paths["calls"], est.calls)
     return pred, metrics, config, paths

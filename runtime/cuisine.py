@@ -38,7 +38,6 @@ ALIASES: list[tuple[str, str]] = [
     (r"coriander leaves|fresh coriander", "coriander (cilantro) leaves"),
     (r"prawns?", "shrimp"),
     (r"minced meat|mince", "ground beef"),
-    (r"biscuits?", "cookies"),
     (r"crisps", "potato chips"),
     (r"curd", "yogurt"),
     (r"dh?als?|dh?aal", "lentils, cooked"),
@@ -55,15 +54,21 @@ ALIASES: list[tuple[str, str]] = [
     (r"paw ?paws?", "papaya"),
     (r"soursop", "soursop"),
     (r"tinned", "canned"),
+    (r"baguettes?(?: bread)?|french loaf", "bread, french or vienna"),
+    (r"white rolls?|bread rolls?|buns?(?= of bread)", "rolls, dinner, plain"),
+    (r"unleavened (?:corn )?bread(?: made (?:from|with) corn)?", "tortillas, corn"),
+    (r"donuts?", "doughnuts"),
+    (r"coca[ -]cola|coke|cola[- ]type drinks?|cola drinks?", "carbonated beverage, cola"),
+    (r"sticky rice|glutinous rice", "rice, white, glutinous, cooked"),
+    (r"roasted corn|roasted maize|corn on the cob|green maize|green corn", "corn, sweet, yellow, cooked"),
     (r"sultanas?", "raisins"),
-    (r"tap water|mineral water|spring water|drinking water|bottled water|plain water|boiled water", "water, tap"),
+    (r"(?<!sweetened )(?:tap water|mineral water|spring water|drinking water|plain water|boiled water)", "water, tap"),
     (r"infusions?|herbal tea|herb tea|mat[eé]", "tea, herb, brewed"),
-    (r"black tea|fermented tea", "tea, black, brewed"),
+    (r"fermented (?:black )?tea", "tea, black, brewed"),
     (r"ghee", "butter oil, anhydrous (ghee)"),
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
     (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
-    (r"fizzy drinks?|sodas?|soft drinks?", "carbonated beverage"),
 ]
 _ALIAS_RE = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in ALIASES]
 
@@ -102,6 +107,12 @@ DISHES: list[Dish] = [
          (("flour, cassava", 0.35), ("water, tap", 0.65)), 300),
     Dish("rice porridge", r"rice porridge|congee|jook|chok|lugaw|arroz caldo|rice gruel|kanji",
          (("rice, white, cooked", 0.30), ("water, tap", 0.70)), 300),
+    Dish("injera", r"injera|enjera", (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 150),
+    Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",
+         (("wheat flour, white, all-purpose, enriched", 0.45), ("sugars, granulated", 0.08),
+          ("vegetable oil", 0.17), ("water, tap", 0.30)), 100),
+    Dish("coconut rice", r"coconut (?:milk )?rice|rice (?:cooked )?(?:in|with) coconut milk|nasi lemak|nasi uduk",
+         (("rice, white, cooked", 0.80), ("coconut milk, canned", 0.20)), 250),
     # drinks that are a base and what was stirred into it
     Dish("coffee with sugar", r"coffee (?:mixed |sweetened )?with sugar|sweet(?:ened)? coffee",
          (("coffee, brewed", 0.95), ("sugars, granulated", 0.05)), 240),
@@ -117,13 +128,32 @@ DISHES: list[Dish] = [
 _DISH_RE = [(d, re.compile(rf"\b(?:{d.pattern})\b", re.IGNORECASE)) for d in DISHES]
 
 
+# "a cheese sandwich made with cheddar cheese on white bread": the filling and the bread, about half each by mass
+SANDWICH = re.compile(r"^(?P<filling>.+?)\s+(?:sandwich|sub|hoagie|panini)\b(?P<rest>.*)$", re.IGNORECASE)
+_BREAD = re.compile(r"\b(?:on|in|with)\s+(?:an?\s+)?(?P<bread>(?:[\w%-]+\s+){0,3}(?:bread|bun|roll|bagel|croissant|"
+                    r"toast|baguette|pita|tortilla|biscuit|english muffin))\b", re.IGNORECASE)
+
+
+def sandwich_dish(phrase: str) -> Dish | None:
+    """A sandwich as its filling and its bread (white bread when none is named), or ``None``."""
+    m = SANDWICH.match(phrase.strip())
+    if not m or not re.search(r"[a-z]{3,}", m.group("filling"), re.IGNORECASE) or \
+            re.search(r"ice cream|cookie|wafer|cracker|cake", m.group("filling"), re.IGNORECASE):
+        return None
+    filling = re.sub(r"^(?:an?|one|the)\s+", "", m.group("filling").strip(), flags=re.IGNORECASE)
+    fillings = [f.strip() for f in re.split(r"\s+and\s+|\s*,\s*", filling) if f.strip()]
+    bread = _BREAD.search(m.group("rest") or "")
+    bread_phrase = bread.group("bread") if bread else "bread, white"
+    return Dish("sandwich", "sandwich", ((bread_phrase, 0.5), *((f, 0.5 / len(fillings)) for f in fillings)), 150)
+
+
 def match_dish(phrase: str) -> Dish | None:
     """The dish a mention names (on its USDA-worded form), or ``None``."""
     p = alias_phrase(phrase)
     for d, rx in _DISH_RE:
         if rx.search(phrase) or rx.search(p):
             return d
-    return None
+    return sandwich_dish(phrase)
 
 
 # Household measures of other cuisines (grams of the food, or millilitres for a liquid), one each.

@@ -64,7 +64,7 @@ MEAL_CONTEXT = re.compile(
     r"(?:breakfast|brunch|lunch|dinner|supper|snack|dessert|meal|afternoon snack|evening snack|midday meal|lunchtime|dinnertime)"
     r"(?:\s+(?:today|tonight|this morning|this afternoon|this evening))?)\b"
     r"|\b(?:a|an|my|today's|this)\s+(?:\w+\s+)?(?:breakfast|brunch|lunch|dinner|supper|snack|meal)"
-    r"\s+(?:consisting of|that includes|that included|which includes|including|of|with|made up of)\b"
+    r"\s+(?:consisting of|that consists of|which consists of|that includes|that included|which includes|including|of|with|made up of)\b"
     r"|\b(?:breakfast|brunch|lunch|dinner|supper|snack)\s*(?:today|tonight)?\s*(?:is|was|includes|included|consists of)\b",
     re.IGNORECASE)
 LEAD_IN = re.compile(
@@ -94,9 +94,10 @@ POSTFIX_WEIGHT = re.compile(
 
 # "22.2g of fresh chicken wings (22.2g of chicken fresh meat, wing)": a bracketed restatement of the same food
 RESTATED = re.compile(rf"\(\s*{_MASS}\s+of\s+[^()]*\)", re.IGNORECASE)
-# clauses that carry no food ("to wash it down", "additionally", "a snack that consists of")
-NO_FOOD_CLAUSE = re.compile(r"\b(?:to wash it (?:all )?down|to go with it|topped it (?:all )?off(?: with)?|additionally|"
-                            r"that consists of|which consists of|consisting of|for flavou?r(?:ing)?)\b", re.IGNORECASE)
+# clauses that carry no food ("to wash it down", "additionally", "for flavor")
+NO_FOOD_CLAUSE = re.compile(r"\b(?:to wash it (?:all )?down|to go with (?:it|them)|topped it (?:all )?off(?: with)?|additionally|"
+                            r"for flavou?r(?:ing)?|(?:i'm |i am )?starting (?:my|the) (?:day|morning|breakfast|lunch|dinner)(?: off)?|"
+                            r"i went with|i went for|i made myself|i made|whether it's from[^,.]*)\b", re.IGNORECASE)
 
 
 def _move_postfix_weights(t: str) -> str:
@@ -106,7 +107,8 @@ def _move_postfix_weights(t: str) -> str:
 # descriptor phrases that the splitter can cut loose from their food ("pizza with a thin crust")
 NOT_FOODS = {"crust", "thin crust", "thick crust", "regular crust", "skin", "the skin", "its skin", "skin eaten",
              "the skin eaten", "topping", "toppings", "side", "drink", "meal", "food", "dish", "serving", "portion",
-             "water added", "no added salt", "without added salt", "salt added", "extra meat"}
+             "water added", "no added salt", "without added salt", "salt added", "extra meat", "breakfast", "lunch",
+             "dinner", "supper", "brunch", "snack"}
 
 
 DESCRIPTORS = {"raw", "cooked", "boiled", "fresh", "fried", "baked", "roasted", "grilled", "steamed", "plain",

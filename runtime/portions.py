@@ -57,6 +57,15 @@ def _word_in(word: str, text: str) -> bool:
     return re.search(rf"\b{re.escape(word)}(?:e?s)?\b", text, re.IGNORECASE) is not None
 
 
+def _units_in_measure(measure: str, words: list[str]) -> float:
+    """How many of the unit a measure names inside its text ("serving 12 fl oz" → 12; "cup" → 1)."""
+    for w in words:
+        hit = re.search(rf"(\d+(?:\.\d+)?)\s*-?\s*{re.escape(w)}", measure, re.IGNORECASE)
+        if hit and float(hit.group(1)) > 0:
+            return float(hit.group(1))
+    return 1.0
+
+
 def _per_unit(p: Portion) -> float:
     return p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0)
 
@@ -70,7 +79,7 @@ def _volume_portion(portions: list[Portion]) -> tuple[Portion, str] | None:
     return None
 
 
-WHOLE_ITEM = re.compile(r"\b(?:cake|pie|loaf|package|pkg|container|recipe|batch|whole|entire|pizza|tray|box|"
+WHOLE_ITEM = re.compile(r"\b(?:cake|pie|loaf|package|pkg|container|recipe|batch|whole|entire|pizza|tray|box|bunch|head|bird|"
                         r"jar|bottle|can|carton|tub|bag|yield|quiche|casserole)\b", re.IGNORECASE)
 UNIT_ALIASES = {"slice": ["slice", "piece"], "piece": ["piece", "slice"], "bar": ["bar", "piece"],
                 "patty": ["patty", "burger"], "fillet": ["fillet", "piece"], "link": ["link", "sausage"],
@@ -100,7 +109,9 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         for p in portions:
             if any(_word_in(w, p.measure) for w in UNIT_WORDS.get(m.unit, [m.unit])) and \
                     (m.unit == "fl oz" or "fl oz" not in p.measure.lower()):
-                return q * _per_unit(p), f"portion '{p.amount:g} {p.measure}'"
+                # "1 serving child 12 fl oz" weighs 12 fl oz, not one
+                return q * _per_unit(p) / _units_in_measure(p.measure, UNIT_WORDS.get(m.unit, [m.unit])), \
+                    f"portion '{p.amount:g} {p.measure}'"
         vp = _volume_portion(portions)
         if vp:
             p, unit = vp

@@ -15,6 +15,8 @@ class NutriBenchConfig(Config):
     data_path: Optional[str] = Field(default=None, description="CSV with NutriBench columns; default the dev split.")
     kb: str = Field(default="full", description="'full' (with FNDDS) or 'paper' (SR Legacy + Foundation only).")
     limit: Optional[int] = Field(default=None, description="First N rows only (quick runs).")
+    retrieval: Optional[str] = Field(default=None, description="'hybrid' or 'text'; default text for kb 'paper' "
+                                     "(no FNDDS in its ranking either), hybrid for 'full'.")
     llm: str = Field(default="tiny", description="LLM estimator only: 'tiny', a .gguf path or an OpenAI-compatible URL.")
 
 
@@ -23,7 +25,7 @@ def _nutribench(context, config: NutriBenchConfig, data: DataSources, store: Art
     path = Path(config.data_path) if config.data_path else data.root / "nutribench" / "nutribench_v2_dev.csv.gz"
     with tracker.run(context) as mlflow:
         _, metrics, cfg, paths = run_nutribench(path, estimator, config.kb, config.limit, config.llm,
-                                                layout=store.layout, progress=False)
+                                                layout=store.layout, progress=False, retrieval=config.retrieval)
         mlflow.log_params({k: str(v) for k, v in cfg.items()})
         mlflow.log_metrics({k.replace("/", "."): v for k, v in metrics.items()})
         for p in paths.values():

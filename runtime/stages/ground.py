@@ -52,8 +52,10 @@ WET_MAX_CARB = 45.0
 WET_PENALTY = 0.15
 CUISINE_K = 30        # cuisine mode re-ranks a deeper top-k, so a cooked form ranked below its dry forms is reached
 # A mention is reported as not grounded when its best food shares none of its content words, or when the best
-# re-ranked score is under GROUNDED_MIN_SCORE (measured on dev: 46 % of such mentions miss by over 7.5 g carb).
-GROUNDED_MIN_SCORE = 0.70
+# re-ranked score is under GROUNDED_MIN_SCORE for the retrieval mode (measured on dev, non-USA mentions: under
+# 0.70 hybrid, 46 % miss by over 7.5 g carb against 16 % above 0.90; text-only scores run lower, and under 0.60
+# 25 % miss against 9 % above 0.90).
+GROUNDED_MIN_SCORE = {"hybrid": 0.70, "text-only": 0.60}
 _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
          "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
@@ -99,6 +101,16 @@ def wet_conflict(phrase: str, name: str, carb_per_100g: float) -> float:
     return 1.0 if set(_WORD.findall(name.lower())) & DRY_NAME_WORDS else 0.0
 
 
+WEIGHED_MEAL_METHOD = "0 g: no amount in a meal that weighs its foods"
+
+
+def unweighed_echo(item: "GroundedItem") -> bool:
+    """In a meal that gives its foods in grams, a mention without grams that has no amount at all or grounds to
+    nothing ("a touch of sweetness", "I forgot to mention") is an echo or a figure of speech, not a food eaten."""
+    m = item.mention
+    return m.grams_as_written is None and item.part_of is None and (m.quantity is None or not item.grounded)
+
+
 def names_dish(name: str, dish: Dish) -> bool:
     """Whether a food's name names the dish itself (all content words of the dish's name are in it)."""
     words = {_stem(w) for w in _WORD.findall(dish.name.lower()) if w not in _STOP}
@@ -106,13 +118,14 @@ def names_dish(name: str, dish: Dish) -> bool:
     return words <= nw
 
 
-def grounding_verdict(query: str, name: str, score: float, kb_setting: str) -> tuple[bool, str]:
+def grounding_verdict(query: str, name: str, score: float, kb_setting: str,
+                      min_score: float = GROUNDED_MIN_SCORE["hybrid"]) -> tuple[bool, str]:
     """Whether a mention counts as grounded to its best food, and if not, why (the per-row reason a report shows)."""
     if lexical_overlap(query, name) == 0.0 and any(w not in _STOP for w in _WORD.findall(query.lower())):
         return False, (f"no food of the {kb_setting} KB shares a word with '{query}'; nearest is '{name}' "
                        f"(score {score:.2f})")
-    if score < GROUNDED_MIN_SCORE:
-        return False, f"best food '{name}' scores {score:.2f} < {GROUNDED_MIN_SCORE:.2f}"
+    if score < min_score:
+        return False, f"best food '{name}' scores {score:.2f} < {min_score:.2f}"
     return True, ""
 
 
@@ -235,7 +248,8 @@ class Grounder:
         best = int(row_ids[0])
         grams, method = grams_for(m, self.portions.get(best, []), cat.categories[best], cat.names[best])
         nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[best])}
-        ok, reason = grounding_verdict(query, cat.names[best], float(row_scores[0]), self.kb_setting)
+        ok, reason = grounding_verdict(query, cat.names[best], float(row_scores[0]), self.kb_setting,
+                                       GROUNDED_MIN_SCORE[cat.mode])
         return GroundedItem(m, cat.ids[best], cat.names[best], str(cat.sources[best]), cat.source_ids[best], grams,
                             method, float(row_scores[0]), nutrients,
                             self.candidates_for(row_ids, row_scores, min_candidate_score),
@@ -259,7 +273,8 @@ class Grounder:
         parts: list[tuple[int, Mention, str, str]] = []    # (mention index, ingredient mention, query, dish)
         for j, m in enumerate(flat):
             dish = match_dish(m.phrase) if cuisine else None
-            if dish is not None and not names_dish(self.catalog.names[int(rows[j, 0])], dish):
+            top = self.catalog.names[int(rows[j, 0])]
+            if dish is not None and not names_dish(top, dish) and lexical_overlap(queries[j], top) < 1.0:
                 if m.grams_as_written is not None:
                     grams = m.grams_as_written
                 elif m.unit_kind == "volume":
@@ -278,7 +293,13 @@ class Grounder:
                 per_mention[j].append(self._item(pm, r, sc, min_candidate_score, q, part_of=dname))
         out, pos = [], 0
         for ms in mentions_per_meal:
-            out.append([it for items in per_mention[pos: pos + len(ms)] for it in items])
+            items = [it for its in per_mention[pos: pos + len(ms)] for it in its]
+            if cuisine and any(m.grams_as_written is not None for m in ms):
+                for it in items:
+                    if unweighed_echo(it):
+                        it.grams, it.grams_method = 0.0, WEIGHED_MEAL_METHOD
+                        it.nutrients = {kk: 0.0 for kk in it.nutrients}
+            out.append(items)
             pos += len(ms)
         return out
 
