@@ -247,6 +247,19 @@ def write_report(pred: pd.DataFrame, metrics: dict[str, float], config: dict, da
     return paths
 
 
+def small_copy(report: dict, n_worst: int = 5, max_items: int = 400) -> dict:
+    """A report small enough to commit: everything but the per-row lists, which keep their ``n_worst`` worst rows
+    of each error kind (items cut to ``max_items`` characters); the full report stays under the home's reports."""
+    out = {k: v for k, v in report.items() if k not in ("worst_20_carb", "error_breakdown")}
+    eb = dict(report["error_breakdown"])
+    eb["worst_by_kind"] = {k: [{**r, "items": str(r.get("items", ""))[:max_items]} for r in rows[:n_worst]]
+                           for k, rows in eb.pop("worst_20_by_kind").items()}
+    out["error_breakdown"] = eb
+    out["note"] = (f"Small copy: {n_worst} worst rows of each error kind; the full report (20 of each, the 20 worst "
+                   "meals, per-row predictions) is written under the project home's reports/.")
+    return out
+
+
 def usa_vs_other(metrics: dict[str, float]) -> dict[str, dict[str, float]]:
     """Accuracy per nutrient for USA rows and for the other countries' rows, side by side."""
     return {g: {"rows": metrics.get(f"{k}/rows", 0.0),
@@ -295,7 +308,12 @@ def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = 
     else:
         raise ValueError(f"Unknown estimator {estimator!r}; use 'deterministic' or 'llm'.")
     pred, metrics = run_benchmark(df, est, batch_size=64 if estimator == "deterministic" else 8, progress=progress)
-    config = {"estimator": estimator, "kb": kb, "retrieval": grounder.mode, "limit": limit,
+    command = f"nutri-atlas bench nutribench --kb {kb}" + (f" --estimator {estimator}" if estimator != "deterministic"
+                                                           else "") \
+        + (f" --retrieval {retrieval}" if retrieval != DEFAULT_RETRIEVAL.get(kb) else "") \
+        + ("" if Path(data_path).name.startswith(DEV_FILE) else f" --data {data_path}") \
+        + (f" --limit {limit}" if limit else "")
+    config = {"command": command, "estimator": estimator, "kb": kb, "retrieval": grounder.mode, "limit": limit,
               "llm": getattr(est, "client", None) and est.client.name, "alpha": grounder.alpha}
     if estimator == "llm":
         metrics.update(est.call_stats())

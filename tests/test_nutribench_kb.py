@@ -81,7 +81,7 @@ def test_error_kinds():
 
 
 def test_report_labels_dev_as_tuned_and_carries_the_disclosure(tmp_path):
-    from evaluation.nutribench import run_benchmark, split_label, write_report
+    from evaluation.nutribench import run_benchmark, small_copy, split_label, write_report
 
     assert split_label(tmp_path / "nutribench_v2_dev.csv.gz") == "dev (tuned)"
     assert "dev" not in split_label(tmp_path / "heldout.csv").split(" (")[0]
@@ -100,6 +100,9 @@ def test_report_labels_dev_as_tuned_and_carries_the_disclosure(tmp_path):
     counts = rep["error_breakdown"]["counts"]["all/carb"]
     assert counts["correct"]["rows"] == 1 and counts["parse_miss"]["rows"] == 1
     assert len(rep["error_breakdown"]["worst_20_by_kind"]["parse_miss"]) == 1
+    small = small_copy(rep, n_worst=1)
+    assert "worst_20_carb" not in small and small["error_breakdown"]["counts"] == rep["error_breakdown"]["counts"]
+    assert all(len(v) <= 1 for v in small["error_breakdown"]["worst_by_kind"].values())
 
 
 def test_cuisine_aliases_and_dishes():

@@ -31,8 +31,11 @@ def _nutribench(context, config: NutriBenchConfig, data: DataSources, store: Art
         for p in paths.values():
             mlflow.log_artifact(str(p))
         run_id = tracker.active_run_id()
-    headline = {f"{n}_acc": metrics[f"all/{n}_acc"] for n in ("carb", "protein", "fat", "energy")}
-    return MaterializeResult(metadata={**headline, "meals_per_s": metrics["meals_per_s"],
+    headline = {f"{g}_{n}_acc": metrics[f"{k}/{n}_acc"] for g, k in (("all", "all"), ("usa", "usa"), ("other", "non_usa"))
+                for n in ("carb", "protein", "fat", "energy") if f"{k}/{n}_acc" in metrics}
+    from evaluation.nutribench import split_label
+
+    return MaterializeResult(metadata={**headline, "split": split_label(path), "meals_per_s": metrics["meals_per_s"],
                                        "dagster/row_count": int(metrics["all/rows"]), "retrieval": cfg["retrieval"],
                                        "mlflow_run_id": run_id, "report": str(paths["report"]),
                                        "summary": MetadataValue.md(summary_table(metrics))})
