@@ -63,6 +63,7 @@ ALIASES: list[tuple[str, str]] = [
     (r"roasted corn|roasted maize|corn on the cob|green maize|green corn", "corn, sweet, yellow, cooked"),
     (r"sultanas?", "raisins"),
     (r"(?<!sweetened )(?:tap water|mineral water|spring water|drinking water|plain water|boiled water)", "water, tap"),
+    (r"unsweetened (?:bottled )?water|plain bottled water|still water", "water, bottled, generic"),
     (r"infusions?|herbal tea|herb tea|mat[eé]", "tea, herb, brewed"),
     (r"fermented (?:black )?tea", "tea, black, brewed"),
     (r"ghee", "butter oil, anhydrous (ghee)"),

@@ -94,7 +94,20 @@ def _countlike(portions: list[Portion]) -> list[Portion]:
         if "quantity not specified" in m or _WEIGHT_MEASURE.match(m) or _volume_portion([p]):
             continue
         out.append(p)
-    return sorted(out, key=lambda p: bool(WHOLE_ITEM.search(p.measure)))
+    return sorted(out, key=lambda p: (bool(WHOLE_ITEM.search(p.measure)), _size_rank(p.measure)))
+
+
+def _size_rank(measure: str) -> int:
+    """Order of preference when a count names no size: a medium or regular item, then an unsized one, then small
+    or large, then the extremes ("1 extra small" is not what "a banana" means)."""
+    m = measure.lower()
+    if re.search(r"\b(?:extra|jumbo|mini|miniature|bite|snack size|fun size|king)\b", m):
+        return 3
+    if re.search(r"\b(?:medium|regular|standard|average)\b", m):
+        return 0
+    if re.search(r"\b(?:small|large|big|thin|thick)\b", m):
+        return 2
+    return 1
 
 
 def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str = "") -> tuple[float, str]:

@@ -50,6 +50,9 @@ DRY_WORDS = {"flour", "powder", "powdered", "dry", "dried", "raw", "uncooked", "
 DRY_NAME_WORDS = {"raw", "dry", "uncooked", "unprepared", "mix", "powder", "dehydrated", "instant"}
 WET_MAX_CARB = 45.0
 WET_PENALTY = 0.15
+# a food's name that is only its family and plain-state words ("Peaches, yellow, raw", "Egg, whole, raw, fresh")
+PLAIN_NAME = re.compile(r"^[^,]+(?:,\s*(?:raw|nfs|plain|whole|regular|cooked|fresh|yellow|ripe|boiled|"
+                        r"all commercial varieties|with skin))*\s*$", re.IGNORECASE)
 CUISINE_K = 30        # cuisine mode re-ranks a deeper top-k, so a cooked form ranked below its dry forms is reached
 # A mention is reported as not grounded when its best food shares none of its content words, or when the best
 # re-ranked score is under GROUNDED_MIN_SCORE for the retrieval mode (measured on dev, non-USA mentions: under
@@ -269,6 +272,14 @@ class Grounder:
         queries = [alias_phrase(m.phrase) if cuisine else m.phrase for m in flat]
         k = max(k, CUISINE_K) if cuisine else k
         rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine)
+        if cuisine:
+            # a plain name goes to its plain food ("peach" → "Peaches, yellow, raw", not peach pie), as for a
+            # person's own words in ``ground_plain``
+            for j, q in enumerate(queries):
+                r = self.plain_row(q)
+                if r is not None and PLAIN_NAME.match(self.catalog.names[r]) and int(rows[j, 0]) != r:
+                    rows[j] = np.concatenate([[r], rows[j][rows[j] != r]])[: rows.shape[1]]
+                    scores[j] = np.concatenate([[max(float(scores[j, 0]), 1.0)], scores[j][:-1]])
         per_mention: list[list[GroundedItem]] = []
         parts: list[tuple[int, Mention, str, str]] = []    # (mention index, ingredient mention, query, dish)
         for j, m in enumerate(flat):
