@@ -254,7 +254,8 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
 
 def _ask(clause: str, req: ParsedRequest, intake_clause: bool) -> bool:
     """Meals wanted, emphasis, limits and the home flag; ``True`` when the clause asks for something."""
-    asks = bool(lx.ASK.search(clause)) or (not intake_clause and bool(_meal_words(clause)) and _only_ask_words(clause))
+    asks = bool(lx.ASK.search(clause)) or (not intake_clause and bool(_meal_words(clause))
+                                           and (_only_ask_words(clause) or bool(lx.MEAL_WITH.search(clause))))
     limits = _limits(clause)
     emphasis = [k for k, rx in lx._EMPHASIS_RX.items() if rx.search(clause)]
     home = bool(lx.FROM_HOME.search(clause))

@@ -46,3 +46,12 @@ def test_dither_only_reorders_near_ties_and_repeats_for_the_same_seed():
     assert len(seen) >= 3                                  # and the near-ties do take turns
     assert request_seed("u", "lunch?", "2026-06-15") == request_seed("u", "lunch?", "2026-06-15")
     assert request_seed("u", "lunch?", "2026-06-15") != request_seed("u", "lunch?", "2026-06-16")
+
+
+def test_a_meal_named_with_what_it_should_have_is_an_ask():
+    from runtime.request import parse_request
+
+    r = parse_request("no shellfish, dinner with chicken")
+    assert r.meals == ["dinner"] and r.wanted == ["chicken"] and not r.not_understood
+    r = parse_request("Lunch with my mom was pasta")          # company, and a statement: not an ask
+    assert r.meals == [] and len(r.intake) == 1
