@@ -18,7 +18,6 @@ import ast
 import hashlib
 import json
 import pickle
-import sqlite3
 import sys
 from functools import lru_cache
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any, Iterable
 
 from runtime.artifacts import atomic_path
 from runtime.config import REPO_ROOT
+from runtime.sqlite_cache import SqliteCache
 
 PROJECT_PACKAGES = ("assets", "runtime", "resources", "evaluation", "pipelines")
 LIBRARIES = ("numpy", "pandas", "pyarrow", "duckdb", "scipy", "scikit-learn", "torch", "torch_geometric",
@@ -196,39 +196,21 @@ def cache_dir(home: Path) -> Path:
 # --------------------------------------------------------------------------- grounding
 
 
-class GroundingCache:
+class GroundingCache(SqliteCache):
     """``(context, phrase) -> (food_id, score)`` in one SQLite file; safe for several processes."""
 
-    def __init__(self, path: Path) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.stats = {"hits": 0, "misses": 0}
-        with self._connect() as con:
-            con.execute("create table if not exists grounding (context text, phrase text, food_id text, "
-                        "score real, primary key (context, phrase)) without rowid")
+    SCHEMA = ("create table if not exists grounding (context text, phrase text, food_id text, score real, "
+              "primary key (context, phrase)) without rowid")
 
     @classmethod
     def for_home(cls, home: Path) -> "GroundingCache":
         return cls(cache_dir(home) / "grounding.sqlite")
 
-    def _connect(self) -> sqlite3.Connection:
-        con = sqlite3.connect(self.path, timeout=120)
-        con.execute("pragma journal_mode=wal")
-        con.execute("pragma synchronous=normal")
-        return con
-
     def get_many(self, context: str, phrases: list[str]) -> dict[str, tuple[str, float]]:
-        found: dict[str, tuple[str, float]] = {}
-        with self._connect() as con:
-            for start in range(0, len(phrases), 900):
-                chunk = phrases[start:start + 900]
-                marks = ",".join("?" * len(chunk))
-                for phrase, food_id, score in con.execute(
-                        f"select phrase, food_id, score from grounding where context = ? and phrase in ({marks})",
-                        [context, *chunk]):
-                    found[phrase] = (food_id, float(score))
-        self.stats["hits"] += len(found)
-        self.stats["misses"] += len(phrases) - len(found)
+        found = {phrase: (food_id, float(score)) for phrase, food_id, score in self._select_in(
+            "select phrase, food_id, score from grounding where context = ? and phrase in ({marks})", phrases,
+            lead=[context])}
+        self._count(len(found), len(phrases))
         return found
 
     def put_many(self, context: str, rows: Iterable[tuple[str, str, float]]) -> None:
