@@ -11,6 +11,8 @@ Every report also carries what the knowledge base shares with the ground truth (
 label ("dev (tuned)" for the development split the rules were written from), USA and other countries side by
 side, and an error breakdown (:func:`error_breakdown`) that puts every row in one kind: correct, parse miss,
 grounding miss, portion miss or nutrient-value disagreement, with the 20 worst rows of each kind.
+
+Over 250 lines because metrics, the error breakdown and the report they share are one harness.
 """
 from __future__ import annotations
 

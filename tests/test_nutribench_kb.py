@@ -145,3 +145,26 @@ def test_parser_rules_for_metric_meals():
     ms = parse_meal("3g of salt, 105 white sorghum flour and 1g of stock cubes")
     assert [(m.phrase, m.grams_as_written) for m in ms][1] == ("white sorghum flour", 105.0)
     assert parse_meal("3 eggs and 10g of butter")[0].unit_kind == "count"
+
+
+@pytest.mark.slow
+def test_paper_kb_of_the_build_has_no_fndds():
+    """On the full build (``NUTRI_ATLAS_BUILD_HOME``): the build does merge FNDDS portions onto SR and Foundation
+    foods, and the paper setting hands out none of them, nor any FNDDS food."""
+    import os
+    from pathlib import Path
+
+    from runtime.catalog import FoodCatalog
+
+    home = os.environ.get("NUTRI_ATLAS_BUILD_HOME", "")
+    if not home or not (Path(home) / "kb.duckdb").exists():
+        pytest.skip("no full build: set NUTRI_ATLAS_BUILD_HOME to a materialized project home")
+    cat = FoodCatalog.load(HomeLayout(Path(home)), use_gat=False)
+    merged = sum(1 for i, ps in cat.portions.items() if cat.sources[i] in ("sr28", "foundation")
+                 for p in ps if p.source.startswith("fndds"))
+    assert merged > 0
+    pool = cat.kb_pool("paper")
+    assert not any(str(cat.sources[i]).startswith("fndds") for i in pool)
+    portions = cat.kb_portions("paper")
+    assert set(portions) <= set(pool.tolist())
+    assert not any(p.source.startswith("fndds") for ps in portions.values() for p in ps)

@@ -6,7 +6,12 @@ them the ranking is the text cosine alone (``catalog.mode`` says which). The hyb
 overlap, food-state consistency and food family; the amount is converted to grams through the matched food's
 portions (``runtime/portions.py``) and the nutrients are summed.
 
-Over 250 lines because the re-ranking terms and the plain-name rule belong to Stage 1 and nowhere else.
+Cuisine mode (``ground(..., cuisine=True)``, used for meal descriptions from any country): aliases of other
+cuisines, the wet-state check, plain names to plain foods, and composite dishes decomposed into their standard
+recipes' ingredients (``runtime/cuisine.py``); every item says whether it was grounded and, if not, why.
+
+Over 250 lines because the re-ranking terms, the plain-name rule and the cuisine mode belong to Stage 1 and
+nowhere else.
 """
 from __future__ import annotations
 
