@@ -54,7 +54,7 @@ _UNIT = "|".join(sorted((re.escape(u) for u in list(UNITS) + COUNT_UNITS), key=l
 _SIZE = "|".join(sorted((re.escape(s) for s in SIZES), key=len, reverse=True))
 QUANTITY_RE = re.compile(
     rf"(?<![\w.%])(?:(?P<num>{_NUM})(?![\d.])(?!\s*-?\s*(?:%|percent|inch|inches|in\b|\"|year|years|minutes|x\b|calories?|kcal|cal\b|proof|th\b|st\b|nd\b|rd\b|day|days|hours?))"
-    rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?<!\bon )(?<!\blike )"
+    rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?:(?<!\bon )|(?=an?\s+(?:{_UNIT})\b))(?<!\blike )"
     rf"(?<!\bthan )(?<!\babout )(?P<word>{_WORDNUM})\b)"
     rf"(?:\s+(?P<inner>{_NUM})\s*-?\s*(?P<innerunit>{_UNIT})\b)?"
     rf"\s*-?\s*(?:(?P<size>{_SIZE})\s+)?(?:(?P<unit>{_UNIT})\b\.?)?(?:\s+of\b)?",
@@ -183,7 +183,8 @@ def _quantity(m: re.Match) -> tuple[float | None, str | None, str, str | None, f
             grams = q * factor
         return q, name, kind, size, grams
     if unit_raw:
-        return q, unit_raw.rstrip("s") if unit_raw not in ("glasses", "boxes", "patties", "leaves", "pouches") else unit_raw, "count", size, None
+        keep = unit_raw in ("glasses", "boxes", "patties", "leaves", "pouches") or unit_raw.endswith("ss")
+        return q, unit_raw if keep else unit_raw.removesuffix("s"), "count", size, None
     return q, None, ("count" if q is not None else "none"), size, None
 
 

@@ -145,6 +145,9 @@ def test_parser_rules_for_metric_meals():
     ms = parse_meal("3g of salt, 105 white sorghum flour and 1g of stock cubes")
     assert [(m.phrase, m.grams_as_written) for m in ms][1] == ("white sorghum flour", 105.0)
     assert parse_meal("3 eggs and 10g of butter")[0].unit_kind == "count"
+    assert [(m.phrase, m.unit) for m in parse_meal("I'm snacking on a cup of strawberries")] == [("strawberries", "cup")]
+    assert parse_meal("a glass of milk")[0].unit == "glass"          # a container word keeps its double s
+    assert parse_meal("a frankfurter on a bun")[0].phrase == "frankfurter on a bun"
 
 
 @pytest.mark.slow
