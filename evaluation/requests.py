@@ -77,7 +77,7 @@ _WHEAT = ("wheat", "flours?", "breads?", "breadcrumbs?", "bread crumbs", "pasta"
 _WHEAT_NOT = ("rice flour", "almond flour", "coconut flour", "corn flour", "potato flour", "tapioca flour",
               "chickpea flour", "gram flour", "soy flour", "oat flour", "buckwheat flour", "corn tortillas?",
               r"tortillas?,[^;]*\bcorn", "rice noodles?", r"noodles?,[^;]*\b(?:rice|cellophane)", "rice crackers?",
-              r"crackers?,[^;]*\brice", "rice cakes?", r"cakes?,[^;]*\brice", "rice pasta")
+              r"crackers?,[^;]*\brice", "rice cakes?", r"cakes?,[^;]*\brice", "rice pasta", "pie spice")
 ALLERGEN_WORDS: dict[str, re.Pattern] = {
     "milk": _words("milks?", "butter", "buttermilk", "cream", "creamer", "cheeses?", "yogh?urts?", "whey", "casein",
                    "caseinate", "ghee", "kefir", "custard", "ice cream", "parmesan", "mozzarella", "cheddar", "ricotta",

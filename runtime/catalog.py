@@ -49,6 +49,15 @@ SNACK_CATEGORY = r"fruit|nut|seed|snack|yogurt|cheese|dairy|cereal bars|nutritio
 MEAT_CATEGORY = re.compile(r"beef|pork|poultry|chicken|turkey|lamb|veal|game|sausage|luncheon|meat|bacon|frankfurter|"
                            r"ham|liver|organ", re.IGNORECASE)
 FISH_CATEGORY = re.compile(r"fish|shellfish|seafood", re.IGNORECASE)
+# Meat named in a food outside the meat categories ("Soup, cream of chicken", "Gravy, beef", "Chiles rellenos,
+# filled with meat"); the meat-free versions say so ("Bacon, meatless", "Vegetarian meatloaf or patties")
+MEAT_NAME = re.compile(r"\b(?:chicken|beef|pork|turkey|lamb|veal|mutton|goat|venison|bison|duck|goose|ham|bacon|"
+                       r"sausages?|pepperoni|salami|bologna|chorizo|prosciutto|pastrami|meat|meats|meatballs?|"
+                       r"meatloaf|liver|giblets|lard|suet|tallow|gelatin|oxtail|tripe|rabbit|quail|pheasant)\b",
+                       re.IGNORECASE)
+NOT_MEAT_NAME = re.compile(r"\b(?:meatless|no meat|without meat|vegetarian|vegan|imitation|meat substitutes?|meat-free|plant-based|"
+                           r"soy-based|veggie|meat analog)\b", re.IGNORECASE)
+FISH_ALLERGENS = ("fish", "crustacean_shellfish", "molluscs")
 ANIMAL_NAME = re.compile(r"\b(?:milk|cheese|egg|eggs|yogurt|butter|cream|honey|whey|gelatin)\b", re.IGNORECASE)
 
 
@@ -119,8 +128,11 @@ class FoodCatalog:
         cat_arr = np.array(cats, dtype=object)
         status = [food_allergen_status(n, c) for n, c in zip(names, cats)]
         allergen = np.array([[ALLERGEN_CODE[s[a]] for a in ALLERGEN_KEYS] for s in status], dtype=np.int8)
-        meat = np.array([bool(MEAT_CATEGORY.search(c or "")) for c in cats])
-        fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats])
+        meat = np.array([bool(MEAT_CATEGORY.search(c or "")) or (bool(MEAT_NAME.search(n))
+                                                               and not NOT_MEAT_NAME.search(n))
+                         for n, c in zip(names, cats)])
+        fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats]) | (
+            allergen[:, [ALLERGEN_KEYS.index(a) for a in FISH_ALLERGENS]] == ALLERGEN_CODE["contains"]).any(axis=1)
         animal = meat | fish | np.array([bool(ANIMAL_NAME.search(n)) or "dairy" in (c or "").lower()
                                          for n, c in zip(names, cats)])
         fam = [n.split(",")[0].strip().lower() for n in names]

@@ -11,7 +11,7 @@ import numpy as np
 from scipy import sparse
 
 from runtime.artifacts import GAT_RECIPE_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex, serving_path
-from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FoodCatalog
+from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FISH_ALLERGENS, MEAT_NAME, FoodCatalog
 from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
 from runtime.filters import Constraints, hard_filter, within_limits
 
@@ -83,7 +83,8 @@ class RecipeCatalog:
         alg = con.execute(f"select recipe_id, {', '.join(a for a in ALLERGEN_KEYS if a in have)} from recipe_allergens").df()
         lines = con.execute("""select distinct recipe_id, food_id from recipe_ingredient_lines
                                where grounded and food_id is not null""").df()
-        names = con.execute("""select recipe_id, string_agg(coalesce(food_name, food, raw), ' | ') as text
+        names = con.execute("""select recipe_id, string_agg(coalesce(food_name, food, raw), ' | ') as text,
+                                      string_agg(raw, ' | ') as raw_text
                                from recipe_ingredient_lines where kind not in ('heading') group by 1""").df()
         self.ids = rec.recipe_id.tolist()
         self.pos = {r: i for i, r in enumerate(self.ids)}
@@ -95,6 +96,14 @@ class RecipeCatalog:
         self._read_ingredients(lines, foods)
         text_map = dict(zip(names.recipe_id, names.text))
         self.ingredient_text = [f"{t} | {text_map.get(r, '')}" for r, t in zip(self.ids, self.titles)]
+        # meat or fish named in a printed line, whatever it was grounded to ("1 can cream of chicken soup"
+        # grounded to the mushroom soup is still not vegetarian); the meat-free versions say so
+        # (a meat-free version printed as "vegetarian bacon" counts as meat too: the safe side); fish, shellfish
+        # and molluscs by the recipe's allergen labels, which read every line
+        raw = dict(zip(names.recipe_id, names.raw_text.fillna("")))
+        self.meat |= np.array([bool(MEAT_NAME.search(f"{t} | {raw.get(r, '')}")) for r, t in zip(self.ids, self.titles)])
+        self.fish |= (self.allergen[:, [ALLERGEN_KEYS.index(a) for a in FISH_ALLERGENS]]
+                      == ALLERGEN_CODE["contains"]).any(axis=1)
         self.text = self._aligned(layout, RECIPE_INDEX_NAME, required=True)
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50

@@ -55,3 +55,17 @@ def test_a_meal_named_with_what_it_should_have_is_an_ask():
     assert r.meals == ["dinner"] and r.wanted == ["chicken"] and not r.not_understood
     r = parse_request("Lunch with my mom was pasta")          # company, and a statement: not an ask
     assert r.meals == [] and len(r.intake) == 1
+
+
+def test_meat_named_outside_the_meat_categories_is_meat():
+    from runtime.catalog import MEAT_NAME, NOT_MEAT_NAME
+
+    def meat(name: str) -> bool:
+        return bool(MEAT_NAME.search(name)) and not NOT_MEAT_NAME.search(name)
+
+    for name in ["Soup, cream of chicken, canned, condensed", "Gravy, beef, canned", "Chiles rellenos, filled with meat",
+                 "Soup, pho, with meat", "Lard"]:
+        assert meat(name), name
+    for name in ["Bacon, meatless", "Soup, pho, no meat", "Chickpeas (garbanzo beans), cooked", "Vegetarian meatloaf",
+                 "Tomatoes, red, ripe, raw, beefsteak", "Graham crackers", "Hamburger buns"]:
+        assert not meat(name), name

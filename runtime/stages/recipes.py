@@ -31,22 +31,22 @@ TIERS = ["strict", "drop_macros", "loosen_overlap", "drop_overlap", "drop_dislik
 TIER_RELAXES = {"strict": [], "drop_macros": ["macros"],
                 "loosen_overlap": ["macros", "overlap loosened to food category"],
                 "drop_overlap": ["macros", "overlap"], "drop_dislikes": ["macros", "overlap", "dislikes"]}
-PROTEIN_FLOOR = 0.5    # strict tier: per-serving protein at least half the meal's target
+PROTEIN_FLOOR = 0.8    # strict tier of a high-protein ask: per-serving protein at least 80 % of the target
 ENERGY_WINDOW = 0.20   # strict tier: per-serving energy within ±20 % of the meal's target
 NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
 
 
 def macro_ok(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     """Recipes within ±``ENERGY_WINDOW`` of the target energy, inside the diet's carbohydrate band and the sodium
-    limit, with at least ``PROTEIN_FLOOR`` of the target's protein (a "high-protein snack" of 4 g protein is not
-    one)."""
+    limit; when the ask is high-protein, with at least ``PROTEIN_FLOOR`` of the target's protein (a "high-protein
+    snack" of 4 g protein is not one)."""
     nut = ctx.recipes.nut
     e = nut["energy_kcal"]
     carb_pct = np.where(e > 0, 4 * nut["carb_g"] / np.maximum(e, 1e-9), 0)
     lo, hi = target.carb_pct_range
     return ((e >= (1 - ENERGY_WINDOW) * target.energy_kcal) & (e <= (1 + ENERGY_WINDOW) * target.energy_kcal) & (carb_pct >= lo) &
             (carb_pct <= hi) & (nut["sodium_mg"] <= target.sodium_mg_max)
-            & (nut["protein_g"] >= PROTEIN_FLOOR * target.protein_g))
+            & (nut["protein_g"] >= (PROTEIN_FLOOR * target.protein_g if "high-protein" in ctx.emphasis else 0.0)))
 
 
 def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
