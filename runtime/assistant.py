@@ -154,7 +154,8 @@ class Assistant:
                       else meal_target(profile, intake, eaten, wanted, hour))                   # gap analysis
             target = apply_limits(adjust_for_emphasis(target, req.emphasis), req.limits)
             foods = rank_foods(ctx, target, k_foods)                                          # Stage 2
-            subs, scope = find_substitutes(ctx, foods[0]["food_id"], 3) if foods else ([], "none")  # Stage 3
+            subs, scope = (find_substitutes(ctx, foods[0]["food_id"], 3, edible_only=True) if foods
+                           else ([], "none"))                                                  # Stage 3
             comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes)  # Stage 4
             meals.append({"meal": target.meal, "target": target.to_dict(), "foods": foods,
                           "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
