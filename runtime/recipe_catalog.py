@@ -32,6 +32,7 @@ NOT_A_DISH = re.compile(r"\b(?:sauce|dressing|vinaigrette|marinade|rub|glaze|gra
                         r"mayonnaise|croutons|bread crumbs|simple syrup|brine|pickling|extract|dough|pie crust|"
                         r"pastry crust|sprinkles|whipped cream|coulis|compote|puree|purée|paste|condiment)\b",
                         re.IGNORECASE)
+FAMILY_SHARE = 0.8       # a food inherits this share of its family's recipe popularity
 PRIOR_SMOOTHING = 5.0    # pseudo-recipes pulling a food's meal shares toward the corpus-wide shares
 PER_SERVING = ("energy_kcal", "protein_g", "fat_g", "carb_g", "sodium_mg", "sugars_g", "fiber_g")
 
@@ -66,6 +67,14 @@ def show_recipe(con: duckdb.DuckDBPyConnection, recipe_id: str) -> dict:
             "lines": lines.to_dict(orient="records"), "nutrition": nut,
             "tags": [{"type": t, "tag": g, "origin": o} for t, g, o in tags], "allergens": allergens}
 
+
+
+def family_popularity(family: np.ndarray, popularity: np.ndarray) -> np.ndarray:
+    """A food's popularity, or ``FAMILY_SHARE`` of its family's best: recipes name "chicken breast", which
+    grounds to the raw entry, so the cooked chicken a person is served would otherwise count as unused."""
+    best = np.zeros(int(family.max()) + 1 if len(family) else 0)
+    np.maximum.at(best, family, popularity)
+    return np.maximum(popularity, FAMILY_SHARE * best[family])
 
 class RecipeCatalog:
     """Recipes as row-aligned arrays over the recipe database (row ``i`` is ``ids[i]``)."""
@@ -150,14 +159,15 @@ class RecipeCatalog:
         self.meat = np.asarray(self.ing[:, np.flatnonzero(foods.meat)].sum(axis=1)).ravel() > 0
         self.fish = np.asarray(self.ing[:, np.flatnonzero(foods.fish)].sum(axis=1)).ravel() > 0
         self.animal = np.asarray(self.ing[:, np.flatnonzero(foods.animal)].sum(axis=1)).ravel() > 0
-        self._food_priors()
+        self._food_priors(foods.family)
 
-    def _food_priors(self) -> None:
+    def _food_priors(self, family: np.ndarray) -> None:
         """What the corpus says about each food: ``food_popularity`` (log recipes using it, 0..1),
-        ``food_meal_popularity[meal]`` (log recipes of that meal using it, 0..1) and ``food_meal_lift[meal]`` (how
-        much more often than average its recipes carry that meal's tags)."""
+        ``food_meal_popularity[meal]`` (log recipes of that meal using it, 0..1), both at least ``FAMILY_SHARE`` of
+        the food's family's best (:func:`family_popularity`), and ``food_meal_lift[meal]`` (how much more often than
+        average its recipes carry that meal's tags)."""
         uses = np.asarray(self.ing.sum(axis=0)).ravel()
-        self.food_popularity = np.log1p(uses) / np.log1p(max(float(uses.max()), 1.0))
+        self.food_popularity = family_popularity(family, np.log1p(uses) / np.log1p(max(float(uses.max()), 1.0)))
         tagged = np.zeros(len(self.ids), bool)
         for m in MEAL_TAGS:
             tagged |= self.meal[m]
@@ -166,7 +176,8 @@ class RecipeCatalog:
         for m in MEAL_TAGS:
             base = max(self.meal[m].sum() / max(tagged.sum(), 1), 1e-3)
             n_meal = np.asarray(self.ing[np.flatnonzero(self.meal[m])].sum(axis=0)).ravel()
-            self.food_meal_popularity[m] = np.log1p(n_meal) / np.log1p(max(float(n_meal.max()), 1.0))
+            self.food_meal_popularity[m] = family_popularity(
+                family, np.log1p(n_meal) / np.log1p(max(float(n_meal.max()), 1.0)))
             share = (n_meal + PRIOR_SMOOTHING * base) / (n_tagged + PRIOR_SMOOTHING)
             self.food_meal_lift[m] = np.log(share / base)
 

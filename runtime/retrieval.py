@@ -6,6 +6,7 @@ and the score is the text cosine alone (the caller reports that it ran text-only
 """
 from __future__ import annotations
 
+import hashlib
 import time
 
 import numpy as np
@@ -72,7 +73,5 @@ def dithered_order(scores: np.ndarray, seed: int | None, margin: float, temperat
 
 def request_seed(*parts: object) -> int:
     """A stable 64-bit seed from the parts of a request (user, text, meal, day)."""
-    import hashlib
-
     h = hashlib.sha256("\x1f".join(str(p) for p in parts).encode("utf-8")).digest()
     return int.from_bytes(h[:8], "little")

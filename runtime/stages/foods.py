@@ -29,7 +29,6 @@ W_EATEN = 0.30       # × (cosine to the most similar food eaten today − 0.5)�
 MMR_LAMBDA = 0.7     # diversity re-rank: λ·score − (1 − λ)·max cosine to the foods already chosen
 MMR_POOL = 72        # candidates the diversity re-rank chooses from
 W_PLATE = 0.25       # × the food's group shares · what the meal still needs of each group (0..1)
-FAMILY_SHARE = 0.8   # a food inherits this share of its family's recipe popularity
 PLATE_PER_GROUP = 12  # candidate families per MyPlate group (and as many ungrouped) for the plate pick
 # near-ties (within the margin of the best) drawn per request: Stage 2's first pick, Stage 4 inside a tier
 DITHER_MARGIN, DITHER_TEMPERATURE = 0.04, 0.02
@@ -67,10 +66,13 @@ def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = ()
     return ", ".join(parts)
 
 
-def target_queries(ctx: RequestContext, target: MealTarget) -> tuple[np.ndarray, np.ndarray | None]:
-    """The target encoded twice: prose for the text side, nutrient-node blend for the graph side."""
+def target_queries(ctx: RequestContext, target: MealTarget,
+                   need: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The target encoded twice: prose for the text side (with the plate's ``need``, default
+    :func:`plate_need`), nutrient-node blend for the graph side."""
+    need = plate_need(ctx, target) if need is None else need
     prose = target_prose(target, ctx.emphasis, [*ctx.wanted, *sorted(ctx.cons.likes)],
-                         ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"}, plate_need(ctx, target))
+                         ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"}, need)
     q_text = ctx.encoder.encode([prose], query=True)[0]
     nv = ctx.foods.nutrient_vectors
     if not nv or ctx.foods.gat is None:
@@ -87,7 +89,7 @@ def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     f = ctx.foods
     base = (f.snack_ok if target.meal == "snack" else f.meal_ok) & ctx.allowed_foods()
     if ctx.recipes is not None:     # what people eat: an FNDDS food as eaten, or an ingredient some recipe uses
-        used = family_popularity(f.family, ctx.recipes.food_popularity) > 0     # its family: cooked chicken counts
+        used = ctx.recipes.food_popularity > 0     # by its family too: cooked chicken counts
         base &= used | np.array([str(x).startswith("fndds") for x in f.sources])
     if ctx.from_home and ctx.available:
         avail = f.mask(ctx.available)
@@ -103,7 +105,8 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
     pool = food_pool(ctx, target)
     if len(pool) == 0:
         return []
-    q_text, q_gat = target_queries(ctx, target)
+    need = plate_need(ctx, target)
+    q_text, q_gat = target_queries(ctx, target, need)
     s = hybrid_scores(q_text, f.text, q_gat, f.gat if q_gat is not None else None, ctx.alpha, pool=pool)
     c = f.col
     mm = macro_match(f.per100[pool, c["protein_g"]], f.per100[pool, c["fat_g"]], f.per100[pool, c["carb_g"]],
@@ -113,26 +116,17 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
     prior = 0.0
     if ctx.recipes is not None:
         prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)
-                 + W_POPULAR * family_popularity(f.family, ctx.recipes.food_meal_popularity[target.meal])[pool])
+                 + W_POPULAR * ctx.recipes.food_meal_popularity[target.meal][pool])
     eaten = 0.0
     if ctx.eaten_rows:
         eaten = W_EATEN * np.clip((f.text[pool] @ f.text[ctx.eaten_rows].T).max(axis=1) - 0.5, 0.0, None)
     total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior - eaten
-    need = plate_need(ctx, target)
     chosen = mmr_select(ctx, pool, total, k, need)
     groups = f.groups[pool]
     return [f.food_dict(int(pool[j])) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
                                          "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3),
                                          "group": _group_name(groups[j])}
             for j in chosen]
-
-
-def family_popularity(family: np.ndarray, popularity: np.ndarray) -> np.ndarray:
-    """A food's popularity, or ``FAMILY_SHARE`` of its family's best: recipes name "chicken breast", which
-    grounds to the raw entry, so the cooked chicken a person is served would otherwise count as unused."""
-    best = np.zeros(int(family.max()) + 1 if len(family) else 0)
-    np.maximum.at(best, family, popularity)
-    return np.maximum(popularity, FAMILY_SHARE * best[family])
 
 
 def plate_need(ctx: RequestContext, target: MealTarget) -> np.ndarray:
@@ -161,8 +155,7 @@ def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int,
     f = ctx.foods
     groups = f.groups[pool]
     need = np.ones(len(GROUPS)) if need is None else np.asarray(need, dtype=float).copy()
-    total = total + W_PLATE * (groups @ need)          # the candidate pool is cut on the day's needs
-    order = [int(j) for j in np.argsort(-total)]
+    order = [int(j) for j in np.argsort(-(total + W_PLATE * (groups @ need)))]   # cut on the day's needs
     families, cand = set(ctx.eaten_families), []
     main = np.where(groups.max(axis=1) > 0, groups.argmax(axis=1), len(GROUPS))
     per_group = np.zeros(len(GROUPS) + 1, dtype=int)
@@ -175,10 +168,9 @@ def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int,
         if len(cand) == MMR_POOL:
             break
     chosen: list[int] = []
-    base = total - W_PLATE * (groups @ np.asarray(need))
     seed = None if ctx.variety_seed is None else request_seed(ctx.variety_seed, "foods")
     while cand and len(chosen) < k:
-        value = base[cand] + W_PLATE * (groups[cand] @ need)
+        value = total[cand] + W_PLATE * (groups[cand] @ need)
         if chosen:
             sim = f.text[pool[cand]] @ f.text[pool[chosen]].T
             value = MMR_LAMBDA * value - (1 - MMR_LAMBDA) * sim.max(axis=1)
