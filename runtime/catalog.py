@@ -58,6 +58,11 @@ MEAT_NAME = re.compile(r"\b(?:chicken|beef|pork|turkey|lamb|veal|mutton|goat|ven
 NOT_MEAT_NAME = re.compile(r"\b(?:meatless|no meat|without meat|vegetarian|vegan|imitation|meat substitutes?|meat-free|plant-based|"
                            r"soy-based|veggie|meat analog)\b", re.IGNORECASE)
 FISH_ALLERGENS = ("fish", "crustacean_shellfish", "molluscs")
+
+
+def contains_any(allergen: np.ndarray, keys) -> np.ndarray:
+    """Rows of an allergen-code matrix (foods or recipes) that *contain* any of ``keys``."""
+    return (allergen[:, [ALLERGEN_KEYS.index(a) for a in keys]] == ALLERGEN_CODE["contains"]).any(axis=1)
 ANIMAL_NAME = re.compile(r"\b(?:milk|cheese|egg|eggs|yogurt|butter|cream|honey|whey|gelatin)\b", re.IGNORECASE)
 
 
@@ -131,8 +136,7 @@ class FoodCatalog:
         meat = np.array([bool(MEAT_CATEGORY.search(c or "")) or (bool(MEAT_NAME.search(n))
                                                                and not NOT_MEAT_NAME.search(n))
                          for n, c in zip(names, cats)])
-        fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats]) | (
-            allergen[:, [ALLERGEN_KEYS.index(a) for a in FISH_ALLERGENS]] == ALLERGEN_CODE["contains"]).any(axis=1)
+        fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats]) | contains_any(allergen, FISH_ALLERGENS)
         animal = meat | fish | np.array([bool(ANIMAL_NAME.search(n)) or "dairy" in (c or "").lower()
                                          for n, c in zip(names, cats)])
         fam = [n.split(",")[0].strip().lower() for n in names]

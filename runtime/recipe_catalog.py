@@ -11,7 +11,7 @@ import numpy as np
 from scipy import sparse
 
 from runtime.artifacts import GAT_RECIPE_INDEX_NAME, RECIPE_INDEX_NAME, EmbeddingIndex, serving_path
-from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FISH_ALLERGENS, MEAT_NAME, FoodCatalog
+from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FISH_ALLERGENS, MEAT_NAME, FoodCatalog, contains_any
 from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
 from runtime.filters import Constraints, hard_filter, within_limits
 
@@ -105,14 +105,12 @@ class RecipeCatalog:
         self._read_ingredients(lines, foods)
         text_map = dict(zip(names.recipe_id, names.text))
         self.ingredient_text = [f"{t} | {text_map.get(r, '')}" for r, t in zip(self.ids, self.titles)]
-        # meat or fish named in a printed line, whatever it was grounded to ("1 can cream of chicken soup"
-        # grounded to the mushroom soup is still not vegetarian); the meat-free versions say so
-        # (a meat-free version printed as "vegetarian bacon" counts as meat too: the safe side); fish, shellfish
-        # and molluscs by the recipe's allergen labels, which read every line
+        # meat named in the title or a printed line, whatever it was grounded to ("1 can cream of chicken soup"
+        # grounded to the mushroom soup is still not vegetarian; "vegetarian bacon" counts too: the safe side);
+        # fish, shellfish and molluscs by the recipe's allergen labels, which read every line
         raw = dict(zip(names.recipe_id, names.raw_text.fillna("")))
         self.meat |= np.array([bool(MEAT_NAME.search(f"{t} | {raw.get(r, '')}")) for r, t in zip(self.ids, self.titles)])
-        self.fish |= (self.allergen[:, [ALLERGEN_KEYS.index(a) for a in FISH_ALLERGENS]]
-                      == ALLERGEN_CODE["contains"]).any(axis=1)
+        self.fish |= contains_any(self.allergen, FISH_ALLERGENS)
         self.text = self._aligned(layout, RECIPE_INDEX_NAME, required=True)
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50
