@@ -297,13 +297,14 @@ EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|
             "light": r"\blight\b|low[- ]cal(?:orie)?|something small|not too heavy|small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
 # ingredients the ask wants ("dinner ideas with chicken", "something using lentils")
+# words that introduce what a dish should have ("ideas with chicken", "a lunch using leftovers")
+WITH_WORDS = r"with|using|featuring|including|based on|made with"
 # "dinner with chicken", "a quick lunch using leftovers": a meal named with what it should have is an ask
 MEAL_WITH = re.compile(r"^\W*(?:(?:a|an|some|the|any|quick|easy|healthy|light|simple|nice|good)\s+)*(?:"
                        + "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
-                       + r")s?\s+(?:idea\s+|ideas\s+|options?\s+|recipes?\s+)?(?:with|using|featuring|including|"
-                       r"based on|made with)\b(?!\s+(?:my|our|his|her|their|friends?|family|the (?:kids|family|team)|"
+                       + r")s?\s+(?:idea\s+|ideas\s+|options?\s+|recipes?\s+)?(?:" + WITH_WORDS + r")\b(?!\s+(?:my|our|his|her|their|friends?|family|the (?:kids|family|team)|"
                        r"kids|mom|mum|dad|colleagues|coworkers|co-workers)\b)(?!.*\b(?:was|were)\b)", re.IGNORECASE)
-WANTED = re.compile(r"\b(?:with|using|featuring|including|based on|made with|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
+WANTED = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
                     r"the\s+)?(?P<x>[a-z][a-z ]{2,30}?)(?=\s*(?:[?.!,;]|$|\bplease\b|\bfor\b|\band\b|\bor\b|\bfrom\b|"
                     r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)
 NOT_WANTED = re.compile(r"^(?:what|whatever|less|more|lots|high|low|no|little|few|fewer|plenty|extra|it|that|this|them|"
