@@ -122,6 +122,40 @@ def _bench_foodness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_recipes(args: argparse.Namespace) -> int:
+    from evaluation.recipe_bench import BenchConfig, GeneratorConfig, run_recipe_bench, summary_markdown
+
+    cfg = BenchConfig(alpha=args.alpha, margin=args.margin, split=args.split, limit=args.limit,
+                      questions_path=args.questions, data_out=args.data_out,
+                      generator=GeneratorConfig(seed=args.seed, samples_per_tag=args.samples_per_tag,
+                                                multi_samples_per_tag=args.multi_samples_per_tag))
+    report, out = run_recipe_bench(cfg)
+    print(summary_markdown(report))
+    print(f"errors: {report['error_breakdown']}; {report['seconds']['answer']:.0f} s answering "
+          f"({report['seconds']['per_question_ms']:.0f} ms a question); questions {report['config']['questions']}")
+    print(f"report: {out}")
+    return 0
+
+
+def _register_recipes(bench) -> None:
+    """``bench recipes``: PFoodReQ's protocol replicated on the recipe corpus (evaluation/recipe_bench.py)."""
+    b = bench.add_parser("recipes", help="PFoodReQ-style recipe questions generated over the recipe database and "
+                         "answered from their text: MAP@10, MAR@10, F1 overall and per domain")
+    b.add_argument("--data-out", default=None, help="write the generated questions (JSON lines) here (default "
+                   "<home>/reports/recipe_bench_questions.jsonl)")
+    b.add_argument("--questions", default=None, help="answer this question file (JSON lines with qText and answers) "
+                   "instead of generating one")
+    b.add_argument("--limit", type=int, default=None, help="first N questions of the split only")
+    b.add_argument("--alpha", type=float, default=None, help="α of the hybrid primitive for grounding and ranking "
+                   "(0 = text-only; default the runtime's 0.5)")
+    b.add_argument("--margin", type=float, default=None, help="answers within this score of the best (default 0.9)")
+    b.add_argument("--seed", type=int, default=1234)
+    b.add_argument("--split", choices=["train", "valid", "test"], default="test")
+    b.add_argument("--samples-per-tag", type=int, default=10, help="kept single-tag samples per tag (default 10)")
+    b.add_argument("--multi-samples-per-tag", type=int, default=5, help="kept AND and OR samples per tag (default 5)")
+    b.set_defaults(func=_bench_recipes)
+
+
 # ------------------------------------------------------------------------------------ bench api-fuzz, llm-fuzz
 
 def _fuzz_assistant(home: str | None):
@@ -188,7 +222,8 @@ def _register_fuzz(bench) -> None:
 
 
 def register(sub) -> None:
-    """Add ``bench nutribench|patients|latency|requests|foodness|safety|api-fuzz|llm-fuzz`` to the ``nutri-atlas`` subcommands."""
+    """Add ``bench nutribench|patients|latency|requests|foodness|recipes|safety|api-fuzz|llm-fuzz`` to the
+    ``nutri-atlas`` subcommands."""
     bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="action", required=True)
     nb = bench.add_parser("nutribench", help="nutrient estimation on a NutriBench CSV")
     nb.add_argument("--data", default=None, help="CSV with NutriBench columns (default: the dev split)")
@@ -222,6 +257,7 @@ def register(sub) -> None:
     bf.add_argument("--data", default=None, help="annotated requests whose dev intake mentions are food phrases")
     bf.add_argument("-n", type=int, default=600, help="food phrases to sample (default 600)")
     bf.set_defaults(func=_bench_foodness)
+    _register_recipes(bench)
     _register_safety(bench)
     _register_fuzz(bench)
 
