@@ -177,6 +177,43 @@ def request_benchmark(context: AssetExecutionContext, config: RequestBenchmarkCo
                                        "mlflow_run_id": run_id, "table": MetadataValue.md(summary_markdown(report))})
 
 
+class RecipeBenchConfig(Config):
+    """PFoodReQ-style recipe questions: α, generator seed and size, or a question file to answer instead."""
+
+    alpha: Optional[float] = Field(default=None, description="α of the hybrid primitive (0 = text-only); default "
+                                   "the runtime's 0.5.")
+    seed: int = Field(default=1234, description="Generator seed (tags held out, samples, splits).")
+    samples_per_tag: int = Field(default=10, description="Kept single-tag samples per tag (up to four questions each).")
+    multi_samples_per_tag: int = Field(default=5, description="Kept AND and kept OR samples per tag.")
+    limit: Optional[int] = Field(default=None, description="First N test questions only.")
+    questions_path: Optional[str] = Field(default=None, description="Answer this JSON-lines question file instead "
+                                          "of generating one.")
+
+
+@asset(group_name="benchmarks", deps=["recipe_knowledge", "gat_embeddings", "recipe_text_index", "food_text_index"],
+       description="PFoodReQ's protocol replicated on the recipe corpus: generated tag / ingredient / nutrient "
+                   "questions with persona and guideline, answered from their text; MAP@10, MAR@10, F1 per domain.")
+def recipe_bench(context: AssetExecutionContext, config: RecipeBenchConfig, store: ArtifactStore,
+                 tracker: MlflowTracker) -> MaterializeResult:
+    from evaluation.recipe_bench import BenchConfig, GeneratorConfig, run_recipe_bench, summary_markdown
+
+    cfg = BenchConfig(alpha=config.alpha, limit=config.limit, questions_path=config.questions_path,
+                      generator=GeneratorConfig(seed=config.seed, samples_per_tag=config.samples_per_tag,
+                                                multi_samples_per_tag=config.multi_samples_per_tag))
+    report, out = run_recipe_bench(cfg, layout=store.layout, progress=False)
+    metrics = {k.replace("@", "_at_"): report[k] for k in ("map", "mar", "f1", "map@1", "map@3")}
+    metrics |= {f"{d.replace('-', '_')}_{k}": v[k] for d, v in report["domains"].items() for k in ("map", "mar", "f1")}
+    metrics["parse_success_rate"] = report["parse_success_rate"]
+    with tracker.run(context) as mlflow:
+        mlflow.log_params({"alpha": report["config"]["alpha"], "seed": config.seed,
+                           "gat_training_key": str(report["config"]["gat_recipe_index"].get("training_key"))})
+        mlflow.log_metrics(metrics)
+        mlflow.log_artifact(str(out))
+        run_id = tracker.active_run_id()
+    return MaterializeResult(metadata={**metrics, "dagster/row_count": report["n_questions"], "report": str(out),
+                                       "mlflow_run_id": run_id, "table": MetadataValue.md(summary_markdown(report))})
+
+
 class EmbodiedBenchmarkConfig(Config):
     """Which tasks, planner and fault seeds the embodied benchmark runs."""
 
