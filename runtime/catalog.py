@@ -66,6 +66,11 @@ def contains_any(allergen: np.ndarray, keys) -> np.ndarray:
 ANIMAL_NAME = re.compile(r"\b(?:milk|cheese|egg|eggs|yogurt|butter|cream|honey|whey|gelatin)\b", re.IGNORECASE)
 
 
+def family_key(name: str) -> str:
+    """A food's family: its name before the first comma, lower-cased ("Yogurt, plain, whole milk" → "yogurt")."""
+    return name.split(",")[0].strip().lower()
+
+
 @dataclass
 class FoodCatalog:
     """Row-aligned arrays over the foods of the food text index (row ``i`` is ``ids[i]`` everywhere)."""
@@ -139,7 +144,7 @@ class FoodCatalog:
         fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats]) | contains_any(allergen, FISH_ALLERGENS)
         animal = meat | fish | np.array([bool(ANIMAL_NAME.search(n)) or "dairy" in (c or "").lower()
                                          for n, c in zip(names, cats)])
-        fam = [n.split(",")[0].strip().lower() for n in names]
+        fam = [family_key(n) for n in names]
         fam_ids = {f: i for i, f in enumerate(sorted(set(fam)))}
         cat_ids = {c: i for i, c in enumerate(sorted(set(cats)))}
         meal_ok, snack_ok = _pools(layout, index.ids, names)

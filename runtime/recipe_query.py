@@ -10,6 +10,11 @@ ingredient phrases to KB foods with Stage 1's :class:`~runtime.stages.ground.Gro
 satisfy every constraint (no relaxation) and orders them with the hybrid primitive, the query being the
 grounded positive foods' vectors plus the question text, as Stage 4 builds its query. A question that does not
 parse gets no answer, never a guess.
+
+An ingredient word names one food (its best Stage 1 match) by default. With a :class:`FoodSetRule` it names a
+set of foods, as a general word does ("cheese", "onions"): every food of the Grounder's re-ranked top ``k``
+whose score is within a margin of the best (or above a threshold); a recipe "contains" the word when it uses
+any food of the set. The rule is the runtime's own retrieval, never a table of food families.
 """
 from __future__ import annotations
 
@@ -42,6 +47,28 @@ _GUIDE_PCT = re.compile(r"^contain calories from (?P<n>.+?) with desired range (
 _GUIDE_AMT = re.compile(r"^contain (?P<n>.+?) with desired range (?P<lo>[\d.]+) (?P<u>\S+) to (?P<hi>[\d.]+) \S+$")
 _DISLIKE = re.compile(r"^do not have (?P<list>.+)$")
 _LIKE = re.compile(r"^have (?P<list>.+)$")
+
+
+@dataclass(frozen=True)
+class FoodSetRule:
+    """Which foods a general ingredient word names: of the Grounder's re-ranked top ``k``, the best food and every
+    food scoring within ``value`` of it (``kind`` "margin") or at least ``value`` (``kind`` "threshold")."""
+
+    kind: str
+    value: float
+    k: int = 200
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("margin", "threshold"):
+            raise ValueError(f"FoodSetRule kind must be 'margin' or 'threshold', got {self.kind!r}")
+
+    def count(self, scores: np.ndarray) -> int:
+        """How many of the best-first ``scores`` the rule keeps (at least one)."""
+        cut = scores[0] - self.value if self.kind == "margin" else self.value
+        return max(1, int(np.sum(scores >= cut - 1e-9)))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
 
 
 class RecipeQueryError(ValueError):
@@ -195,21 +222,27 @@ def parse_recipe_question(text: str, tag_vocabulary: Iterable[str]) -> RecipeQue
 
 class RecipeQA:
     """Answers recipe questions over a loaded :class:`~runtime.recipe_catalog.RecipeCatalog`: parse, ground the
-    ingredient phrases (Stage 1), filter by every stated constraint, rank the survivors (hybrid primitive)."""
+    ingredient words (Stage 1: one food each, or a set with ``food_rule``), filter by every stated constraint,
+    rank the survivors (hybrid primitive)."""
 
-    def __init__(self, foods, recipes, grounder, encoder, alpha: float, margin: float | None = DEFAULT_MARGIN) -> None:
+    def __init__(self, foods, recipes, grounder, encoder, alpha: float, margin: float | None = DEFAULT_MARGIN,
+                 food_rule: FoodSetRule | None = None) -> None:
         self.foods, self.recipes, self.grounder, self.encoder = foods, recipes, grounder, encoder
-        self.alpha, self.margin = alpha, margin
+        self.alpha, self.margin, self.food_rule = alpha, margin, food_rule
         self.tags = tag_masks(recipes.con, recipes.ids)
         self.vocabulary = sorted(self.tags)
         self.ing = recipes.ing.tocsc()
+        self.used = np.diff(self.ing.indptr) > 0          # foods some recipe uses
+        self._ranked: dict[tuple[str, int], tuple[np.ndarray, np.ndarray]] = {}
         sat = dict(recipes.con.cursor().execute(
             "select recipe_id, sat_fat_g_per_serving from recipe_nutrition").fetchall())
         self.nut = dict(recipes.nut) | {"sat_fat_g": np.array([sat.get(r) or 0.0 for r in recipes.ids], dtype=float)}
 
     @classmethod
-    def from_assistant(cls, assistant, margin: float | None = DEFAULT_MARGIN) -> "RecipeQA":
-        return cls(assistant.foods, assistant.recipes, assistant.grounder, assistant.encoder, assistant.alpha, margin)
+    def from_assistant(cls, assistant, margin: float | None = DEFAULT_MARGIN,
+                       food_rule: FoodSetRule | None = None) -> "RecipeQA":
+        return cls(assistant.foods, assistant.recipes, assistant.grounder, assistant.encoder, assistant.alpha, margin,
+                   food_rule)
 
     def _has(self, rows: list[int]) -> np.ndarray:
         """Per recipe, how many of the food ``rows`` it contains."""
@@ -226,33 +259,56 @@ class RecipeQA:
         best, _ = self.grounder.match_phrases(uniq)
         return {p: int(b) for p, b in zip(uniq, best)}
 
-    def candidates(self, q: RecipeQuery, rows: dict[str, int]) -> np.ndarray:
-        """Rows of the recipes satisfying every constraint of ``q``."""
+    def ranked(self, words: list[str], k: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Each word's Stage 1 top ``k`` (food rows and re-ranked scores, best first), computed once per word."""
+        todo = [w for w in dict.fromkeys(words) if (w, k) not in self._ranked]
+        if todo:
+            rows, scores = self.grounder.rank_phrases(todo, k)
+            for w, r, sc in zip(todo, rows, scores):
+                self._ranked[(w, k)] = (r.astype(np.int64), sc.astype(float))
+        return {w: self._ranked[(w, k)] for w in words}
+
+    def food_sets(self, words: list[str]) -> tuple[dict[str, int], dict[str, list[int]]]:
+        """Each word's best food row (the ranking query) and the rows it names for filtering: the best alone
+        without ``food_rule``, else the rule's share of the top k, kept to foods some recipe uses."""
+        if self.food_rule is None:
+            best = self.ground(words)
+            return best, {w: [r] for w, r in best.items()}
+        ranked = self.ranked(list(dict.fromkeys(words)), self.food_rule.k)
+        best = {w: int(r[0]) for w, (r, _) in ranked.items()}
+        sets = {w: [int(j) for j in r[: self.food_rule.count(sc)] if self.used[j]] for w, (r, sc) in ranked.items()}
+        return best, sets
+
+    def candidates(self, q: RecipeQuery, sets: dict[str, list[int]]) -> np.ndarray:
+        """Rows of the recipes satisfying every constraint of ``q``; ``sets`` maps each ingredient word to the food
+        rows it names (a recipe has the word when it uses any of them)."""
         masks = [self.tags.get(t, np.zeros(len(self.recipes.ids), bool)) for t in q.tags]
         ok = np.logical_or.reduce(masks) if q.tag_op == "or" else np.logical_and.reduce(masks)
         ok = ok & self.recipes.valid
-        ing = [rows[p] for p in q.ingredients]
-        has = self._has(ing)
-        ok &= (has == 0) if q.negated else (has == len(set(ing)))
+        has = {w: self._has(sets[w]) > 0 for w in dict.fromkeys(q.ingredients + q.likes + q.dislikes)}
+        asked = np.logical_or.reduce([has[w] for w in q.ingredients])
+        ok &= ~asked if q.negated else np.logical_and.reduce([has[w] for w in q.ingredients])
         if q.level is not None:
             ok &= level_ok(self.nut, *q.level)
-        if q.likes:
-            ok &= self._has([rows[p] for p in q.likes]) == len({rows[p] for p in q.likes})
-        if q.dislikes:
-            ok &= self._has([rows[p] for p in q.dislikes]) == 0
+        for w in q.likes:
+            ok &= has[w]
+        for w in q.dislikes:
+            ok &= ~has[w]
         if q.guideline is not None:
             ok &= q.guideline.ok(self.nut)
         return np.flatnonzero(ok)
 
     def answer(self, text: str) -> dict:
-        """The ranked recipe ids for one question, what was parsed and grounded, or the parse error."""
+        """The ranked recipe ids for one question, what was parsed and grounded, or the parse error. ``grounded``
+        maps each ingredient word to its food id (one food) or to the list of food ids it names (``food_rule``)."""
         try:
             q = parse_recipe_question(text, self.vocabulary)
         except RecipeQueryError as e:
             return {"recipes": [], "scores": [], "parsed": None, "grounded": {}, "error": str(e)}
-        rows = self.ground(q.ingredients + q.likes + q.dislikes)
-        pool = self.candidates(q, rows)
-        grounded = {p: self.foods.ids[r] for p, r in rows.items()}
+        rows, sets = self.food_sets(q.ingredients + q.likes + q.dislikes)
+        pool = self.candidates(q, sets)
+        grounded = ({p: self.foods.ids[r] for p, r in rows.items()} if self.food_rule is None
+                    else {p: [self.foods.ids[r] for r in rs] for p, rs in sets.items()})
         if not len(pool):
             return {"recipes": [], "scores": [], "parsed": q.to_dict(), "grounded": grounded, "error": None}
         positive = np.array(list(dict.fromkeys(([] if q.negated else [rows[p] for p in q.ingredients])
