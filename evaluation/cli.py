@@ -126,7 +126,8 @@ def _bench_recipes(args: argparse.Namespace) -> int:
     from evaluation.recipe_bench import BenchConfig, GeneratorConfig, run_recipe_bench, summary_markdown
 
     cfg = BenchConfig(alpha=args.alpha, margin=args.margin, split=args.split, limit=args.limit,
-                      questions_path=args.questions, data_out=args.data_out,
+                      questions_path=args.questions, data_out=args.data_out, surface=args.surface,
+                      food_margin=args.food_margin, food_threshold=args.food_threshold,
                       generator=GeneratorConfig(seed=args.seed, samples_per_tag=args.samples_per_tag,
                                                 multi_samples_per_tag=args.multi_samples_per_tag))
     report, out = run_recipe_bench(cfg)
@@ -142,7 +143,16 @@ def _register_recipes(bench) -> None:
     b = bench.add_parser("recipes", help="PFoodReQ-style recipe questions generated over the recipe database and "
                          "answered from their text: MAP@10, MAR@10, F1 overall and per domain")
     b.add_argument("--data-out", default=None, help="write the generated questions (JSON lines) here (default "
-                   "<home>/reports/recipe_bench_questions.jsonl)")
+                   "<home>/reports/recipe_bench_questions_<surface>.jsonl)")
+    b.add_argument("--surface", choices=["family", "phrase"], default="family",
+                   help="how questions name ingredients: 'family' (default), a general word for a KB food family "
+                   "('cheese', 'onions'; a recipe has it when it uses any food of the family), or 'phrase', the "
+                   "phrase the build grounded to one food (at α 0 this equals the build's own matching)")
+    rule = b.add_mutually_exclusive_group()
+    rule.add_argument("--food-margin", type=float, default=None, help="family surface: a word names every food "
+                      "within this Stage 1 score of its best (default: the rule chosen on train+valid)")
+    rule.add_argument("--food-threshold", type=float, default=None, help="family surface: a word names every food "
+                      "scoring at least this (default: the rule chosen on train+valid)")
     b.add_argument("--questions", default=None, help="answer this question file (JSON lines with qText and answers) "
                    "instead of generating one")
     b.add_argument("--limit", type=int, default=None, help="first N questions of the split only")

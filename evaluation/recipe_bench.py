@@ -20,8 +20,18 @@ from the question text alone. A replica on another corpus, not a comparison with
 * gold = the recipes under the tag(s) meeting every condition (the raw query, all likes, no dislike, the
   guideline range), from grounded food ids; a question is kept only when its gold is non-empty and smaller than
   the raw query's answers (and, where set, at most ``max_answers``);
-* an ingredient is named by the most common (lower-cased) food phrase of the ingredient lines grounded to that
-  food ("garlic", "olive oil"), only where that phrase is plain words (no comma, digit or template word);
+* two ways to name an ingredient (``surface``):
+
+  - ``family`` (the default): a general word for a food family of the KB (:func:`family_concepts`: the name
+    before the first comma, as ``runtime.catalog.family_key``, singular and plural forms merged: "onions",
+    "cheese", "chicken", "mushrooms"). A recipe has the word when it uses ANY grounded food of the family, and
+    does not have it when it uses none. The answerer maps the word to foods with its own retrieval
+    (:class:`runtime.recipe_query.FoodSetRule`, chosen on the train and valid questions by
+    :func:`choose_food_rule`), so no answerer replicates the gold rule;
+  - ``phrase``: one grounded food, named by the most common (lower-cased) food phrase of the ingredient lines
+    grounded to it ("garlic", "olive oil"), only where that phrase is plain words (no comma, digit or template
+    word). The build grounded those lines text-only, so at α = 0 the answerer repeats the build's own matching
+    and scores 1.0 by construction: this surface measures agreement with the build, not recommendation;
 * 10 % of the tags are out-of-domain (all their questions go to test; a multi-tag question is out-of-domain when
   one of its tags is), the in-domain questions are split 60/20/20 into train/valid/test; seed 1234.
 
@@ -100,6 +110,19 @@ _MODIFIERS = {"dried", "dry", "fresh", "frozen", "chopped", "minced", "ground", 
               "diced", "canned", "raw", "cooked", "optional", "divided", "plain", "extra", "fine", "coarse", "hot",
               "cold", "warm", "softened", "melted", "grated", "shredded", "crushed", "packed", "lean", "boneless",
               "skinless", "organic", "finely", "freshly", "to", "taste", "for", "garnish", "serving"}
+# family words that name a kind of product or a category rather than an ingredient a person asks for
+# (``family_concepts``): "Spices, cinnamon" and "Sauce, hoisin" are spices and sauces, not "spices" and "sauce"
+NOT_INGREDIENT_FAMILIES = frozenset({
+    "spices", "sauce", "soup", "oil", "syrups", "leavening agents", "tomato products", "puddings", "beverages",
+    "alcoholic beverage", "carbonated beverage", "soft drink", "candies", "cereal", "crackers", "cookie",
+    "salad dressing", "seasoning mix", "sweeteners", "gravy", "frostings", "pastry", "stew", "greens", "water",
+    "pie", "cake", "pizza", "roll", "snacks", "fast foods", "restaurant", "babyfood", "infant formula"})
+MAX_FAMILY_WORDS = 3
+_POSSESSIVE = re.compile(r"'s\b")
+SURFACES = ("family", "phrase")
+# the food-set rules :func:`choose_food_rule` compares on the train and valid questions
+MARGIN_GRID = tuple(round(0.01 * i, 2) for i in range(0, 31))
+THRESHOLD_GRID = tuple(round(0.50 + 0.01 * i, 2) for i in range(0, 51))
 # PFoodReQ's published numbers (percent), for the report's label only: a replica on another corpus is no comparison
 PAPER = {"pfoodreq_paper": {"map": 78.8, "mar": 83.0, "f1": 77.5},
          "bamnet_as_cited": {"map": 62.7, "mar": 61.8, "f1": 63.7},
@@ -111,15 +134,19 @@ PAPER = {"pfoodreq_paper": {"map": 78.8, "mar": 83.0, "f1": 77.5},
 
 @dataclass
 class Corpus:
-    """What the generator reads: recipe rows, per-serving nutrition, tag masks, the recipe × food matrix of
-    grounded ingredient lines and a readable name per food (``None`` where it has none)."""
+    """What the generator reads: recipe rows, per-serving nutrition, tag masks, the recipe × ingredient matrix
+    and a readable name per ingredient column (``None`` where it has none). ``kind`` "phrase": a column is one
+    grounded food; "family" (:func:`family_corpus`): a column is a food family, ``members`` its food ids."""
 
     recipe_ids: list[str]
     nut: dict[str, np.ndarray]
     tags: dict[str, np.ndarray]
-    ing: sparse.csc_matrix           # recipes × foods, 1 where a grounded line uses the food
+    ing: sparse.csc_matrix           # recipes × columns, 1 where a grounded line uses the food (any of the family)
     food_ids: list[str]
     surface: list[str | None]
+    names: list[str] | None = None   # KB name of each food column ("phrase" only)
+    kind: str = "phrase"
+    members: list[list[str]] | None = None
 
     def has(self, cols) -> np.ndarray:
         """Per recipe, how many of the food columns ``cols`` it contains."""
@@ -135,8 +162,74 @@ def readable(phrase: str | None) -> bool:
             and not set(re.split(r"[ -]+", phrase)) <= _MODIFIERS)
 
 
-def load_corpus(recipe_db: Path) -> Corpus:
-    """The generator's view of ``recipes.duckdb`` (recipes over ``VALID_KCAL`` a serving)."""
+def _singular(word: str) -> str:
+    """The last word of a family without its plural ending ("tomatoes" → "tomato", "berries" → "berry")."""
+    head, _, last = word.rpartition(" ")
+    if last.endswith("ies"):
+        last = last[:-3] + "y"
+    elif last.endswith(("oes", "ches", "shes", "xes")):
+        last = last[:-2]
+    elif last.endswith("s") and not last.endswith("ss"):
+        last = last[:-1]
+    return f"{head} {last}".strip()
+
+
+def family_word_ok(word: str, kb_names: list[str]) -> bool:
+    """Whether a family can name an ingredient in a question: plain words (:func:`readable`), at most
+    ``MAX_FAMILY_WORDS`` of them, no brand (an upper-case or possessive name before the comma: "PACE",
+    "Campbell's") and not a product kind (:data:`NOT_INGREDIENT_FAMILIES`)."""
+    from runtime.catalog import BRAND
+
+    return (readable(word) and len(word.split()) <= MAX_FAMILY_WORDS and word not in NOT_INGREDIENT_FAMILIES
+            and _singular(word) not in {_singular(w) for w in NOT_INGREDIENT_FAMILIES}
+            and not any(BRAND.search(n.split(",")[0]) or _POSSESSIVE.search(n.split(",")[0]) for n in kb_names))
+
+
+def family_concepts(corpus: Corpus) -> list[tuple[str | None, list[int]]]:
+    """The family concepts over a phrase corpus's food columns: (word or ``None``, food columns), sorted by word.
+
+    The family of a food is its KB name before the first comma (``runtime.catalog.family_key``); families that
+    differ only by a plural ending ("egg" / "eggs") are one concept, named by the form whose foods the most
+    recipes use. A concept whose word fails :func:`family_word_ok` keeps ``None``: it is never asked about."""
+    from runtime.catalog import family_key
+
+    if corpus.names is None:
+        raise ValueError("the corpus has no KB food names; load it with load_corpus(recipe_db, kb_path)")
+    forms: dict[str, dict[str, list[int]]] = {}
+    for j, name in enumerate(corpus.names):
+        fam = family_key(name)
+        forms.setdefault(_singular(fam), {}).setdefault(fam, []).append(j)
+    out = []
+    for _, by_form in sorted(forms.items()):
+        cols = sorted(j for js in by_form.values() for j in js)
+        word = max(by_form, key=lambda f: (int((corpus.has(by_form[f]) > 0).sum()), f))
+        ok = family_word_ok(word, [corpus.names[j] for j in cols])
+        out.append((word if ok else None, cols))
+    return out
+
+
+def family_corpus(corpus: Corpus) -> Corpus:
+    """The same recipes with one column per family concept (:func:`family_concepts`): 1 where the recipe uses
+    any food of the family."""
+    concepts = family_concepts(corpus)
+    to_concept = np.zeros(len(corpus.food_ids), dtype=np.int64)
+    for c, (_, cols) in enumerate(concepts):
+        to_concept[cols] = c
+    coo = corpus.ing.tocoo()
+    fam = sparse.csc_matrix((np.ones(len(coo.row), np.int8), (coo.row, to_concept[coo.col])),
+                            shape=(len(corpus.recipe_ids), len(concepts)))
+    fam.sum_duplicates()
+    fam.data[:] = 1                                  # a recipe using two foods of a family has the family once
+    return Corpus(corpus.recipe_ids, corpus.nut, corpus.tags, fam,
+                  [f"family:{w or corpus.food_ids[cols[0]]}" for w, cols in concepts], [w for w, _ in concepts],
+                  kind="family", members=[[corpus.food_ids[j] for j in cols] for _, cols in concepts])
+
+
+def load_corpus(recipe_db: Path, kb_path: Path | None = None) -> Corpus:
+    """The generator's view of ``recipes.duckdb`` (recipes over ``VALID_KCAL`` a serving); with ``kb_path`` the KB
+    name of every food too (needed by :func:`family_corpus`)."""
+    import duckdb
+
     from runtime.recipe_catalog import open_recipe_db
 
     con = open_recipe_db(Path(recipe_db))
@@ -160,8 +253,13 @@ def load_corpus(recipe_db: Path) -> Corpus:
     ing = sparse.csc_matrix((np.ones(int(keep.sum()), np.int8),
                              (r[keep].astype(int).to_numpy(), lines.food_id[keep].map(fpos).to_numpy())),
                             shape=(len(ids), len(food_ids)))
+    names = None
+    if kb_path is not None:
+        with duckdb.connect(str(kb_path), read_only=True) as kb:
+            by_id = dict(kb.execute("select food_id, name from foods").fetchall())
+        names = [by_id.get(f) or f for f in food_ids]
     corpus = Corpus(ids, {k: rec[k].to_numpy(dtype=float) for k in NUTRITION}, tag_masks(con, ids), ing,
-                    food_ids, surface)
+                    food_ids, surface, names=names)
     con.close()
     return corpus
 
@@ -232,6 +330,13 @@ class _Generator:
         ok = (uses >= self.cfg.min_ingredient_recipes) & np.array([s is not None for s in self.c.surface])
         return np.flatnonzero(ok)
 
+    def record(self, j: int) -> dict:
+        """How a question record names ingredient column ``j``: its word and its food id, or (family) its family
+        and every food id of it."""
+        if self.c.members is None:
+            return {"name": self.c.surface[j], "food_id": self.c.food_ids[j]}
+        return {"name": self.c.surface[j], "family": self.c.surface[j], "food_ids": list(self.c.members[j])}
+
     def sample(self, tags: list[str], op: str, primary: np.ndarray, pool: np.ndarray) -> list[dict]:
         """One PFoodReQ sample: up to four questions sharing the ingredients, persona and guideline."""
         rng, c = self.rng, self.c
@@ -256,7 +361,7 @@ class _Generator:
         personal = (c.has(likes) == len(likes)) & (c.has(dislikes) == 0) & guideline.ok(c.nut)
         tag_text = f" {op} ".join(tags) if op != "none" else tags[0]
         name = lambda cols: [c.surface[int(j)] for j in cols]      # noqa: E731
-        named = lambda cols: [{"name": c.surface[int(j)], "food_id": c.food_ids[int(j)]} for j in cols]  # noqa: E731
+        named = lambda cols: [self.record(int(j)) for j in cols]  # noqa: E731
         out = []
         for qt in QUERY_TYPES:
             gold = np.flatnonzero(origin[qt] & personal)
@@ -266,7 +371,7 @@ class _Generator:
             level = level_pos if qt == "contain_level" else level_neg if qt == "not_contain_level" else None
             origin_text = _word(templates[qt], tag_text, name(chosen), level)
             out.append({
-                "qType": "constraint", "query_type": qt, "multi_tag_type": op, "tags": list(tags),
+                "qType": "constraint", "surface": c.kind, "query_type": qt, "multi_tag_type": op, "tags": list(tags),
                 "qOriginText": origin_text, "qText": expand(origin_text, name(likes), name(dislikes), guideline),
                 "ingredients": named(chosen),
                 "explicit_nutrition": ([{"nutrition": level[0], "level": level[1],
@@ -433,7 +538,10 @@ def diagnose(q: dict, ans: dict) -> str:
     if sorted(p["tags"]) != sorted(q["tags"]) or p["tag_op"] != q["multi_tag_type"]:
         return "tag_misread"
     want = q["ingredients"] + q["persona"]["ingredient_likes"] + q["persona"]["ingredient_dislikes"]
-    if any(ans["grounded"].get(x["name"]) != x["food_id"] for x in want):
+    if "food_ids" in want[0]:
+        if any(set(ans["grounded"].get(x["name"]) or []) != set(x["food_ids"]) for x in want):
+            return "ingredient_food_set_differs"
+    elif any(ans["grounded"].get(x["name"]) != x["food_id"] for x in want):
         return "ingredient_grounded_elsewhere"
     level = q["explicit_nutrition"][0] if q["explicit_nutrition"] else None
     if (p["negated"] != q["query_type"].startswith("not_")
@@ -467,7 +575,7 @@ def evaluate(qa, questions: list[dict], progress: bool = True) -> dict:
         rows.append({"qId": q.get("qId"), "domainType": q.get("domainType", "unknown"),
                      "query_type": q.get("query_type"), "multi_tag_type": q.get("multi_tag_type"),
                      "gold": q["answers"], "pred": ans["recipes"], "error": ans["error"],
-                     "diagnosis": (diagnose(q, ans) if "ingredients" in q
+                     "diagnosis": (diagnose(q, ans) if q.get("ingredients")
                                    else "parse_failed" if ans["error"] else "n/a"),
                      "f1": f, "n_gold": len(q["answers"]), "n_pred": len(ans["recipes"])})
     groups = {"overall": rows}
@@ -488,6 +596,63 @@ def evaluate(qa, questions: list[dict], progress: bool = True) -> dict:
             "rows": rows}
 
 
+def choose_food_rule(qa, questions: list[dict], k: int = 200) -> dict:
+    """The :class:`~runtime.recipe_query.FoodSetRule` that best reproduces, on ``questions`` (the train and valid
+    split: never test), which recipes have each family word.
+
+    For every ingredient, like and dislike of those questions, the answerer's ranking of the word (Stage 1 top
+    ``k``) gives a food set per rule of :data:`MARGIN_GRID` and :data:`THRESHOLD_GRID`; its score is the F1 of
+    the recipes using any food of that set against the recipes using any food of the word's family (the
+    question record's ``food_ids``). The rule with the best mean over the occurrences wins (ties: the first of
+    the margins, then the thresholds from high to low). Returns the rule and the whole curve."""
+    from runtime.recipe_query import FoodSetRule
+
+    weight: dict[str, int] = {}
+    gold_ids: dict[str, list[str]] = {}
+    for q in questions:
+        for x in q["ingredients"] + q["persona"]["ingredient_likes"] + q["persona"]["ingredient_dislikes"]:
+            if "food_ids" not in x:
+                raise ValueError(f"question {q.get('qId')} names {x['name']!r} without its family's food_ids: "
+                                 "choosing a food-set rule needs family-surface train/valid questions; pass "
+                                 "--food-margin or --food-threshold instead")
+            weight[x["name"]] = weight.get(x["name"], 0) + 1
+            gold_ids[x["name"]] = x["food_ids"]
+    if not weight:
+        raise ValueError("no train or valid questions to choose a food-set rule on; pass --food-margin or "
+                         "--food-threshold")
+    words = sorted(weight)
+    ranked = qa.ranked(words, k)
+    valid = qa.recipes.valid
+    # F1 of every prefix of each word's ranking (both rules keep a prefix of the best-first list)
+    f1_prefix = np.zeros((len(words), k))
+    for w_i, w in enumerate(words):
+        gold = (qa._has([qa.foods.pos[f] for f in gold_ids[w] if f in qa.foods.pos]) > 0) & valid
+        n_gold = int(gold.sum())
+        pred = np.zeros(len(valid), bool)
+        tp = n_pred = 0
+        for depth, j in enumerate(ranked[w][0]):
+            rs = qa.ing.indices[qa.ing.indptr[j]:qa.ing.indptr[j + 1]]
+            new = rs[~pred[rs] & valid[rs]]
+            pred[new] = True
+            n_pred += len(new)
+            tp += int(gold[new].sum())
+            f1_prefix[w_i, depth] = 2 * tp / (n_pred + n_gold) if n_pred + n_gold else 0.0
+    wts = np.array([weight[w] for w in words], dtype=float)
+    tried = []                                       # (kind, value, mean F1, mean foods a word)
+    for kind, grid in (("margin", MARGIN_GRID), ("threshold", THRESHOLD_GRID[::-1])):
+        for v in grid:
+            rule = FoodSetRule(kind, v, k)
+            depth = np.array([rule.count(ranked[w][1]) for w in words])
+            f1 = f1_prefix[np.arange(len(words)), depth - 1]
+            tried.append((kind, v, float(np.average(f1, weights=wts)), float(np.average(depth, weights=wts))))
+    kind, value, f1, foods = max(tried, key=lambda t: t[2])      # max keeps the first of equal scores
+    curve = {name: [[v, round(f, 4), round(n, 2)] for kd, v, f, n in tried if kd == name]
+             for name in ("margin", "threshold")}
+    return {"rule": FoodSetRule(kind, value, k), "recipe_set_f1": f1, "mean_foods": foods, "words": len(words),
+            "occurrences": int(wts.sum()), "best_only_recipe_set_f1": tried[0][2],
+            "curve": {"columns": ["value", "recipe_set_f1", "mean_foods"], **curve}}
+
+
 @dataclass
 class BenchConfig:
     """One run: which home, α, margin, which questions (generated or read) and how many to answer."""
@@ -498,26 +663,45 @@ class BenchConfig:
     limit: int | None = None
     questions_path: str | None = None          # read these questions instead of generating
     data_out: str | None = None                # write the generated questions here (default <home>/reports/…)
+    surface: str = "family"                    # "family" (general words) or "phrase" (one grounded food each)
+    food_margin: float | None = None           # family surface: a fixed food-set rule instead of choosing one
+    food_threshold: float | None = None
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
 
 
+BY_CONSTRUCTION = ("equals the build's own matching by construction: the build grounded the recipe lines "
+                   "text-only and the question names each food by the phrase grounded to it")
+
+
 def run_recipe_bench(cfg: BenchConfig, layout=None, progress: bool = True) -> tuple[dict, Path]:
-    """Generate (or read) the questions, answer the chosen split from text, write ``reports/recipe_bench.json``."""
+    """Generate (or read) the questions, answer the chosen split from text, write ``reports/recipe_bench.json``.
+
+    On the family surface the answerer's food-set rule is ``food_margin`` / ``food_threshold`` when given, else
+    :func:`choose_food_rule` on the train and valid questions."""
     from runtime.artifacts import write_json
     from runtime.assistant import Assistant
     from runtime.config import HomeLayout
-    from runtime.recipe_query import DEFAULT_MARGIN, RecipeQA
+    from runtime.recipe_query import DEFAULT_MARGIN, FoodSetRule, RecipeQA
     from runtime.stages.ground import DEFAULT_ALPHA
 
+    if cfg.surface not in SURFACES:
+        raise ValueError(f"surface must be one of {SURFACES}, got {cfg.surface!r}")
     layout = layout or HomeLayout.default()
     alpha = DEFAULT_ALPHA if cfg.alpha is None else cfg.alpha
     margin = DEFAULT_MARGIN if cfg.margin is None else cfg.margin
     t0 = time.perf_counter()
     if cfg.questions_path:
         questions, source = read_questions(Path(cfg.questions_path)), str(cfg.questions_path)
+        found = {q.get("surface") for q in questions} - {None}
+        if found and found != {cfg.surface}:
+            raise ValueError(f"{source} holds {sorted(found)}-surface questions; pass --surface {min(found)}")
     else:
-        questions = generate_questions(load_corpus(layout.recipe_db), cfg.generator, progress=progress)
-        out_q = Path(cfg.data_out) if cfg.data_out else layout.reports / "recipe_bench_questions.jsonl"
+        corpus = load_corpus(layout.recipe_db, layout.kb_path if cfg.surface == "family" else None)
+        if cfg.surface == "family":
+            corpus = family_corpus(corpus)
+        questions = generate_questions(corpus, cfg.generator, progress=progress)
+        out_q = (Path(cfg.data_out) if cfg.data_out
+                 else layout.reports / f"recipe_bench_questions_{cfg.surface}.jsonl")
         write_questions(out_q, questions)
         source = str(out_q)
     t_gen = time.perf_counter() - t0
@@ -527,29 +711,46 @@ def run_recipe_bench(cfg: BenchConfig, layout=None, progress: bool = True) -> tu
     assistant = Assistant(layout=layout, alpha=alpha)
     qa = RecipeQA.from_assistant(assistant, margin)
     t_load = time.perf_counter() - t1
+    t_rule = time.perf_counter()
+    food_rule = None
+    if cfg.surface == "family":
+        if cfg.food_margin is not None or cfg.food_threshold is not None:
+            fixed = ("margin", cfg.food_margin) if cfg.food_margin is not None else ("threshold", cfg.food_threshold)
+            qa.food_rule = FoodSetRule(*fixed)
+            food_rule = {"rule": qa.food_rule.to_dict(), "chosen_on": "given (--food-margin / --food-threshold)"}
+        else:
+            tuning = [q for q in questions if q.get("split") in ("train", "valid")]
+            picked = choose_food_rule(qa, tuning)
+            qa.food_rule = picked.pop("rule")
+            food_rule = {"rule": qa.food_rule.to_dict(), "chosen_on": "train+valid",
+                         "questions": len(tuning), **picked}
+    t_rule = time.perf_counter() - t_rule
     t2 = time.perf_counter()
     result = evaluate(qa, chosen, progress=progress)
     t_answer = time.perf_counter() - t2
     table = result.pop("table")
     rows = result.pop("rows")
     overall = table["overall"]
+    note = BY_CONSTRUCTION if cfg.surface == "phrase" and alpha == 0 else None
     report = {
         **{k: overall.get(k) for k in ("map", "mar", "f1", "map@1", "map@3", "mar@1", "mar@3", "precision", "recall")},
         "scale": "fraction (0-1); PFoodReQ reports percent",
+        "surface": cfg.surface, "note": note,
         "n_questions": len(chosen), "domains": {k.split("=", 1)[1]: v for k, v in table.items()
                                                 if k.startswith("domainType=")},
         "by_query_type": {k.split("=", 1)[1]: v for k, v in table.items() if k.startswith("query_type=")},
         "by_multi_tag_type": {k.split("=", 1)[1]: v for k, v in table.items() if k.startswith("multi_tag_type=")},
         **result,
-        "config": {"home": str(layout.root), "alpha": alpha, "margin": margin, "split": cfg.split, "limit": cfg.limit,
+        "config": {"home": str(layout.root), "surface": cfg.surface, "alpha": alpha, "margin": margin,
+                   "split": cfg.split, "limit": cfg.limit, "food_set_rule": food_rule,
                    "questions": source, "question_counts": counts,
                    "ood_tags": questions[0].get("ood_tags") if questions else [],
                    "generator": asdict(cfg.generator) if not cfg.questions_path else None,
                    "retrieval": assistant.foods.mode, "gat_recipe_index": gat_metadata(layout),
                    "text_model": assistant.foods.model},
         "reference": PAPER,
-        "seconds": {"generate": round(t_gen, 1), "load": round(t_load, 1), "answer": round(t_answer, 1),
-                    "per_question_ms": round(1000 * t_answer / max(len(chosen), 1), 1)},
+        "seconds": {"generate": round(t_gen, 1), "load": round(t_load, 1), "food_rule": round(t_rule, 1),
+                    "answer": round(t_answer, 1), "per_question_ms": round(1000 * t_answer / max(len(chosen), 1), 1)},
         "examples": [{k: r[k] for k in ("qId", "domainType", "diagnosis", "n_gold", "n_pred", "f1")}
                      for r in rows[:10]]}
     out = layout.reports / "recipe_bench.json"
@@ -568,7 +769,12 @@ def summary_markdown(report: dict) -> str:
                                                                ("map", "mar", "f1", "map@1", "map@3")) + " |")
     c = report["config"]
     g = c["gat_recipe_index"]
-    lines.append(f"\nα = {c['alpha']}, home {c['home']}, GAT {g.get('model')} (from_graph_node "
+    if report.get("note"):
+        lines[2] = lines[2].replace("| overall |", f"| overall ({report['note'].split(':')[0]}) |", 1)
+    rule = (c.get("food_set_rule") or {}).get("rule")
+    lines.append(f"\nsurface {c.get('surface', 'phrase')}" + (f", food set: {rule['kind']} {rule['value']} over the "
+                 f"top {rule['k']} (chosen on {c['food_set_rule']['chosen_on']})" if rule else ", one food a word"))
+    lines.append(f"α = {c['alpha']}, home {c['home']}, GAT {g.get('model')} (from_graph_node "
                  f"{g.get('from_graph_node')}, from_ingredient_mean {g.get('from_ingredient_mean')}, training_key "
                  f"{str(g.get('training_key'))[:12]}); parse success {100 * report['parse_success_rate']:.1f} %")
     lines.append(PAPER["note"])

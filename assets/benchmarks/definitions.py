@@ -188,6 +188,9 @@ class RecipeBenchConfig(Config):
     limit: Optional[int] = Field(default=None, description="First N test questions only.")
     questions_path: Optional[str] = Field(default=None, description="Answer this JSON-lines question file instead "
                                           "of generating one.")
+    surface: str = Field(default="family", description="'family': ingredients named by a KB food family word "
+                         "('cheese'), the answerer's food-set rule chosen on train+valid; 'phrase': by the phrase "
+                         "the build grounded to one food (at α 0 equal to the build's own matching).")
 
 
 @asset(group_name="benchmarks", deps=["recipe_knowledge", "gat_embeddings", "recipe_text_index", "food_text_index"],
@@ -198,6 +201,7 @@ def recipe_bench(context: AssetExecutionContext, config: RecipeBenchConfig, stor
     from evaluation.recipe_bench import BenchConfig, GeneratorConfig, run_recipe_bench, summary_markdown
 
     cfg = BenchConfig(alpha=config.alpha, limit=config.limit, questions_path=config.questions_path,
+                      surface=config.surface,
                       generator=GeneratorConfig(seed=config.seed, samples_per_tag=config.samples_per_tag,
                                                 multi_samples_per_tag=config.multi_samples_per_tag))
     report, out = run_recipe_bench(cfg, layout=store.layout, progress=False)
@@ -205,7 +209,7 @@ def recipe_bench(context: AssetExecutionContext, config: RecipeBenchConfig, stor
     metrics |= {f"{d.replace('-', '_')}_{k}": v[k] for d, v in report["domains"].items() for k in ("map", "mar", "f1")}
     metrics["parse_success_rate"] = report["parse_success_rate"]
     with tracker.run(context) as mlflow:
-        mlflow.log_params({"alpha": report["config"]["alpha"], "seed": config.seed,
+        mlflow.log_params({"alpha": report["config"]["alpha"], "seed": config.seed, "surface": config.surface,
                            "gat_training_key": str(report["config"]["gat_recipe_index"].get("training_key"))})
         mlflow.log_metrics(metrics)
         mlflow.log_artifact(str(out))
