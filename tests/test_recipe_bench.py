@@ -1,5 +1,6 @@
 """Recipe benchmark (PFoodReQ's protocol on our corpus): metrics on hand-computed examples, generator invariants on
-a synthetic recipe table, the question parser, and answering from text on the runtime fixture home."""
+a synthetic recipe table (phrase and family surfaces), the question parser, and answering from text on the runtime
+fixture home (one food a word, and food sets from the answerer's own retrieval)."""
 from __future__ import annotations
 
 import argparse
@@ -10,9 +11,11 @@ import numpy as np
 import pytest
 from scipy import sparse
 
-from evaluation.recipe_bench import (Corpus, GeneratorConfig, apk, ark, eligible_tags, generate_questions, mapk, mark,
-                                     normalize_answer, prf1, read_questions, readable, summary, write_questions)
-from runtime.recipe_query import LEVELS, NUTRIENT_KEY, Guideline, RecipeQueryError, parse_recipe_question
+from evaluation.recipe_bench import (Corpus, GeneratorConfig, apk, ark, choose_food_rule, eligible_tags, family_concepts,
+                                     family_corpus, generate_questions, mapk, mark, normalize_answer, prf1,
+                                     read_questions, readable, summary, write_questions)
+from runtime.recipe_query import (LEVELS, NUTRIENT_KEY, FoodSetRule, Guideline, RecipeQueryError,
+                                  parse_recipe_question)
 
 # ------------------------------------------------------------------------------------------------ metrics
 
@@ -159,6 +162,68 @@ def test_tags_named_like_a_nutrient_level_are_left_out():
     assert not readable("2 eggs") and not readable("milk, whole")
 
 
+# ------------------------------------------------------------------------------------------------ family surface
+
+# KB names of the synthetic foods: five families of several foods, one plural pair, a brand and a product kind
+FAMILY_NAMES = (["Kofu, raw", "Kofu, cooked", "Kofus, dried"] + [f"Zanbe, form {i}" for i in range(6)]
+                + [f"Rumela, cut {i}" for i in range(5)] + ["ACME, snack bar", "Spices, zanbe seed"]
+                + [f"Tilvo, part {i}" for i in range(8)] + [f"Morsel, kind {i}" for i in range(6)]
+                + [f"Pakoberry, sort {i}" for i in range(10)])
+
+
+def family_synthetic() -> Corpus:
+    corpus = synthetic_corpus(n_foods=len(FAMILY_NAMES), seed=3)
+    corpus.names = list(FAMILY_NAMES)
+    return corpus
+
+
+def test_family_concepts_merge_plurals_and_skip_brands_and_product_kinds():
+    concepts = dict((w, cols) for w, cols in family_concepts(family_synthetic()) if w is not None)
+    assert set(concepts) == {"kofu", "zanbe", "rumela", "tilvo", "morsel", "pakoberry"}
+    assert concepts["kofu"] == [0, 1, 2]                       # "Kofu" and "Kofus" are one family
+    skipped = [cols for w, cols in family_concepts(family_synthetic()) if w is None]
+    assert sorted(c for cols in skipped for c in cols) == [14, 15]   # ACME (a brand) and Spices (a product kind)
+
+
+def _family_has(phrase: Corpus, food_ids: list[str], i: int) -> bool:
+    """Whether recipe row ``i`` uses any of ``food_ids``, read from the phrase corpus (one column a food)."""
+    cols = [phrase.food_ids.index(f) for f in food_ids]
+    return bool(phrase.ing[i, cols].toarray().any())
+
+
+def test_family_gold_is_any_food_of_the_family_recomputed_from_the_foods():
+    phrase = family_synthetic()
+    qs = generate_questions(family_corpus(phrase), CFG)
+    assert len(qs) > 20 and {q["surface"] for q in qs} == {"family"}
+    members = {w: [phrase.food_ids[j] for j in cols] for w, cols in family_concepts(phrase)}
+    for q in qs[:60]:
+        named = q["ingredients"] + q["persona"]["ingredient_likes"] + q["persona"]["ingredient_dislikes"]
+        assert all(x["name"] == x["family"] and x["food_ids"] == members[x["name"]] for x in named)
+        assert len({x["name"] for x in named}) == len(named)        # asked, liked and disliked families differ
+        expect = []
+        for i in range(len(phrase.recipe_ids)):
+            tags = [bool(phrase.tags[t][i]) for t in q["tags"]]
+            ok = any(tags) if q["multi_tag_type"] == "or" else all(tags)
+            asked = [_family_has(phrase, x["food_ids"], i) for x in q["ingredients"]]
+            ok &= not any(asked) if q["query_type"].startswith("not_") else all(asked)
+            for lv in q["explicit_nutrition"]:
+                ok &= lv["range"][0] <= phrase.nut[NUTRIENT_KEY[lv["nutrition"]]][i] <= lv["range"][1]
+            ok &= all(_family_has(phrase, x["food_ids"], i) for x in q["persona"]["ingredient_likes"])
+            ok &= not any(_family_has(phrase, x["food_ids"], i) for x in q["persona"]["ingredient_dislikes"])
+            ok &= bool(Guideline(**q["guideline"]).ok({k: v[i:i + 1] for k, v in phrase.nut.items()})[0])
+            if ok:
+                expect.append(phrase.recipe_ids[i])
+        assert q["answers"] == expect, q["qText"]
+        assert 0 < len(q["answers"]) < q["origin_count"]
+
+
+def test_phrase_surface_is_unchanged_and_labelled():
+    corpus = synthetic_corpus()
+    qs = generate_questions(corpus, CFG)
+    assert {q["surface"] for q in qs} == {"phrase"}
+    assert all("food_id" in x and "food_ids" not in x for q in qs for x in q["ingredients"])
+
+
 # ------------------------------------------------------------------------------------------------ parser
 
 
@@ -232,6 +297,52 @@ def test_answers_from_text_on_the_fixture_home(tmp_path, encoder):
     assert failed["recipes"] == [] and failed["error"]
 
 
+def test_family_answers_come_from_the_answerers_own_retrieval(tmp_path, encoder):
+    """The answerer reads the question text only: a family question file with the family fields removed is
+    answered the same, and its food sets come from Stage 1's ranking under the rule."""
+    import inspect
+
+    import runtime.recipe_query as rq
+    from runtime.assistant import Assistant
+    from runtime.config import HomeLayout
+    from runtime.recipe_query import RecipeQA
+    from tests.runtime_fixture import write_runtime_home
+
+    source = inspect.getsource(rq)
+    assert "evaluation" not in source and "family_key" not in source and ".family" not in source
+    home = write_runtime_home(tmp_path / "home", encoder, train_gat=False)
+    assistant = Assistant(layout=HomeLayout(home), encoder=encoder)
+    qa = RecipeQA.from_assistant(assistant, margin=None, food_rule=FoodSetRule("margin", 0.3, k=20))
+    record = {"qId": "constraint-qas-test-0", "surface": "family", "split": "test", "query_type": "not_contain",
+              "multi_tag_type": "none", "tags": ["lunch"],
+              "qText": "What are lunch recipes that do not contain carrots, and have spinach?",
+              "ingredients": [{"name": "carrots", "family": "carrots", "food_ids": ["sr:11124"]}],
+              "persona": {"ingredient_likes": [{"name": "spinach", "family": "spinach", "food_ids": ["sr:11457"]}],
+                          "ingredient_dislikes": []}, "answers": ["t/nothing"]}
+    stripped = {k: v for k, v in record.items() if k not in ("ingredients", "persona")}
+    write_questions(tmp_path / "q.jsonl", [stripped])
+    q = read_questions(tmp_path / "q.jsonl")[0]
+    ans = qa.answer(q["qText"])
+    assert ans["error"] is None and ans == qa.answer(record["qText"])
+    rows, scores = qa.ranked(["carrots"], 20)["carrots"]
+    expect_rows = [int(j) for j in rows[: FoodSetRule("margin", 0.3).count(scores)] if qa.used[j]]
+    assert ans["grounded"]["carrots"] == [assistant.foods.ids[j] for j in expect_rows]
+    assert "sr:11124" in ans["grounded"]["carrots"]
+    has = lambda ids: qa._has([assistant.foods.pos[f] for f in ids]) > 0     # noqa: E731
+    ok = qa.tags["lunch"] & assistant.recipes.valid & ~has(ans["grounded"]["carrots"]) & has(ans["grounded"]["spinach"])
+    assert set(ans["recipes"]) == {assistant.recipes.ids[i] for i in np.flatnonzero(ok)}
+    # one food a word (the phrase surface) is the rule-free answerer
+    qa.food_rule = None
+    assert qa.answer(record["qText"])["grounded"]["carrots"] == "sr:11124"
+    # the rule is chosen on train/valid records; a record without food_ids cannot be used
+    picked = choose_food_rule(qa, [dict(record, split="train")], k=20)
+    assert picked["rule"].kind in ("margin", "threshold") and 0.0 <= picked["recipe_set_f1"] <= 1.0
+    tried = picked["curve"]["margin"] + picked["curve"]["threshold"]
+    assert len(tried) > 40 and picked["recipe_set_f1"] == pytest.approx(max(f for _, f, _ in tried), abs=1e-4)
+    with pytest.raises(ValueError, match="food_ids"):
+        choose_food_rule(qa, [dict(record, ingredients=[{"name": "carrots", "food_id": "sr:11124"}])], k=20)
+
+
 def test_cli_registers_bench_recipes():
     from evaluation.cli import register
 
@@ -239,3 +350,6 @@ def test_cli_registers_bench_recipes():
     register(parser.add_subparsers(dest="cmd"))
     args = parser.parse_args(["bench", "recipes", "--alpha", "0", "--limit", "5", "--questions", "q.jsonl"])
     assert args.alpha == 0.0 and args.limit == 5 and args.questions == "q.jsonl" and args.seed == 1234
+    assert args.surface == "family" and args.food_margin is None
+    args = parser.parse_args(["bench", "recipes", "--surface", "phrase", "--food-margin", "0.05"])
+    assert args.surface == "phrase" and args.food_margin == 0.05
