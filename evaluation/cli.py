@@ -268,8 +268,51 @@ def register(sub) -> None:
     bf.add_argument("-n", type=int, default=600, help="food phrases to sample (default 600)")
     bf.set_defaults(func=_bench_foodness)
     _register_recipes(bench)
+    _register_gat_speed(bench)
     _register_safety(bench)
     _register_fuzz(bench)
+
+
+# ------------------------------------------------------------------------------------------- bench gat-speed
+
+def _bench_gat_speed(args: argparse.Namespace) -> int:
+    from evaluation.gat_speed import VARIANTS, run_gat_speed
+    from runtime.artifacts import write_json
+    from runtime.config import HomeLayout, data_dir
+
+    variants = args.variants.split(",") if args.variants else list(VARIANTS)
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        print(f"unknown variants {unknown}; choose from {list(VARIANTS)}", file=sys.stderr)
+        return 2
+    layout = HomeLayout.default()
+    report = run_gat_speed(layout.root, data_dir(), epochs=args.epochs, variants=variants, threads=args.threads,
+                           device=args.device, graph=args.graph)
+    path = layout.reports / ("gat_speed.json" if args.graph == "full" else f"gat_speed_{args.graph}.json")
+    write_json(path, report)
+    print(f"{'variant':20} {'s/epoch':>8} {'first':>7} {'peak GB':>8} {'x stock':>8} {'90 ep. min':>10}")
+    for r in report["variants"]:
+        if "error" in r:
+            print(f"{r['variant']:20} failed: {r['error']}")
+            continue
+        print(f"{r['variant']:20} {r['epoch_s']:8.1f} {r['first_epoch_s']:7.1f} {r['peak_rss_gb']:8.2f} "
+              f"{r.get('speedup_vs_stock', float('nan')):8.2f} {r['projected_train_min']:10.1f}")
+    print(f"report: {path}")
+    return 0
+
+
+def _register_gat_speed(bench) -> None:
+    """``bench gat-speed``: the stock trainer against the relation-aware one on the runtime graph."""
+    b = bench.add_parser("gat-speed", help="GAT seconds per epoch and peak memory, stock PyG trainer vs the fast "
+                         "relation-aware one, on the full graph (reports/gat_speed.json)")
+    b.add_argument("--epochs", type=int, default=4, help="epochs per variant (the first is reported as warm-up)")
+    b.add_argument("--variants", default=None, help="comma-separated subset of stock,stock+sampled,relational,"
+                   "relational+sampled")
+    b.add_argument("--threads", type=int, default=None, help="torch threads (default: every core)")
+    b.add_argument("--device", default=None, help="cpu or cuda (default cuda when available)")
+    b.add_argument("--graph", choices=["full", "sample"], default="full",
+                   help="full: the runtime graph; sample: the earlier 6,000-recipe, 18-nutrient graph")
+    b.set_defaults(func=_bench_gat_speed)
 
 
 # ---------------------------------------------------------------------------------------------- bench safety

@@ -38,7 +38,7 @@ def run_healthyfoodsubs(cfg: SubsConfig, layout: HomeLayout, spec: build.GraphSp
     report = run_splits(cfg, pairs, vocab, train_split, on_split=on_split)
     report.update(pairs=len(pairs), pairs_dropped=pairs.attrs.get("dropped", 0), vocabulary=len(vocab.ids),
                   data_checksum=file_checksum(Path(cfg.pairs_path), Path(cfg.categories_path)),
-                  text_model=text.manifest.get("model"), graph_spec={"nutrients": list(spec.nutrients),
+                  text_model=text.manifest.get("model"), graph_spec={"nutrients": list(tables.nutrients),
                                                                      "max_recipes": spec.max_recipes})
     path = layout.reports / REPORT
     write_json(path, report)

@@ -46,15 +46,24 @@ class GraphInvalid(ValueError):
 
 @dataclass(frozen=True)
 class GraphSpec:
-    """What goes into the graph. The recipe sample keeps one full-batch GAT epoch within a few seconds on 2
-    cores (the recipe–food edges otherwise dominate the edge count); recipes outside it get ingredient-mean
-    vectors at export time (see ``assets.graph.gat.recipe_vectors``)."""
+    """What goes into the graph.
 
-    nutrients: tuple[int, ...] = tuple(DEFAULT_NUTRIENTS)
-    max_recipes: int | None = 6000
+    * nutrients: ``nutrients`` when given, else every KB nutrient that at least ``min_nutrient_share`` of the
+      foods carry with an amount > 0 (10 %: 93 nutrients on the full KB), always with ``DEFAULT_NUTRIENTS``;
+    * recipes: every recipe with at least ``min_grounded`` distinct grounded ingredient foods, or a deterministic
+      sample of ``max_recipes`` of them (recipes outside a sample get ingredient-mean vectors at export time,
+      see ``assets.graph.gat.recipe_vectors``).
+    """
+
+    nutrients: tuple[int, ...] | None = None
+    max_recipes: int | None = None
     min_grounded: int = 3
+    min_nutrient_share: float = 0.10
     sample_seed: str = "nutri-atlas"
     extra: dict = field(default_factory=dict)
+
+
+SAMPLE_SPEC = GraphSpec(nutrients=tuple(DEFAULT_NUTRIENTS), max_recipes=6000)   # the graph before the whole one
 
 
 # --------------------------------------------------------------------------- substitution pairs
@@ -110,10 +119,11 @@ def read_graph_tables(kb_path: Path, recipe_db: Path | None, spec: GraphSpec = G
     with duckdb.connect(str(kb_path), read_only=True) as con:
         foods = con.execute("select food_id from foods order by food_id").df().food_id.tolist()
         have = set(con.execute("select nutrient_id from nutrients").df().nutrient_id.astype(int))
-        missing = [n for n in spec.nutrients if n not in have]
+        nutrients = list(spec.nutrients) if spec.nutrients is not None else carried_nutrients(con, spec)
+        missing = [n for n in nutrients if n not in have]
         if missing:
             raise GraphInvalid(f"nutrients {missing} are not in the knowledge base {kb_path}")
-        nlist = ",".join(str(n) for n in spec.nutrients)
+        nlist = ",".join(str(n) for n in nutrients)
         fn = con.execute(f"""select food_id, nutrient_id, amount from food_nutrients
                              where nutrient_id in ({nlist}) and amount > 0""").df()
     recipes: list[str] = []
@@ -131,9 +141,19 @@ def read_graph_tables(kb_path: Path, recipe_db: Path | None, spec: GraphSpec = G
         chosen = set(recipes)
         rf = all_rf[all_rf.recipe_id.isin(chosen)].reset_index(drop=True)
         rt = tags[tags.recipe_id.isin(chosen)].reset_index(drop=True)
-    return GraphTables(foods=foods, nutrients=list(spec.nutrients), recipes=recipes,
+    return GraphTables(foods=foods, nutrients=nutrients, recipes=recipes,
                        tags=sorted(rt.tag.unique().tolist()), food_nutrient=fn, recipe_food=rf, recipe_tag=rt,
                        all_recipe_food=all_rf, spec=spec)
+
+
+def carried_nutrients(con, spec: GraphSpec) -> list[int]:
+    """``DEFAULT_NUTRIENTS`` plus every nutrient carried (amount > 0) by at least ``spec.min_nutrient_share`` of
+    the foods, in id order after the defaults."""
+    n_food = con.execute("select count(*) from foods").fetchone()[0]
+    rows = con.execute("""select nutrient_id from food_nutrients where amount > 0 group by nutrient_id
+                          having count(distinct food_id) >= ? order by nutrient_id""",
+                       [spec.min_nutrient_share * n_food]).fetchall()
+    return list(DEFAULT_NUTRIENTS) + [int(r[0]) for r in rows if int(r[0]) not in DEFAULT_NUTRIENTS]
 
 
 def _index(ids: list, values: pd.Series, what: str) -> np.ndarray:

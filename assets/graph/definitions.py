@@ -3,7 +3,7 @@
 A trained GAT is kept in a content-addressed cache (``<home>/cache/gat/``) under the digest of everything the
 training reads: every tensor and id list of the graph, the food categories, the training settings (threads
 left out), the training code and the torch / torch-geometric versions. A graph rebuilt unchanged (a recipe
-outside the 6,000-recipe sample changed) therefore re-exports the embeddings without retraining.
+whose foods are unchanged) therefore re-exports the embeddings without retraining.
 """
 import json
 from typing import Optional
@@ -27,7 +27,10 @@ SUBS_FILE = "healthyfoodsubs/final_substitution_2023.csv"
 class GraphConfig(Config):
     """What goes into the runtime graph."""
 
-    max_recipes: Optional[int] = Field(default=6000, description="Recipe nodes (deterministic sample); None = all.")
+    max_recipes: Optional[int] = Field(default=None, description="Recipe nodes: None = every recipe with 3 or more "
+                                                                 "grounded foods; a number = a deterministic sample.")
+    min_nutrient_share: float = Field(default=0.10, description="Nutrient nodes: those carried by at least this "
+                                                                "share of foods (plus the core set).")
     substitutions: str = Field(default=SUBS_FILE, description="Substitution pair file, relative to the data dir.")
 
 
@@ -35,6 +38,8 @@ class GATTrainConfig(Config):
     """GATv2 training settings (defaults are the paper's)."""
 
     epochs: int = Field(default=90, description="Training epochs.")
+    encoder: str = Field(default="relational", description="'relational' (per-relation attention, sparse "
+                                                           "aggregation) or 'typed' (stock PyG GATv2Conv).")
     seed: int = Field(default=0, description="Seed for the edge split, sampling and initialization.")
     device: Optional[str] = Field(default=None, description="'cpu' or 'cuda'; default cuda when available.")
 
@@ -44,14 +49,16 @@ def _graph_path(store: ArtifactStore):
 
 
 @asset(group_name="graph", code_version=CODE_VERSION, deps=["knowledge_base", "recipe_knowledge"],
-       description="HeteroData graph: every KB food, the core nutrients, a recipe sample and its tags, with "
-                   "food–nutrient (log amount), recipe–food, recipe–tag and HealthyFoodSubs substitution edges.")
+       description="HeteroData graph: every KB food, every nutrient carried by 10 % of foods, every recipe with "
+                   "three or more grounded foods and its tags, with food–nutrient (log amount), recipe–food, "
+                   "recipe–tag and HealthyFoodSubs substitution edges.")
 def food_graph(context: AssetExecutionContext, config: GraphConfig, data: DataSources, kb: KnowledgeBaseDB,
                store: ArtifactStore) -> MaterializeResult:
     import torch
 
     tables = build.read_graph_tables(kb.kb_path, store.layout.root / RECIPE_DB,
-                                     build.GraphSpec(max_recipes=config.max_recipes))
+                                     build.GraphSpec(max_recipes=config.max_recipes,
+                                                     min_nutrient_share=config.min_nutrient_share))
     pairs = build.load_substitution_pairs(data.root / config.substitutions, kb.kb_path)
     graph = build.build_graph(tables, pairs)
     edges = build.check_graph(graph, {"food": len(tables.foods)})
@@ -74,21 +81,22 @@ def food_graph_structure(kb: KnowledgeBaseDB, store: ArtifactStore) -> AssetChec
     with kb.connect() as con:
         n_food = con.execute("select count(*) from foods").fetchone()[0]
     try:
-        build.check_graph(graph, {"food": n_food, "nutrient": len(saved["tables"].spec.nutrients)})
+        build.check_graph(graph, {"food": n_food, "nutrient": len(saved["tables"].nutrients)})
     except build.GraphInvalid as exc:
         return AssetCheckResult(passed=False, metadata={"error": str(exc)})
     return AssetCheckResult(passed=True, metadata={"food_nodes": n_food})
 
 
 @asset(group_name="graph", code_version=CODE_VERSION, deps=["food_graph"],
-       description="GATv2 encoder (multi-task) and the 64-d embedding of every node, with id manifests.")
+       description="Relation-aware GATv2 encoder (multi-task) and the 64-d embedding of every node, with id "
+                   "manifests.")
 def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: KnowledgeBaseDB,
                    store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
     import torch
 
     saved = torch.load(_graph_path(store), weights_only=False)
     graph, tables = saved["graph"], saved["tables"]
-    cfg = gat.GATConfig(epochs=config.epochs, seed=config.seed)
+    cfg = gat.GATConfig(epochs=config.epochs, seed=config.seed, encoder=config.encoder)
     categories = build.food_categories(kb.kb_path, graph["food"].ids)
     key = training_key(graph, cfg, categories, config.device)
     trained = ResultCache(cache_dir(store.layout.root) / "gat")

@@ -1,6 +1,7 @@
 """What one training run trains on: the seeded 85/7/8 split of the food→nutrient edges (validation and test
-edges withheld from message passing), targets standardized per nutrient on the training edges, sampled
-non-edges, and the substitution edges with the categories their negatives are drawn from."""
+edges withheld from message passing), targets standardized per nutrient on the training edges, non-edges
+(validation and test negatives drawn once and held out: training never samples them), and the substitution
+edges with the categories their negatives are drawn from."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,7 +31,8 @@ class TrainingSet:
     train_idx: np.ndarray
     val_idx: np.ndarray
     test_idx: np.ndarray
-    known: np.ndarray                # sorted keys food·n_nut + nutrient of every edge
+    known: np.ndarray                # sorted keys of every edge and every held-out non-edge: training never
+    val_neg: np.ndarray              # samples a validation or test negative (held out like the positives)
     test_neg: np.ndarray
     sub_a: torch.Tensor
     sub_b: torch.Tensor
@@ -59,18 +61,24 @@ def _split_edges(n: int, frac: tuple[float, float, float], rng: np.random.Genera
     return perm[:n_tr], perm[n_tr:n_tr + n_va], perm[n_tr + n_va:]
 
 
-def sample_non_edges(n_food: int, n_nut: int, k: int, known: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """``k`` (food, nutrient) pairs that are not edges (``known`` = sorted keys food·n_nut+nutrient), as (2, k)."""
-    out, got = [], 0
+def sample_non_edges(n_food: int, n_nut: int, k: int, known: np.ndarray, rng: np.random.Generator,
+                     unique: bool = False) -> np.ndarray:
+    """``k`` (food, nutrient) pairs whose key food·n_nut+nutrient is not in ``known`` (sorted), as (2, k);
+    ``unique``: no pair twice (the held-out validation and test negatives)."""
     if k == 0 or len(known) >= n_food * n_nut:
         return np.zeros((2, 0), dtype=np.int64)
-    while got < k:
-        f = rng.integers(0, n_food, size=2 * k)
-        n = rng.integers(0, n_nut, size=2 * k)
-        ok = ~np.isin(f * n_nut + n, known, assume_unique=False)
-        out.append(np.stack([f[ok], n[ok]], axis=1))
-        got += int(ok.sum())
-    return np.concatenate(out)[:k].T
+    if unique and n_food * n_nut - len(known) < k:
+        raise ValueError(f"only {n_food * n_nut - len(known)} non-edges for {k} held-out negatives")
+    keys = np.zeros(0, dtype=np.int64)
+    while len(keys) < k:
+        cand = rng.integers(0, n_food, size=2 * k) * n_nut + rng.integers(0, n_nut, size=2 * k)
+        cand = cand[~np.isin(cand, known)]
+        if unique:
+            cand = np.setdiff1d(np.unique(cand), keys)
+            cand = rng.permutation(cand)
+        keys = np.concatenate([keys, cand])
+    keys = keys[:k]
+    return np.stack([keys // n_nut, keys % n_nut])
 
 
 def _standardization(amounts: np.ndarray, nutrient: np.ndarray, n_nut: int) -> tuple[np.ndarray, np.ndarray]:
@@ -95,10 +103,15 @@ def prepare(data: HeteroData, cfg: GATConfig, food_category: np.ndarray | None, 
     withheld = np.zeros(fn_ei.shape[1], dtype=bool)
     withheld[va] = True
     withheld[te] = True
-    g = typed_graph(data, drop_nutrient_edges=withheld)
+    g = typed_graph(data, drop_nutrient_edges=withheld).to(device)
     mu, sd = _standardization(fn_attr[tr], fn_ei[1, tr], n_nut)
-    known = np.unique(fn_ei[0].astype(np.int64) * n_nut + fn_ei[1])
-    test_neg = sample_non_edges(n_food, n_nut, len(te), known, np.random.default_rng(cfg.seed + 1))
+    edges = np.unique(fn_ei[0].astype(np.int64) * n_nut + fn_ei[1])
+    # as many held-out negatives as held-out positives, or half the non-edges when a tiny graph has fewer
+    n_held = min(len(va) + len(te), (n_food * n_nut - len(edges)) // 2)
+    held = sample_non_edges(n_food, n_nut, n_held, edges, np.random.default_rng(cfg.seed + 1), unique=True)
+    n_val = int(round(n_held * len(va) / max(len(va) + len(te), 1)))
+    val_neg, test_neg = held[:, :n_val], held[:, n_val:]
+    known = np.union1d(edges, held[0].astype(np.int64) * n_nut + held[1])
     t = lambda a: torch.as_tensor(a, dtype=torch.long, device=device)  # noqa: E731
     f_off, n_off = g.offsets["food"], g.offsets["nutrient"]
     sub = data["food", "substitutes", "food"].edge_index
@@ -107,10 +120,11 @@ def prepare(data: HeteroData, cfg: GATConfig, food_category: np.ndarray | None, 
         for c in np.unique(food_category):
             by_category[int(c)] = np.flatnonzero(food_category == c)
     return TrainingSet(
-        graph=g, device=device, node_type=g.node_type.to(device), edge_index=g.edge_index.to(device),
-        edge_attr=g.edge_attr.to(device), fn_src=t(fn_ei[0]) + f_off, fn_dst=t(fn_ei[1]) + n_off,
+        graph=g, device=device, node_type=g.node_type, edge_index=g.edge_index,
+        edge_attr=g.edge_attr, fn_src=t(fn_ei[0]) + f_off, fn_dst=t(fn_ei[1]) + n_off,
         fn_nutrient=fn_ei[1],
         target=torch.as_tensor((fn_attr - mu[fn_ei[1]]) / sd[fn_ei[1]], dtype=torch.float32, device=device),
-        sd=torch.as_tensor(sd, device=device), train_idx=tr, val_idx=va, test_idx=te, known=known, test_neg=test_neg,
+        sd=torch.as_tensor(sd, device=device), train_idx=tr, val_idx=va, test_idx=te, known=known, val_neg=val_neg,
+        test_neg=test_neg,
         sub_a=sub[0].to(device) + f_off, sub_b=sub[1].to(device) + f_off, food_category=food_category,
         by_category=by_category, n_food=n_food, n_nut=n_nut)

@@ -4,9 +4,10 @@ Architecture (as the paper specifies): node input = learned node embedding + nod
 GATv2 with edge-feature attention, 4 heads of width 64, concatenated; layer 2 is one head back to 64. After
 each convolution: ELU, dropout 0.2, a width-matched residual projection of the layer input, LayerNorm.
 
-The heterogeneous graph is run as one typed homogeneous graph: every edge carries ``[log(1+amount),
-one-hot(edge type)]`` as its attention feature, so one GATv2 kernel covers all relations (faster on CPU than a
-per-relation ``to_hetero`` copy and the same attention-with-edge-features model).
+Two encoders share that shape. ``relational`` (the default, ``relational.py``): per-relation GATv2 attention
+with sparse aggregation, fast enough on CPU for the whole graph. ``typed`` (the stock baseline): the
+heterogeneous graph run as one typed homogeneous graph, every edge carrying ``[log(1+amount), one-hot(edge
+type)]`` as its attention feature, so one PyG ``GATv2Conv`` kernel covers all relations.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from torch_geometric.data import HeteroData
 from torch_geometric.nn import GATv2Conv
 
 from assets.graph.build import EDGE_TYPES, NODE_TYPES
+from assets.graph.gat.relational import RelationalGATv2Encoder, RelationalGraph, relational_graph
 
 
 @dataclass
@@ -37,9 +39,12 @@ class GATConfig:
     existence_weight: float = 0.4
     substitution_weight: float = 1.0
     sub_negatives: int = 5
+    supervision_per_epoch: int | None = 200_000   # food→nutrient edges in each epoch's amount/existence loss
     split: tuple[float, float, float] = (0.85, 0.07, 0.08)
     seed: int = 0
     threads: int | None = None
+    encoder: str = "relational"   # "relational" (per-relation attention, sparse aggregation) or "typed" (stock
+    att_dim: int = 8              # PyG GATv2Conv, one kernel, edge type one-hot); scoring width per head
 
 
 class GATv2Encoder(nn.Module):
@@ -84,11 +89,24 @@ class FoodGraphModel(nn.Module):
 
     def __init__(self, num_nodes: int, num_node_types: int, edge_dim: int, cfg: GATConfig) -> None:
         super().__init__()
-        self.encoder = GATv2Encoder(num_nodes, num_node_types, edge_dim, cfg.dim, cfg.heads, cfg.dropout)
+        if cfg.encoder == "typed":
+            self.encoder = GATv2Encoder(num_nodes, num_node_types, edge_dim, cfg.dim, cfg.heads, cfg.dropout)
+        elif cfg.encoder == "relational":
+            self.encoder = RelationalGATv2Encoder(num_nodes, num_node_types, len(EDGE_TYPES), 1, cfg.dim, cfg.heads,
+                                                  cfg.dropout, cfg.att_dim)
+        else:
+            raise ValueError(f"unknown GAT encoder {cfg.encoder!r}: 'relational' or 'typed'")
+        self.kind = cfg.encoder
         self.amount = PairHead(cfg.dim)
         self.exists = PairHead(cfg.dim)
         self.sub_scale = nn.Parameter(torch.tensor(5.0))
         self.sub_bias = nn.Parameter(torch.tensor(-2.0))
+
+    def encode(self, g: "TypedGraph") -> torch.Tensor:
+        """Every node's vector (global id order) on the graph ``g``."""
+        if self.kind == "typed":
+            return self.encoder(g.node_type, g.edge_index, g.edge_attr)
+        return self.encoder(g.node_type, g.relational())
 
     def substitution_logit(self, za: torch.Tensor, zb: torch.Tensor) -> torch.Tensor:
         # cosine, so that the trained objective and the benchmark's cosine ranking agree
@@ -104,6 +122,21 @@ class TypedGraph:
     edge_index: torch.Tensor
     edge_attr: torch.Tensor
     num_nodes: int
+    edge_type: torch.Tensor | None = None      # EDGE_TYPES position of every edge
+    type_sizes: list[int] | None = None
+    _relational: RelationalGraph | None = None
+
+    def to(self, device: torch.device) -> "TypedGraph":
+        return TypedGraph(self.offsets, self.node_type.to(device), self.edge_index.to(device),
+                          self.edge_attr.to(device), self.num_nodes, self.edge_type.to(device), self.type_sizes)
+
+    def relational(self) -> RelationalGraph:
+        """The per-relation view (built once): edges by relation, sorted, with the log amount as attribute."""
+        if self._relational is None:
+            types = [(NODE_TYPES.index(s), NODE_TYPES.index(d)) for s, _, d in EDGE_TYPES]
+            self._relational = relational_graph(self.type_sizes, [self.offsets[t] for t in NODE_TYPES], types,
+                                                self.edge_index, self.edge_attr[:, :1], self.edge_type)
+        return self._relational
 
 
 def typed_graph(data: HeteroData, drop_nutrient_edges: np.ndarray | None = None) -> TypedGraph:
@@ -116,7 +149,7 @@ def typed_graph(data: HeteroData, drop_nutrient_edges: np.ndarray | None = None)
         n = int(data[nt].num_nodes)
         types.append(torch.full((n,), i, dtype=torch.long))
         start += n
-    eis, eas = [], []
+    eis, eas, kinds = [], [], []
     for k, et in enumerate(EDGE_TYPES):
         src, _, dst = et
         ei = data[et].edge_index
@@ -129,4 +162,6 @@ def typed_graph(data: HeteroData, drop_nutrient_edges: np.ndarray | None = None)
         onehot[:, k] = 1.0
         eis.append(shifted)
         eas.append(torch.cat([ea.view(-1, 1), onehot], dim=1))
-    return TypedGraph(offsets, torch.cat(types), torch.cat(eis, dim=1), torch.cat(eas), start)
+        kinds.append(torch.full((ei.shape[1],), k, dtype=torch.long))
+    return TypedGraph(offsets, torch.cat(types), torch.cat(eis, dim=1), torch.cat(eas), start, torch.cat(kinds),
+                      [int(data[nt].num_nodes) for nt in NODE_TYPES])

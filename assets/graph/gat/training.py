@@ -1,8 +1,9 @@
 """Multi-task training of the GATv2 encoder (full batch, CPU or GPU): one ``train()`` step, one
 ``evaluate()``, and the loop :func:`train_gat`, in the shape of PyG's ``examples/hetero/hetero_link_pred.py``.
 
-Loss: Smooth L1 on per-nutrient standardized ``log(1+amount)`` of training food→nutrient edges, plus 0.4 · BCE
-on edge existence against sampled non-edges, plus BCE on substitution edges against sampled negatives
+Loss: Smooth L1 on per-nutrient standardized ``log(1+amount)`` of training food→nutrient edges (a fresh
+random ``supervision_per_epoch`` of them each epoch on a large graph; message passing is always full-graph),
+plus 0.4 · BCE on edge existence against sampled non-edges (never a held-out validation or test negative), plus BCE on substitution edges against sampled negatives
 (half from the substitute's own category, half uniform). Food→nutrient edges are split 85/7/8 (seeded);
 validation and test edges are withheld from message passing.
 
@@ -65,12 +66,16 @@ def train(model: FoodGraphModel, opt: torch.optim.Optimizer, ts: TrainingSet, cf
     """One full-batch step on the three losses; returns the loss values and the non-edges it sampled."""
     model.train()
     opt.zero_grad()
-    z = model.encoder(ts.node_type, ts.edge_index, ts.edge_attr)
-    tr = ts.idx(ts.train_idx)
-    l_amount = F.smooth_l1_loss(model.amount(z[ts.fn_src[tr]], z[ts.fn_dst[tr]]), ts.target[tr])
-    neg = sample_non_edges(ts.n_food, ts.n_nut, len(ts.train_idx), ts.known, rng)
-    pos_logit = model.exists(z[ts.fn_src[tr]], z[ts.fn_dst[tr]])
-    neg_logit = model.exists(z[ts.idx(neg[0]) + ts.f_off], z[ts.idx(neg[1]) + ts.n_off])
+    z = model.encode(ts.graph)
+    sup = ts.train_idx
+    if cfg.supervision_per_epoch and len(sup) > cfg.supervision_per_epoch:
+        sup = rng.choice(sup, cfg.supervision_per_epoch, replace=False)
+    tr = ts.idx(sup)
+    za, zb = z.index_select(0, ts.fn_src[tr]), z.index_select(0, ts.fn_dst[tr])
+    l_amount = F.smooth_l1_loss(model.amount(za, zb), ts.target[tr])
+    neg = sample_non_edges(ts.n_food, ts.n_nut, len(sup), ts.known, rng)
+    pos_logit = model.exists(za, zb)
+    neg_logit = model.exists(z.index_select(0, ts.idx(neg[0]) + ts.f_off), z.index_select(0, ts.idx(neg[1]) + ts.n_off))
     l_exist = _bce(pos_logit, neg_logit)
     if ts.sub_a.numel():
         na, nb = _substitution_negatives(ts, cfg, rng)
@@ -88,7 +93,7 @@ def train(model: FoodGraphModel, opt: torch.optim.Optimizer, ts: TrainingSet, cf
 def embed(model: FoodGraphModel, ts: TrainingSet) -> torch.Tensor:
     """Every node's embedding, in evaluation mode (no dropout)."""
     model.eval()
-    return model.encoder(ts.node_type, ts.edge_index, ts.edge_attr)
+    return model.encode(ts.graph)
 
 
 @torch.no_grad()
@@ -140,7 +145,7 @@ def train_gat(data: HeteroData, cfg: GATConfig = GATConfig(), food_category: np.
     for epoch in bar:
         e0 = time.perf_counter()
         losses, neg = train(model, opt, ts, cfg, rng)
-        val = evaluate(model, ts, ts.val_idx, neg[:, : len(ts.val_idx)])
+        val = evaluate(model, ts, ts.val_idx, ts.val_neg)
         sched.step(val["rmse"])
         row = {**losses, "val_rmse": val["rmse"], "val_existence_auc": val["auc"],
                "lr": opt.param_groups[0]["lr"], "epoch_s": time.perf_counter() - e0}
