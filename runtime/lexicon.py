@@ -329,10 +329,13 @@ _WORD = re.compile(r"[a-zà-ÿ']+", re.IGNORECASE)
 CLAUSE_SPLIT = re.compile(
     r"(?<!\d)[.!?;]+(?!\d)|\n+|"
     r"(?:,\s*|\s+)(?:and|but|so|also|plus|then)\s+(?=(?:i|i'm|im|i've|ive|i'd|i am|my|we|we're|can you|could you|"
-    r"please|what|suggest|recommend|give|plan|any|how about|help|tell|no\b|not\b|nothing|skipped|allergic|i have)\b)|"
+    r"please|what|suggest|recommend|give|plan|any|how about|help|tell|no\b|not\b|nothing|skipped|allergic|i have|"
+    r"had|ate|just had|drank)\b)|"
     r",\s*(?=(?:i|i'm|im|i've|i'd|i am|my|we|can you|could you|please|what|suggest|recommend|give|plan|any|how about|"
     r"help|tell|allergic|no|not|skipped|also|je|j'ai|yo|soy|tengo|ich|bin|io|sono|eu|sou|tenho|breakfast|brekkie|lunch|"
-    r"dinner|supper|snack|had|ate|just had|drank)\b)", re.IGNORECASE)
+    r"dinner|supper|snack|had|ate|just had|drank|"
+    r"(?:a\s+)?(?:light|quick|healthy|big|small|easy|simple|filling|low[- ]\w+|high[- ]\w+)\s+"
+    r"(?:breakfast|brekkie|lunch|dinner|supper|snack))\b)", re.IGNORECASE)
 
 ALLERGEN_WORDS_ONLY = re.compile(r"allerg\w*", re.IGNORECASE)
 _MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))

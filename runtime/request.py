@@ -274,9 +274,11 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool) -> bool:
 
 
 def _only_ask_words(clause: str) -> bool:
-    """A short clause of meal words, emphasis and limits only ("high fiber dinner?", "lunch ideas please")."""
+    """A short clause of meal words, emphasis, diets and limits only ("high fiber dinner?", "lunch ideas please",
+    "low sodium dinner")."""
     rest = clause
-    for rx in [*lx._EMPHASIS_RX.values(), lx.LIMIT_MAX, lx.LIMIT_PRE, lx.LIMIT_POST, lx.FROM_HOME]:
+    for rx in [*lx._EMPHASIS_RX.values(), *lx.DIET_RX.values(), lx.LIMIT_MAX, lx.LIMIT_PRE, lx.LIMIT_POST,
+               lx.FROM_HOME]:
         rest = rx.sub(" ", rest)
     words = [w for w in _words(rest) if w not in lx.STOPWORDS and w not in lx.MEAL_WORDS and w not in lx.ASK_ONLY_WORDS]
     return not words

@@ -101,3 +101,15 @@ class _Garbage:
 def test_llm_parse_falls_back_on_invalid_output_and_never_drops_a_constraint():
     req = llm_parse_request(_Garbage(), "I'm allergic to peanuts, lunch?")
     assert req.source == "deterministic" and "rejected" in req.notes[-1] and req.allergies == ["peanuts"]
+
+
+@pytest.mark.parametrize("text, intake, meals", [
+    ("had a burrito for lunch, light dinner please", ["burrito"], ["dinner"]),          # a modified meal after a comma
+    ("I'm diabetic and ate a bagel, what now for lunch", ["bagel"], ["lunch"]),          # intake after "and ate"
+    ("low sugar snack, I have diabetes", [], ["snack"]),                                 # diet words and a meal ask
+    ("quick dinner? I had pancakes for breakfast", ["pancakes"], ["dinner"]),
+])
+def test_intake_after_a_statement_and_meals_named_with_diet_or_size_words(text, intake, meals):
+    req = parse_request(text)
+    assert [i.mention.phrase for i in req.intake] == intake
+    assert req.meals == meals
