@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from runtime.catalog import FoodCatalog
-from runtime.filters import FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G, Constraints, hard_filter, without_words
+from runtime.filters import FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G, Constraints, hard_filter, without_dislikes
 from runtime.recipe_catalog import RecipeCatalog
 from runtime.text_encoder import TextEncoder
 
@@ -39,7 +39,7 @@ class RequestContext:
         c = f.col
         ok = hard_filter(f.allergen, f.meat, f.fish, f.animal, f.per100[:, c["sodium_mg"]], f.per100[:, c["sugars_g"]],
                          self.cons, FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G)
-        return ok & without_words(f.names, self.cons.dislikes)
+        return ok & without_dislikes(f.names, f.allergen, self.cons.dislikes)
 
     def preference_row(self) -> np.ndarray:
         """``p = chosen/offered`` per food (0.5 where never offered)."""

@@ -82,3 +82,20 @@ def without_words(texts: list[str], words: set[str]) -> np.ndarray:
     """Mask of the texts that name none of ``words`` (the dislike filter)."""
     rx = words_rx(words)
     return np.ones(len(texts), bool) if rx is None else np.array([not rx.search(t) for t in texts])
+
+
+def disliked_allergens(dislikes: set[str]) -> set[str]:
+    """Allergen keys that disliked class words name ("no dairy" -> milk, "no seafood" -> fish and shellfish): a
+    food or recipe labelled as containing one is disliked even when its name does not say the word."""
+    from runtime.allergens import ALIASES
+
+    return {k for d in dislikes for k in ALIASES.get(d.lower().strip(), ())}
+
+
+def without_dislikes(texts: list[str], allergen: np.ndarray, dislikes: set[str]) -> np.ndarray:
+    """The dislike filter: rows that name no disliked word and contain no allergen a disliked class word names."""
+    from runtime.catalog import contains_any
+
+    ok = without_words(texts, dislikes)
+    keys = disliked_allergens(dislikes)
+    return ok & ~contains_any(allergen, sorted(keys)) if keys else ok

@@ -49,7 +49,9 @@ _RULES: list[tuple[re.Pattern, dict[str, float]]] = [(re.compile(p, re.IGNORECAS
     (r"milk|cheese|yogurt|dairy drinks|milk shakes", {"dairy": 1.0}),
 ]]
 _EGG = re.compile(r"^eggs?,|\begg (?:white|yolk|substitute)|\bomelet", re.IGNORECASE)
-_DAIRY_NOT = re.compile(r"cream substitute|creamer|whipped|butter|sour cream|cream cheese|ice cream|frozen dessert|eggnog", re.IGNORECASE)
+_DAIRY_NOT = re.compile(r"cream substitute|creamer|whipped|butter|sour cream|cream cheese|ice cream|frozen dessert|eggnog|"
+                        r"chocolate|cocoa|malted|milk shake|milkshake", re.IGNORECASE)   # sweet drinks: not a plate's dairy
+_SWEET_MIX = re.compile(r"\bwith (?:pudding|whipped cream|syrup)|\bin (?:heavy |light )?syrup", re.IGNORECASE)
 
 
 def food_group(name: str, category: str) -> dict[str, float]:
@@ -60,7 +62,9 @@ def food_group(name: str, category: str) -> dict[str, float]:
             return {"protein": 1.0}
         return {} if _DAIRY_NOT.search(name) else {"dairy": 1.0}
     if re.search(r"baby|formula|sweets|candy|cakes|cookies|doughnuts|ice cream|pudding|gelatin|sugars|jams", cat,
-                 re.IGNORECASE):
+                 re.IGNORECASE) or _SWEET_MIX.search(name):
+        return {}
+    if re.search(r"flavored milk|milk shakes|dairy drinks", cat, re.IGNORECASE) and _DAIRY_NOT.search(name):
         return {}
     for rx, groups in _RULES:
         if rx.search(cat):

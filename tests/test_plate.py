@@ -69,3 +69,18 @@ def test_meat_named_outside_the_meat_categories_is_meat():
     for name in ["Bacon, meatless", "Soup, pho, no meat", "Chickpeas (garbanzo beans), cooked", "Vegetarian meatloaf",
                  "Tomatoes, red, ripe, raw, beefsteak", "Graham crackers", "Hamburger buns"]:
         assert not meat(name), name
+
+
+def test_a_disliked_class_word_excludes_what_contains_it_even_unnamed():
+    import numpy as np
+
+    from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS
+    from runtime.filters import disliked_allergens, without_dislikes
+
+    assert disliked_allergens({"dairy"}) == {"milk"} and disliked_allergens({"okra"}) == set()
+    allergen = np.zeros((3, len(ALLERGEN_KEYS)), dtype=np.int8)
+    allergen[1, ALLERGEN_KEYS.index("milk")] = ALLERGEN_CODE["contains"]
+    allergen[2, ALLERGEN_KEYS.index("milk")] = ALLERGEN_CODE["uncertain"]
+    names = ["Rice, white", "Yogurt, Greek, plain", "Soup, mixed"]
+    assert without_dislikes(names, allergen, {"dairy"}).tolist() == [True, False, True]
+    assert without_dislikes(names, allergen, {"yogurt"}).tolist() == [True, False, True]   # a plain word still reads names

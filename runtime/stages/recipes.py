@@ -12,7 +12,7 @@ import numpy as np
 
 from runtime.catalog import ALLERGEN_KEYS
 from runtime.context import RequestContext
-from runtime.filters import without_words
+from runtime.filters import without_dislikes, without_words
 from runtime.retrieval import dithered_order, hybrid_scores, request_seed
 from runtime.stages.foods import DITHER_MARGIN, DITHER_TEMPERATURE, macro_match, target_prose
 from runtime.targets import MealTarget
@@ -115,7 +115,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     q_text = mean_query(ctx.foods.text, rows) + W_PROSE * ctx.encoder.encode([prose], query=True)[0]
     s = hybrid_scores(q_text / max(np.linalg.norm(q_text), 1e-9), r.text, q_gat, r.gat, ctx.alpha, pool=pool)
     t = rescore(ctx, pool, rows, target, s)
-    no_dislike = without_words([r.ingredient_text[i] for i in pool], ctx.cons.dislikes)
+    no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes)
     macro = macro_ok(ctx, target)[pool]
     masks = {"strict": macro & (t["overlap"] > 0) & no_dislike, "drop_macros": (t["overlap"] > 0) & no_dislike,
              "loosen_overlap": (t["loose_overlap"] > 0) & no_dislike, "drop_overlap": no_dislike,
