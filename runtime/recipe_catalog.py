@@ -26,6 +26,8 @@ DESSERT_TITLE = re.compile(r"\b(?:cakes?|cupcakes?|cookies?|brownies?|blondies?|
                            r"doughnuts?|danish|pastr(?:y|ies)|macaroons?|meringues?|brittle|toffee|bars?|"
                            r"frappe|milkshake|shake|smoothie|punch|cocktail|martini|margarita|liqueur|sangria)\b",
                            re.IGNORECASE)
+# food made for an infant ("First Baby Food: Peas"); a cake baked with jars of baby food is a dessert
+FOR_INFANTS = re.compile(r"\bbaby food\b(?!\s+cake)|\bfor (?:the )?(?:baby|babies|infants?|toddlers?)\b", re.IGNORECASE)
 # recipes that are a component, not something served as a meal or snack (sauces, dressings, rubs, stocks …)
 NOT_A_DISH = re.compile(r"\b(?:sauce|dressing|vinaigrette|marinade|rub|glaze|gravy|stock|broth|seasoning|spice mix|"
                         r"spice blend|syrup|frosting|icing|salsa|relish|chutney|jam|jelly|compound butter|pesto|aioli|"
@@ -115,7 +117,7 @@ class RecipeCatalog:
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50
         self.dessert = np.array([bool(DESSERT_TITLE.search(t)) for t in self.titles])
-        self.not_a_dish = np.array([bool(NOT_A_DISH.search(t)) for t in self.titles])
+        self.not_a_dish = np.array([bool(NOT_A_DISH.search(t) or FOR_INFANTS.search(t)) for t in self.titles])
         for tag in DESSERT_TAGS:
             self.dessert |= self.meal_tag.get(tag, np.zeros(len(self.ids), bool))
 

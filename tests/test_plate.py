@@ -84,3 +84,10 @@ def test_a_disliked_class_word_excludes_what_contains_it_even_unnamed():
     names = ["Rice, white", "Yogurt, Greek, plain", "Soup, mixed"]
     assert without_dislikes(names, allergen, {"dairy"}).tolist() == [True, False, True]
     assert without_dislikes(names, allergen, {"yogurt"}).tolist() == [True, False, True]   # a plain word still reads names
+
+
+def test_food_made_for_infants_is_not_offered_as_a_dish():
+    from runtime.recipe_catalog import FOR_INFANTS
+
+    assert FOR_INFANTS.search("First Baby Food: Peas") and FOR_INFANTS.search("Creamed Banana Baby Food")
+    assert not FOR_INFANTS.search("Baby Food Cake II") and not FOR_INFANTS.search("Baby Back Ribs")
