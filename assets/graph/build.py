@@ -147,13 +147,15 @@ def read_graph_tables(kb_path: Path, recipe_db: Path | None, spec: GraphSpec = G
 
 
 def carried_nutrients(con, spec: GraphSpec) -> list[int]:
-    """``DEFAULT_NUTRIENTS`` plus every nutrient carried (amount > 0) by at least ``spec.min_nutrient_share`` of
-    the foods, in id order after the defaults."""
+    """The ``DEFAULT_NUTRIENTS`` any food carries, plus every nutrient carried (amount > 0) by at least
+    ``spec.min_nutrient_share`` of the foods, in id order after the defaults."""
     n_food = con.execute("select count(*) from foods").fetchone()[0]
     rows = con.execute("""select nutrient_id from food_nutrients where amount > 0 group by nutrient_id
                           having count(distinct food_id) >= ? order by nutrient_id""",
                        [spec.min_nutrient_share * n_food]).fetchall()
-    return list(DEFAULT_NUTRIENTS) + [int(r[0]) for r in rows if int(r[0]) not in DEFAULT_NUTRIENTS]
+    carried = con.execute("select distinct nutrient_id from food_nutrients where amount > 0").df().nutrient_id
+    core = [n for n in DEFAULT_NUTRIENTS if n in set(carried.astype(int))]     # a small KB may lack some
+    return core + [int(r[0]) for r in rows if int(r[0]) not in DEFAULT_NUTRIENTS]
 
 
 def _index(ids: list, values: pd.Series, what: str) -> np.ndarray:
