@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from runtime.catalog import ALLERGEN_KEYS
+from runtime.allergens import ALIASES
+from runtime.catalog import ALLERGEN_KEYS, contains_any
 
 FOOD_LOW_SODIUM_MG_100G = 400.0     # FDA "low sodium" is 140 mg/serving; per 100 g the pool keeps ≤ 400 mg
 FOOD_LOW_SUGAR_G_100G = 10.0
@@ -87,15 +88,11 @@ def without_words(texts: list[str], words: set[str]) -> np.ndarray:
 def disliked_allergens(dislikes: set[str]) -> set[str]:
     """Allergen keys that disliked class words name ("no dairy" -> milk, "no seafood" -> fish and shellfish): a
     food or recipe labelled as containing one is disliked even when its name does not say the word."""
-    from runtime.allergens import ALIASES
-
     return {k for d in dislikes for k in ALIASES.get(d.lower().strip(), ())}
 
 
 def without_dislikes(texts: list[str], allergen: np.ndarray, dislikes: set[str]) -> np.ndarray:
     """The dislike filter: rows that name no disliked word and contain no allergen a disliked class word names."""
-    from runtime.catalog import contains_any
-
     ok = without_words(texts, dislikes)
     keys = disliked_allergens(dislikes)
     return ok & ~contains_any(allergen, sorted(keys)) if keys else ok

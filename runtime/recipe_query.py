@@ -24,8 +24,7 @@ from typing import Iterable
 
 import numpy as np
 
-from runtime.retrieval import hybrid_scores
-from runtime.stages.recipes import W_PROSE, mean_query
+from runtime.stages.recipes import query_scores
 
 # PFoodReQ's levels (per serving, inclusive bounds; data_builder/src/config/data_config.py): a third of the daily
 # 46 / 56 g protein, 45 / 60 g carbohydrate for a meal, a third of the daily 44 / 77 g fat
@@ -313,14 +312,8 @@ class RecipeQA:
             return {"recipes": [], "scores": [], "parsed": q.to_dict(), "grounded": grounded, "error": None}
         positive = np.array(list(dict.fromkeys(([] if q.negated else [rows[p] for p in q.ingredients])
                                                + [rows[p] for p in q.likes])), dtype=np.int64)
-        q_text = self.encoder.encode([text], query=True)[0]
-        q_gat = None
-        if len(positive):
-            q_text = mean_query(self.foods.text, positive) + W_PROSE * q_text
-            if self.recipes.gat is not None and self.foods.gat is not None:
-                q_gat = mean_query(self.foods.gat, positive)
-        s = hybrid_scores(q_text / max(np.linalg.norm(q_text), 1e-9), self.recipes.text, q_gat, self.recipes.gat,
-                          self.alpha, pool=pool)
+        s = query_scores(self.foods, self.recipes, positive, self.encoder.encode([text], query=True)[0], self.alpha,
+                         pool)
         order = np.argsort(-s, kind="stable")
         if self.margin is not None:
             order = order[s[order] >= s[order[0]] - self.margin]

@@ -67,6 +67,18 @@ def mean_query(vectors: np.ndarray | None, rows: np.ndarray) -> np.ndarray | Non
     return q / max(np.linalg.norm(q), 1e-9)
 
 
+def query_scores(foods, recipes, rows: np.ndarray, prose: np.ndarray, alpha: float, pool: np.ndarray) -> np.ndarray:
+    """The hybrid primitive over the recipes ``pool``: the text query is the foods' (``rows``) mean text vector
+    plus ``W_PROSE`` × the encoded ``prose`` (the prose alone when no food is given), the GAT query the foods'
+    mean GAT vector (none without foods or GAT vectors)."""
+    if len(rows):
+        q_text = mean_query(foods.text, rows) + W_PROSE * prose
+        q_gat = mean_query(foods.gat, rows) if recipes.gat is not None else None
+    else:
+        q_text, q_gat = prose, None
+    return hybrid_scores(q_text / max(np.linalg.norm(q_text), 1e-9), recipes.text, q_gat, recipes.gat, alpha, pool=pool)
+
+
 def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: MealTarget, s: np.ndarray) -> dict:
     """The re-scoring terms over ``pool`` for the recommended food ``rows``; returns the score and the terms the
     cascade's tiers read."""
@@ -110,10 +122,8 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     if not len(pool):
         return dict(NO_RECIPE)
     rows = np.array(food_rows, dtype=np.int64)
-    q_gat = mean_query(ctx.foods.gat, rows) if r.gat is not None else None
     prose = target_prose(target, ctx.emphasis, ctx.wanted, ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
-    q_text = mean_query(ctx.foods.text, rows) + W_PROSE * ctx.encoder.encode([prose], query=True)[0]
-    s = hybrid_scores(q_text / max(np.linalg.norm(q_text), 1e-9), r.text, q_gat, r.gat, ctx.alpha, pool=pool)
+    s = query_scores(ctx.foods, r, rows, ctx.encoder.encode([prose], query=True)[0], ctx.alpha, pool)
     t = rescore(ctx, pool, rows, target, s)
     no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes)
     macro = macro_ok(ctx, target)[pool]

@@ -63,9 +63,8 @@ class _BlockSpMM(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, alpha: torch.Tensor, v: torch.Tensor, rel: "Relation") -> torch.Tensor:
-        E, H = alpha.shape
-        D = v.shape[-1]
-        idx, idx_t, perm = rel.blocks(H)
+        H, D = alpha.shape[1], v.shape[-1]
+        idx = rel.blocks(H)[0]
         vals = alpha.t().reshape(-1)
         mat = torch.sparse_coo_tensor(idx, vals, (H * rel.n_dst, H * rel.n_src), is_coalesced=True,
                                       check_invariants=False)
@@ -102,11 +101,6 @@ class RelationalGraph:
 
     type_sizes: list[int]
     relations: list[Relation]
-
-    def to(self, device: torch.device) -> "RelationalGraph":
-        rels = [Relation(r.kind, r.src_type, r.dst_type, r.src.to(device), r.dst.to(device), r.attr.to(device), r.n_src,
-                         r.n_dst) for r in self.relations]
-        return RelationalGraph(self.type_sizes, rels)
 
 
 def relational_graph(type_sizes: list[int], offsets: list[int], relation_types: list[tuple[int, int]],
