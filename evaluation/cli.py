@@ -271,6 +271,7 @@ def register(sub) -> None:
     _register_gat_speed(bench)
     _register_safety(bench)
     _register_fuzz(bench)
+    _register_llm_selection(bench)
 
 
 # ------------------------------------------------------------------------------------------- bench gat-speed
@@ -332,6 +333,109 @@ def _register_safety(bench) -> None:
                           "property test, API and LLM fuzzing, durability")
     add_arguments(bs)
     bs.set_defaults(func=_bench_safety)
+
+
+# ------------------------------------------------------------------------------ bench llm-selection, llm-profile
+
+def _selection_config(args: argparse.Namespace):
+    from evaluation.llm_selection import SelectionConfig
+
+    return SelectionConfig(data_path=args.data, n_meals=args.meals, seed=args.seed, max_tokens=args.max_tokens,
+                           n_threads=args.threads, n_ctx=args.n_ctx, models_dir=args.dir,
+                           models=args.models.split(",") if args.models else None,
+                           graph_report=args.graph_report, rec_report=args.rec_report)
+
+
+def _bench_llm_selection(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evaluation.llm_selection import log_to_mlflow, run_llm_selection
+    from runtime.config import HomeLayout
+
+    layout = HomeLayout.default()
+    report = run_llm_selection(_selection_config(args), layout, out_dir=Path(args.out) if args.out else None)
+    print(report["table"])
+    print(f"Pareto front ({', '.join(report['pareto_front']['objectives'])}): "
+          f"{', '.join(report['pareto_front']['models'])}")
+    for mode, v in report["modes"].items():
+        print(f"{mode:18} {v['model'] or 'none: ' + v['reason']}")
+    u = report["unified"]
+    print(f"S_graph {u['s_graph']:.3f} ({u['graph_report']}), S_rec {u['s_rec']:.3f} ({u['rec_report']})")
+    if args.mlflow:
+        import mlflow
+
+        root = layout.mlflow_dir          # the pipelines' tracker's default store: sqlite, artifacts beside it
+        (root / "artifacts").mkdir(parents=True, exist_ok=True)
+        mlflow.set_tracking_uri(f"sqlite:///{root / 'mlflow.db'}")
+        if mlflow.get_experiment_by_name("nutri-atlas") is None:
+            mlflow.create_experiment("nutri-atlas", artifact_location=(root / "artifacts").as_uri())
+        mlflow.set_experiment("nutri-atlas")
+        with mlflow.start_run(run_name="llm_selection") as run:
+            log_to_mlflow(report, mlflow)
+            print(f"MLflow run {run.info.run_id}")
+    print(f"report: {report['paths']['report']}")
+    return 0
+
+
+def _bench_llm_profile(args: argparse.Namespace) -> int:
+    from evaluation.llm_profile import profile_llm_path
+    from evaluation.llm_selection import SelectionConfig, load_grounder, meal_subset
+    from runtime.artifacts import write_json
+    from runtime.config import HomeLayout
+    from runtime.llm import tiny_model_path
+
+    layout = HomeLayout.default()
+    cfg = SelectionConfig(data_path=args.data, n_meals=args.meals, seed=args.seed, max_tokens=args.max_tokens)
+    meals = meal_subset(cfg.resolved_data(), cfg.n_meals, cfg.seed).meal_description.astype(str).tolist()
+    model = args.model if args.model != "tiny" else str(tiny_model_path())
+    report = profile_llm_path(model, load_grounder(layout, cfg), meals, max_tokens=args.max_tokens)
+    report["command"] = (f"nutri-atlas bench llm-profile --meals {args.meals} --seed {args.seed}"
+                         + ("" if args.model == "tiny" else f" --model {args.model}"))
+    out = layout.reports / "llm_profile.json"
+    write_json(out, report)
+    raw = report["raw"]
+    print(f"llama.cpp raw: pp{raw['prompt_tokens']} {raw['prompt_tokens_per_s']:.0f} tok/s, "
+          f"tg{raw['gen_tokens']} {raw['gen_tokens_per_s']:.1f} tok/s; load {report['load_s']:.2f} s")
+    print(f"{'path':24} {'p50 s':>6} {'mean s':>7} {'prompt s':>8} {'decode s':>8} {'other s':>8} "
+          f"{'pp tok/s':>8} {'gen tok/s':>9}")
+    for name, p in report["paths"].items():
+        print(f"{name:24} {p['latency_p50_s']:6.2f} {p['latency_mean_s']:7.2f} {p['prompt_eval_s_mean']:8.2f} "
+              f"{p['decode_s_mean']:8.2f} {p['other_s_mean']:8.2f} {p['prompt_tokens_per_s']:8.0f} "
+              f"{p['generation_tokens_per_s']:9.1f}")
+    print("ratios: " + ", ".join(f"{k} {v:.2f}" for k, v in report["ratios"].items()))
+    print(f"report: {out}")
+    return 0
+
+
+def _register_llm_selection(bench) -> None:
+    """``bench llm-selection`` (profile every model of the folder, score, front, modes) and ``bench llm-profile``
+    (where the LLM estimator's time goes, against llama.cpp's own speed)."""
+    def common(b, meals: int) -> None:
+        b.add_argument("--data", default=None, help="NutriBench CSV (default: the dev split)")
+        b.add_argument("--meals", type=int, default=meals, help=f"size of the seeded subset (default {meals})")
+        b.add_argument("--seed", type=int, default=0)
+        b.add_argument("--max-tokens", type=int, default=96)
+
+    bs = bench.add_parser("llm-selection", help="every model of the models folder over a seeded NutriBench subset: "
+                          "accuracy, token rates, latency, memory, energy; S_model, S_unified, Pareto front, modes "
+                          "(reports/llm_selection.json and two PNGs)")
+    common(bs, 60)
+    bs.add_argument("--models", default=None, help="comma-separated model names (default every model in the folder)")
+    bs.add_argument("--dir", default=None, help="models folder (default $NUTRI_ATLAS_MODELS, else <home>/models)")
+    bs.add_argument("--threads", type=int, default=None, help="llama.cpp threads (default every core)")
+    bs.add_argument("--n-ctx", type=int, default=4096)
+    bs.add_argument("--graph-report", default=None, help="HealthyFoodSubs report for S_graph (default the home's, "
+                    "else evaluation/results/healthyfoodsubs_full_gat.json)")
+    bs.add_argument("--rec-report", default=None, help="recipe benchmark report for S_rec (default the home's, "
+                    "else evaluation/results/recipe_bench_full_gat.json)")
+    bs.add_argument("--out", default=None, help="folder for the report and PNGs (default <home>/reports)")
+    bs.add_argument("--mlflow", action="store_true", help="also log the figures, report and plots to MLflow")
+    bs.set_defaults(func=_bench_llm_selection)
+    bp = bench.add_parser("llm-profile", help="the NutriBench LLM estimator's time split (prompt, decode, the rest) "
+                          "for several paths against llama.cpp's own speed on the same file (reports/llm_profile.json)")
+    common(bp, 20)
+    bp.add_argument("--model", default="tiny", help="'tiny' or a .gguf path")
+    bp.set_defaults(func=_bench_llm_profile)
 
 
 def _agent_bench(args: argparse.Namespace) -> int:

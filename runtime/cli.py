@@ -1,9 +1,10 @@
 """The ``nutri-atlas`` command line.
 
-The runtime's own commands live here (foods, recipes, recommend, serve, pantry, agent, landmarks); commands of the
-layers above it (``data fetch`` from ``assets.ingest``, ``bench …`` from ``evaluation``) register themselves
-through the ``nutri_atlas.commands`` entry points, and ``agent`` subcommands (``agent bench`` from
-``evaluation``) through ``nutri_atlas.agent_commands``, so ``runtime/`` imports neither.
+The runtime's own commands live here (foods, recipes, recommend, serve, pantry, agent, landmarks; ``models`` is
+registered by ``runtime/models.py``); commands of the layers above it (``data fetch`` from ``assets.ingest``,
+``bench …`` from ``evaluation``) register themselves through the ``nutri_atlas.commands`` entry points, and
+``agent`` subcommands (``agent bench`` from ``evaluation``) through ``nutri_atlas.agent_commands``, so
+``runtime/`` imports neither.
 
 Long because it is the one entry point: one small handler and one argument group per command.
 """
@@ -424,6 +425,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_assistant_commands(sub)
     _add_store_commands(sub)
     _add_agent_commands(sub)
+    from runtime.models import add_models_command
+
+    add_models_command(sub)                          # models list|add|quantize (runtime/models.py)
     return p
 
 
