@@ -7,8 +7,6 @@ modes, both plots and ``reports/llm_selection.json`` (``evaluation/llm_selection
 New model files are added to the partitions by the pipelines' sensor, or by hand with
 ``dagster instance``/the UI; ``nutri-atlas bench llm-selection`` runs the same functions without Dagster.
 """
-from __future__ import annotations
-
 import base64
 from typing import Optional
 
