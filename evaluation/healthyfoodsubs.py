@@ -224,17 +224,33 @@ def comparison_table(report: dict) -> str:
     return "\n".join(lines)
 
 
+# what every merged report must share: the same rows, vocabulary, graph and knowledge base
+SAME_BENCHMARK = ("pairs", "pairs_dropped", "vocabulary", "data_checksum", "text_model", "graph_spec", "kb_checksum")
+
+
 def merge_reports(reports: list[dict]) -> dict:
-    """One report from several runs over disjoint split seeds (e.g. split batches run one after another)."""
+    """One report from several runs over disjoint split seeds (split batches run one after another, or one
+    report per split partition). Reports of another protocol (epochs, α grid, data, graph, knowledge base)
+    are refused: their splits are not samples of the same benchmark."""
+    if not reports:
+        raise ValueError("no HealthyFoodSubs reports to merge")
     per_split = sorted((s for r in reports for s in r["per_split"]), key=lambda s: s["seed"])
     seeds = [s["seed"] for s in per_split]
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"split seeds overlap across reports: {seeds}")
     base = reports[0]
+    protocol = {k: v for k, v in base["config"].items() if k not in ("splits", "seed")}
+    for r in reports[1:]:
+        other = {k: v for k, v in r["config"].items() if k not in ("splits", "seed")}
+        if other != protocol:
+            diff = sorted(k for k in protocol.keys() | other.keys() if protocol.get(k) != other.get(k))
+            raise ValueError(f"reports disagree on the protocol ({', '.join(diff)}); they are not the same benchmark")
     cfg = SubsConfig(**{**base["config"], "splits": len(per_split), "seed": min(seeds)})
     merged = summarize(cfg, per_split)
-    for key in ("pairs", "pairs_dropped", "vocabulary", "data_checksum", "text_model", "graph_spec"):
+    for key in SAME_BENCHMARK:
         if any(r.get(key) != base.get(key) for r in reports):
             raise ValueError(f"reports disagree on {key}; they are not the same benchmark")
-        merged[key] = base.get(key)
+        if key in base:
+            merged[key] = base[key]
+    merged["seeds"] = seeds
     return merged

@@ -282,9 +282,58 @@ def summary_table(metrics: dict[str, float]) -> str:
     return "\n".join(rows)
 
 
+BATCH_SIZE = {"deterministic": 64, "llm": 8}     # meals per estimator call
+
+
+def resolve_retrieval(kb: str, retrieval: str | None) -> str:
+    """``retrieval`` or the KB setting's default (:data:`DEFAULT_RETRIEVAL`); names an unknown one."""
+    retrieval = retrieval or DEFAULT_RETRIEVAL.get(kb, "hybrid")
+    if retrieval not in ("hybrid", "text"):
+        raise ValueError(f"Unknown retrieval {retrieval!r}; use 'hybrid' or 'text'.")
+    return retrieval
+
+
+def make_estimator(layout, estimator: str, kb: str, llm: str, retrieval: str):
+    """The Stage 1 grounder for the KB setting and the estimator over it: (grounder, estimator)."""
+    from runtime.estimators import DeterministicEstimator, LLMEstimator
+    from runtime.stages.ground import Grounder
+
+    if estimator not in ("deterministic", "llm"):
+        raise ValueError(f"Unknown estimator {estimator!r}; use 'deterministic' or 'llm'.")
+    grounder = Grounder.load(layout, kb_setting=kb, use_gat=retrieval == "hybrid")
+    if estimator == "deterministic":
+        return grounder, DeterministicEstimator(grounder)
+    from runtime.llm import make_client
+
+    return grounder, LLMEstimator(grounder, make_client(llm))
+
+
+def bench_config(estimator: str, kb: str, retrieval: str, limit: int | None, data_path: Path, grounder, est) -> dict:
+    """The report's ``config``: the command that reproduces it and the settings it ran with."""
+    command = f"nutri-atlas bench nutribench --kb {kb}" + (f" --estimator {estimator}" if estimator != "deterministic"
+                                                           else "") \
+        + (f" --retrieval {retrieval}" if retrieval != DEFAULT_RETRIEVAL.get(kb) else "") \
+        + ("" if Path(data_path).name.startswith(DEV_FILE) else f" --data {data_path}") \
+        + (f" --limit {limit}" if limit else "")
+    return {"command": command, "estimator": estimator, "kb": kb, "retrieval": grounder.mode, "limit": limit,
+            "llm": getattr(est, "client", None) and est.client.name, "alpha": grounder.alpha}
+
+
+def _write_all(pred: pd.DataFrame, metrics: dict, config: dict, data_path: Path, layout, estimator: str, kb: str,
+               retrieval: str, calls: list[dict] | None) -> dict[str, Path]:
+    paths = write_report(pred, metrics, config, Path(data_path), layout.reports, estimator, kb, retrieval)
+    if calls is not None:
+        from runtime.artifacts import write_json
+
+        paths["calls"] = layout.reports / f"{report_stem(estimator, kb, retrieval)}_calls.json"
+        write_json(paths["calls"], calls)
+    return paths
+
+
 def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = "full", limit: int | None = None,
                    llm: str = "tiny", layout=None, progress: bool = True,
-                   retrieval: str | None = None) -> tuple[pd.DataFrame, dict, dict, dict]:
+                   retrieval: str | None = None,
+                   batch_size: int | None = None) -> tuple[pd.DataFrame, dict, dict, dict]:
     """Build the estimator, run it over ``data_path`` and write the reports.
 
     ``retrieval``: "hybrid" (text + GAT, the product's Stage 1) or "text"; default per KB setting
@@ -292,37 +341,133 @@ def run_nutribench(data_path: Path, estimator: str = "deterministic", kb: str = 
     benchmark assets.
     """
     from runtime.config import HomeLayout
-    from runtime.estimators import DeterministicEstimator, LLMEstimator
-    from runtime.stages.ground import Grounder
 
     layout = layout or HomeLayout.default()
     df = load_nutribench(data_path, limit)
-    retrieval = retrieval or DEFAULT_RETRIEVAL.get(kb, "hybrid")
-    if retrieval not in ("hybrid", "text"):
-        raise ValueError(f"Unknown retrieval {retrieval!r}; use 'hybrid' or 'text'.")
-    grounder = Grounder.load(layout, kb_setting=kb, use_gat=retrieval == "hybrid")
-    if estimator == "deterministic":
-        est = DeterministicEstimator(grounder)
-    elif estimator == "llm":
-        from runtime.llm import make_client
-
-        est = LLMEstimator(grounder, make_client(llm))
-    else:
-        raise ValueError(f"Unknown estimator {estimator!r}; use 'deterministic' or 'llm'.")
-    pred, metrics = run_benchmark(df, est, batch_size=64 if estimator == "deterministic" else 8, progress=progress)
-    command = f"nutri-atlas bench nutribench --kb {kb}" + (f" --estimator {estimator}" if estimator != "deterministic"
-                                                           else "") \
-        + (f" --retrieval {retrieval}" if retrieval != DEFAULT_RETRIEVAL.get(kb) else "") \
-        + ("" if Path(data_path).name.startswith(DEV_FILE) else f" --data {data_path}") \
-        + (f" --limit {limit}" if limit else "")
-    config = {"command": command, "estimator": estimator, "kb": kb, "retrieval": grounder.mode, "limit": limit,
-              "llm": getattr(est, "client", None) and est.client.name, "alpha": grounder.alpha}
+    retrieval = resolve_retrieval(kb, retrieval)
+    grounder, est = make_estimator(layout, estimator, kb, llm, retrieval)
+    pred, metrics = run_benchmark(df, est, batch_size=batch_size or BATCH_SIZE[estimator], progress=progress)
+    config = bench_config(estimator, kb, retrieval, limit, data_path, grounder, est)
     if estimator == "llm":
         metrics.update(est.call_stats())
-    paths = write_report(pred, metrics, config, Path(data_path), layout.reports, estimator, kb, retrieval)
-    if estimator == "llm":
-        from runtime.artifacts import write_json
-
-        paths["calls"] = layout.reports / f"{report_stem(estimator, kb, retrieval)}_calls.json"
-        write_json(paths["calls"], est.calls)
+    paths = _write_all(pred, metrics, config, data_path, layout, estimator, kb, retrieval,
+                       est.calls if estimator == "llm" else None)
     return pred, metrics, config, paths
+
+
+# --------------------------------------------------------------------------- shards (one partition each)
+
+
+SHARD_DIR = "nutribench_shards"
+
+
+def shard_bounds(n_rows: int, shards: int, align: int = 1) -> list[tuple[int, int]]:
+    """Contiguous row ranges ``[start, end)`` for ``shards`` shards, cut at multiples of ``align`` (the batch
+    size), so every shard sees exactly the batches the unsharded run does; later shards may be empty."""
+    if shards < 1 or align < 1:
+        raise ValueError(f"shards ({shards}) and align ({align}) must be at least 1")
+    blocks = -(-n_rows // align)
+    per, extra = divmod(blocks, shards)
+    out, b = [], 0
+    for k in range(shards):
+        nb = per + (1 if k < extra else 0)
+        out.append((min(b * align, n_rows), min((b + nb) * align, n_rows)))
+        b += nb
+    return out
+
+
+def shard_paths(layout, estimator: str, kb: str, retrieval: str, shard: int, shards: int) -> dict[str, Path]:
+    """Predictions (parquet) and summary (JSON) of one shard, under ``reports/nutribench_shards/<stem>/``."""
+    folder = layout.reports / SHARD_DIR / report_stem(estimator, kb, retrieval)
+    return {"predictions": folder / f"shard_{shard}_of_{shards}.parquet",
+            "summary": folder / f"shard_{shard}_of_{shards}.json"}
+
+
+def run_nutribench_shard(data_path: Path, shard: int, shards: int, estimator: str = "deterministic",
+                         kb: str = "full", limit: int | None = None, llm: str = "tiny", layout=None,
+                         progress: bool = True, retrieval: str | None = None,
+                         batch_size: int | None = None) -> tuple[dict, dict[str, Path]]:
+    """Run the estimator over shard ``shard`` of ``shards`` (rows of :func:`shard_bounds`) and write its
+    predictions and summary; :func:`merge_nutribench_shards` turns every shard into the usual reports.
+    Returns (summary, paths)."""
+    from runtime.artifacts import atomic_path, write_json
+    from runtime.config import HomeLayout
+    from runtime.kb import kb_checksum
+
+    if not 0 <= shard < shards:
+        raise ValueError(f"shard {shard} is not one of 0..{shards - 1}")
+    layout = layout or HomeLayout.default()
+    df = load_nutribench(data_path, limit)
+    retrieval = resolve_retrieval(kb, retrieval)
+    batch = batch_size or BATCH_SIZE[estimator]
+    start, end = shard_bounds(len(df), shards, batch)[shard]
+    grounder, est = make_estimator(layout, estimator, kb, llm, retrieval)
+    pred, metrics = run_benchmark(df.iloc[start:end], est, batch_size=batch, progress=progress)
+    config = bench_config(estimator, kb, retrieval, limit, data_path, grounder, est)
+    summary = {"shard": shard, "shards": shards, "start": start, "end": end, "rows_total": int(len(df)),
+               "limit": limit, "retrieval": retrieval,
+               "batch_size": batch, "config": config, "data_path": str(data_path),
+               "data_sha256": file_checksum(data_path), "kb_checksum": kb_checksum(layout.kb_path),
+               "wall_s": metrics["wall_s"], "metrics": metrics,
+               "calls": est.calls if estimator == "llm" else None}
+    paths = shard_paths(layout, estimator, kb, retrieval, shard, shards)
+    paths["summary"].parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(paths["predictions"]) as tmp:
+        pred.assign(trace=pred.trace.map(json.dumps)).to_parquet(tmp, index=False)
+    write_json(paths["summary"], summary)
+    return summary, paths
+
+
+def merge_nutribench_shards(data_path: Path, shards: int, estimator: str = "deterministic", kb: str = "full",
+                            limit: int | None = None, llm: str = "tiny", layout=None,
+                            retrieval: str | None = None) -> tuple[pd.DataFrame, dict, dict, dict]:
+    """Every shard's predictions, in row order, scored as one run and written as the unsharded run writes them
+    (same report names and keys; the metrics are those of the unsharded run, the timings the shards' sum).
+
+    Refuses shards that are missing, of another data file, knowledge base or setting, or that do not tile the
+    rows. Returns (predictions, metrics, config, report paths) like :func:`run_nutribench`."""
+    from runtime.config import HomeLayout
+    from runtime.kb import kb_checksum
+
+    layout = layout or HomeLayout.default()
+    retrieval = resolve_retrieval(kb, retrieval)
+    paths = [shard_paths(layout, estimator, kb, retrieval, k, shards) for k in range(shards)]
+    missing = [k for k, p in enumerate(paths) if not (p["summary"].exists() and p["predictions"].exists())]
+    if missing:
+        raise FileNotFoundError(f"NutriBench shard(s) {missing} of {shards} are missing under "
+                                f"{paths[0]['summary'].parent}; materialize those partitions first.")
+    summaries = [json.loads(p["summary"].read_text()) for p in paths]
+    want = {"data_sha256": file_checksum(data_path), "kb_checksum": kb_checksum(layout.kb_path)}
+    for k, s in enumerate(summaries):
+        for key, value in want.items():
+            if s[key] != value:
+                raise ValueError(f"NutriBench shard {k} was run on another {key.split('_')[0]} ({s[key]} != {value});"
+                                 " re-run that partition.")
+        if (s["limit"], s["retrieval"], s["shards"]) != (limit, retrieval, shards):
+            raise ValueError(f"NutriBench shard {k} was run with limit {s['limit']}, retrieval {s['retrieval']}, "
+                             f"{s['shards']} shards; the merge asks for limit {limit}, retrieval {retrieval}, "
+                             f"{shards} shards.")
+    configs = {json.dumps({k: v for k, v in s["config"].items()}, sort_keys=True) for s in summaries}
+    if len(configs) > 1:
+        raise ValueError(f"NutriBench shards disagree on their settings: {sorted(configs)}")
+    ends = [0] + [s["end"] for s in summaries]
+    if [s["start"] for s in summaries] != ends[:-1] or ends[-1] != summaries[0]["rows_total"]:
+        raise ValueError(f"NutriBench shards do not tile the {summaries[0]['rows_total']} rows: "
+                         f"{[(s['start'], s['end']) for s in summaries]}")
+    frames = [pd.read_parquet(p["predictions"]) for p, s in zip(paths, summaries) if s["end"] > s["start"]]
+    pred = pd.concat(frames, ignore_index=True)
+    pred["trace"] = pred.trace.map(json.loads)
+    metrics = score(pred)
+    metrics["wall_s"] = float(sum(s["wall_s"] for s in summaries))
+    metrics["meals_per_s"] = len(pred) / metrics["wall_s"] if metrics["wall_s"] > 0 else float("nan")
+    calls = None
+    if estimator == "llm":
+        from runtime.estimators import LLMEstimator
+
+        merged = LLMEstimator(grounder=None, client=None)
+        merged.calls = [c for s in summaries for c in s["calls"]]
+        metrics.update(merged.call_stats())
+        calls = merged.calls
+    config = {**summaries[0]["config"], "shards": shards}
+    out = _write_all(pred, metrics, config, data_path, layout, estimator, kb, retrieval, calls)
+    return pred, metrics, config, out

@@ -6,15 +6,21 @@ re-importing torch, Dagster and the assets. Torch-heavy steps that run side by s
 ``resources.compute.CpuShare`` rather than each starting one thread per core. OpenMP threads wait passively
 (``OMP_WAIT_POLICY=PASSIVE``, set before torch is imported): with the default spinning, two thread pools on
 two cores (or one beside another program) ran the text encoder three times slower than one thread.
+
+The long benchmarks are partitioned (``assets/benchmarks/definitions.py``): each HealthyFoodSubs split and
+NutriBench shard is its own run, merged by the asset that writes the report. Re-benchmarking (the weekly
+schedule, the merge and re-run sensors) is in ``pipelines/automation.py``; the one-run fan-out of splits on the
+multiprocess executor in ``pipelines/parallel.py``; the cluster configuration in ``pipelines/deploy/``.
 """
 import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")    # read by OpenMP when torch loads it: keep above imports
 
-from dagster import (AssetSelection, Definitions, ScheduleDefinition, define_asset_job,  # noqa: E402
-                     load_assets_from_modules, multiprocess_executor)
+from dagster import (AssetSelection, Definitions, define_asset_job, load_assets_from_modules,  # noqa: E402
+                     multiprocess_executor)
 
 from assets.benchmarks import definitions as bench_defs  # noqa: E402
+from assets.benchmarks import llm_selection as llm_selection_defs  # noqa: E402
 from assets.embeddings import definitions as embeddings_defs  # noqa: E402
 from assets.graph import definitions as graph_defs  # noqa: E402
 from assets.ingest import definitions as ingest_defs  # noqa: E402
@@ -22,8 +28,12 @@ from assets.knowledge_base import definitions as kb_defs  # noqa: E402
 from assets.recipes import definitions as recipe_defs  # noqa: E402
 from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource  # noqa: E402
 from resources.compute import cpu_count  # noqa: E402
+from pipelines.automation import (automation_sensors, benchmark_schedules, llm_models_sensor,  # noqa: E402
+                                  partitioned_benchmarks, with_benchmark_automation)
+from pipelines.parallel import splits_job  # noqa: E402
 
-all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embeddings_defs, graph_defs, bench_defs])
+all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embeddings_defs, graph_defs, bench_defs,
+                                      llm_selection_defs])
 # the knowledge base and its food index; the recipe layer on top of it
 build_assets = [*load_assets_from_modules([ingest_defs, kb_defs]), embeddings_defs.food_text_index]
 recipe_assets = [recipe_defs.recipe_knowledge, embeddings_defs.recipe_text_index]
@@ -39,12 +49,24 @@ main_job = define_asset_job(
     description="Everything the runtime needs, built from the data directory (`make run` skips what is "
                 "unchanged: pipelines/build.py).")
 
+all_assets = with_benchmark_automation(all_assets)
+# a run holds one partition of assets sharing a partitions definition: the unpartitioned benchmarks (merges
+# included) are one job, the splits and the shards one job each
 benchmarks_job = define_asset_job(
-    "benchmarks_job", selection=AssetSelection.groups("benchmarks"),
-    description="Full-protocol benchmarks on the materialized artifacts; scheduled for re-benchmarking.")
-
-benchmarks_schedule = ScheduleDefinition(job=benchmarks_job, cron_schedule="0 3 * * 0",
-                                         description="Weekly re-benchmark, Sunday 03:00.")
+    "benchmarks_job", selection=AssetSelection.groups("benchmarks") - AssetSelection.assets(
+        *partitioned_benchmarks(all_assets)),
+    description="The unpartitioned benchmarks on the materialized artifacts, and the merges of the partitioned "
+                "ones (their partitions first: healthyfoodsubs_split_job, nutribench_shards_job).")
+healthyfoodsubs_split_job = define_asset_job(
+    "healthyfoodsubs_split_job", selection=[bench_defs.healthyfoodsubs_split],
+    description="One HealthyFoodSubs split per run (partition = split seed).")
+nutribench_shards_job = define_asset_job(
+    "nutribench_shards_job", selection=[bench_defs.nutribench_deterministic_shard, bench_defs.nutribench_llm_shard],
+    description="One NutriBench row shard per run, both estimators.")
+# HealthyFoodSubs splits as steps of one run, side by side on the multiprocess executor (max_concurrent and the
+# start method from run config: pipelines/parallel.py's run_config; default one step per core)
+healthyfoodsubs_splits_job = splits_job(multiprocess_executor)
+benchmarks_schedules = benchmark_schedules(all_assets)
 
 resources = {
     "data": DataSources(),
@@ -54,6 +76,12 @@ resources = {
     "tracker": MlflowTracker(),
 }
 
-defs = Definitions(assets=all_assets,
-                   asset_checks=[*kb_defs.kb_checks, *recipe_defs.recipe_checks, *graph_defs.graph_checks],
-                   jobs=[main_job, benchmarks_job], schedules=[benchmarks_schedule], resources=resources)
+all_checks = [*kb_defs.kb_checks, *recipe_defs.recipe_checks, *graph_defs.graph_checks, *bench_defs.benchmark_checks]
+jobs = [main_job, benchmarks_job, healthyfoodsubs_split_job, nutribench_shards_job, healthyfoodsubs_splits_job]
+
+# the models-folder sensor feeds llm_model_profile's partitions: there when the LLM-selection assets are loaded
+sensors = [*automation_sensors(all_assets),
+           *([llm_models_sensor()] if any(a.key.to_user_string() == "llm_model_profile" for a in all_assets) else [])]
+
+defs = Definitions(assets=all_assets, asset_checks=all_checks, jobs=jobs, schedules=benchmarks_schedules,
+                   sensors=sensors, resources=resources)

@@ -1,12 +1,31 @@
-"""Benchmark assets: each runs a harness from ``evaluation/`` on its configured data and writes a report."""
+"""Benchmark assets: each runs a harness from ``evaluation/`` on its configured data and writes a report.
+
+The two long benchmarks are partitioned, each partition materialized as its own run and merged by a downstream
+asset that writes the report the unpartitioned benchmark wrote before (same file, same keys):
+
+* ``healthyfoodsubs_split`` (one partition per split seed, 10 as published) -> ``healthyfoodsubs``;
+* ``nutribench_<estimator>_shard`` (:data:`NUTRIBENCH_SHARDS` contiguous row ranges) -> ``nutribench_<estimator>``.
+
+A failed split or shard is re-run alone (``--partition K``); the merge refuses missing or stale parts. Every
+merged benchmark has a non-blocking check that flags a drop of its headline figures against the previous
+materialization (:func:`regression_check`).
+"""
 from pathlib import Path
 from typing import Optional
 
-from dagster import AssetExecutionContext, Config, MaterializeResult, MetadataValue, asset
+from dagster import (AllPartitionMapping, AssetCheckResult, AssetCheckSeverity, AssetDep, AssetExecutionContext,
+                     AssetKey, Config, MaterializeResult, MetadataValue, StaticPartitionsDefinition, asset,
+                     asset_check)
 from pydantic import Field
 
-from evaluation.nutribench import run_nutribench, summary_table
+from evaluation.nutribench import merge_nutribench_shards, run_nutribench_shard, summary_table
 from resources import ArtifactStore, DataSources, MlflowTracker
+from resources.compute import CpuShare
+
+HEALTHYFOODSUBS_SPLITS = 10          # the published protocol: split seeds 0..9
+NUTRIBENCH_SHARDS = 4
+healthyfoodsubs_partitions = StaticPartitionsDefinition([str(s) for s in range(HEALTHYFOODSUBS_SPLITS)])
+nutribench_shard_partitions = StaticPartitionsDefinition([str(k) for k in range(NUTRIBENCH_SHARDS)])
 
 
 class NutriBenchConfig(Config):
@@ -20,12 +39,31 @@ class NutriBenchConfig(Config):
     llm: str = Field(default="tiny", description="LLM estimator only: 'tiny', a .gguf path or an OpenAI-compatible URL.")
 
 
+def _data_path(config: NutriBenchConfig, data: DataSources) -> Path:
+    return Path(config.data_path) if config.data_path else data.root / "nutribench" / "nutribench_v2_dev.csv.gz"
+
+
+def _nutribench_shard(context, config: NutriBenchConfig, data: DataSources, store: ArtifactStore,
+                      estimator: str) -> MaterializeResult:
+    shard = int(context.partition_key)
+    summary, paths = run_nutribench_shard(_data_path(config, data), shard, NUTRIBENCH_SHARDS, estimator, config.kb,
+                                          config.limit, config.llm, layout=store.layout, progress=False,
+                                          retrieval=config.retrieval)
+    m = summary["metrics"]
+    return MaterializeResult(metadata={"rows": f"{summary['start']}:{summary['end']} of {summary['rows_total']}",
+                                       "dagster/row_count": summary["end"] - summary["start"],
+                                       "wall_s": summary["wall_s"], "all_carb_acc": m["all/carb_acc"],
+                                       "data_sha256": summary["data_sha256"], "predictions": str(paths["predictions"])})
+
+
 def _nutribench(context, config: NutriBenchConfig, data: DataSources, store: ArtifactStore,
                 tracker: MlflowTracker, estimator: str) -> MaterializeResult:
-    path = Path(config.data_path) if config.data_path else data.root / "nutribench" / "nutribench_v2_dev.csv.gz"
+    from evaluation.nutribench import file_checksum, split_label
+
+    path = _data_path(config, data)
     with tracker.run(context) as mlflow:
-        _, metrics, cfg, paths = run_nutribench(path, estimator, config.kb, config.limit, config.llm,
-                                                layout=store.layout, progress=False, retrieval=config.retrieval)
+        _, metrics, cfg, paths = merge_nutribench_shards(path, NUTRIBENCH_SHARDS, estimator, config.kb, config.limit,
+                                                         config.llm, layout=store.layout, retrieval=config.retrieval)
         mlflow.log_params({k: str(v) for k, v in cfg.items()})
         mlflow.log_metrics({k.replace("/", "."): v for k, v in metrics.items()})
         for p in paths.values():
@@ -33,65 +71,195 @@ def _nutribench(context, config: NutriBenchConfig, data: DataSources, store: Art
         run_id = tracker.active_run_id()
     headline = {f"{g}_{n}_acc": metrics[f"{k}/{n}_acc"] for g, k in (("all", "all"), ("usa", "usa"), ("other", "non_usa"))
                 for n in ("carb", "protein", "fat", "energy") if f"{k}/{n}_acc" in metrics}
-    from evaluation.nutribench import split_label
-
     return MaterializeResult(metadata={**headline, "split": split_label(path), "meals_per_s": metrics["meals_per_s"],
                                        "dagster/row_count": int(metrics["all/rows"]), "retrieval": cfg["retrieval"],
+                                       "kb": config.kb, "llm": str(cfg.get("llm")), "shards": NUTRIBENCH_SHARDS,
+                                       "data_sha256": file_checksum(path),
                                        "mlflow_run_id": run_id, "report": str(paths["report"]),
                                        "summary": MetadataValue.md(summary_table(metrics))})
 
 
-@asset(group_name="benchmarks", deps=["knowledge_base", "food_text_index"],
-       description="NutriBench nutrient estimation with the deterministic estimator (Stage 1 grounding).")
+_NB_DEPS = ["knowledge_base", "food_text_index", "gat_embeddings"]    # hybrid retrieval reads the GAT vectors
+
+
+@asset(group_name="benchmarks", deps=_NB_DEPS, partitions_def=nutribench_shard_partitions,
+       description="One row shard of NutriBench with the deterministic estimator (merged by nutribench_deterministic).")
+def nutribench_deterministic_shard(context: AssetExecutionContext, config: NutriBenchConfig, data: DataSources,
+                                   store: ArtifactStore) -> MaterializeResult:
+    return _nutribench_shard(context, config, data, store, "deterministic")
+
+
+@asset(group_name="benchmarks", deps=_NB_DEPS, partitions_def=nutribench_shard_partitions,
+       description="One row shard of NutriBench with the LLM estimator (merged by nutribench_llm).")
+def nutribench_llm_shard(context: AssetExecutionContext, config: NutriBenchConfig, data: DataSources,
+                         store: ArtifactStore) -> MaterializeResult:
+    return _nutribench_shard(context, config, data, store, "llm")
+
+
+@asset(group_name="benchmarks",
+       deps=[AssetDep(nutribench_deterministic_shard, partition_mapping=AllPartitionMapping())],
+       description="NutriBench nutrient estimation with the deterministic estimator (Stage 1 grounding): every "
+                   "shard scored as one run.")
 def nutribench_deterministic(context: AssetExecutionContext, config: NutriBenchConfig, data: DataSources,
                              store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
     return _nutribench(context, config, data, store, tracker, "deterministic")
 
 
-@asset(group_name="benchmarks", deps=["knowledge_base", "food_text_index"],
-       description="NutriBench nutrient estimation with an LLM over the retrieved references (JSON-schema grammar).")
+@asset(group_name="benchmarks", deps=[AssetDep(nutribench_llm_shard, partition_mapping=AllPartitionMapping())],
+       description="NutriBench nutrient estimation with an LLM over the retrieved references (JSON-schema grammar): "
+                   "every shard scored as one run.")
 def nutribench_llm(context: AssetExecutionContext, config: NutriBenchConfig, data: DataSources,
                    store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
     return _nutribench(context, config, data, store, tracker, "llm")
 
 
 class HealthyFoodSubsConfig(Config):
-    """HealthyFoodSubs protocol settings; paths default to the data directory's copies."""
+    """HealthyFoodSubs protocol settings of one split; paths default to the data directory's copies."""
 
     pairs_path: Optional[str] = Field(default=None, description="Substitution pairs; default final_substitution_2023.csv.")
     categories_path: Optional[str] = Field(default=None, description="SR food groups; default usda/food_category.csv.")
-    splits: int = Field(default=10, description="Seeded random 80/10/10 splits (10 as published).")
-    seed: int = Field(default=0, description="Seed of the first split; split k uses seed + k.")
-    epochs: int = Field(default=90, description="GATv2 epochs per split.")
+    epochs: int = Field(default=90, description="GATv2 epochs per split (fewer for a quick or timing run).")
     device: Optional[str] = Field(default=None, description="'cpu' or 'cuda'; default cuda when available.")
+    report_dir: Optional[str] = Field(default=None, description="Folder of the per-split reports; default "
+                                      "<home>/reports/healthyfoodsubs_splits (another one keeps a timing or trial "
+                                      "run apart from the benchmark's own splits).")
 
 
-@asset(group_name="benchmarks", deps=["gat_embeddings", "food_text_index"],
-       description="HealthyFoodSubs substitution ranking: GAT / Text / Hybrid and an α sweep, retrained per split.")
-def healthyfoodsubs(context: AssetExecutionContext, config: HealthyFoodSubsConfig, data: DataSources,
-                    store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
-    from assets.benchmarks.healthyfoodsubs import run_healthyfoodsubs
+def healthyfoodsubs_split_metadata(context, config: HealthyFoodSubsConfig, data: DataSources, store: ArtifactStore,
+                                   tracker: MlflowTracker, seed: int) -> dict:
+    """Run split ``seed`` (its own report) and return its metadata; shared by the partitioned asset and the
+    one-run fan-out job (``pipelines/parallel.py``). Holds a :class:`CpuShare` so splits side by side split the
+    cores instead of each starting a thread per core."""
+    from assets.benchmarks.healthyfoodsubs import run_healthyfoodsubs_split
     from evaluation.healthyfoodsubs import SubsConfig
 
     root = data.root / "healthyfoodsubs"
     cfg = SubsConfig(pairs_path=config.pairs_path or str(root / "final_substitution_2023.csv"),
                      categories_path=config.categories_path or str(root / "usda" / "food_category.csv"),
-                     splits=config.splits, seed=config.seed, epochs=config.epochs)
+                     splits=1, seed=seed, epochs=config.epochs)
+    name = f"healthyfoodsubs_split[{seed}]"
+    with tracker.run(context, run_name=name) as mlflow, CpuShare(name, context.log.info) as cpu:
+        report, path = run_healthyfoodsubs_split(cfg, seed, store.layout, progress=False, device=config.device,
+                                                 threads=cpu.threads, on_epoch=cpu.checkpoint,
+                                                 report_dir=config.report_dir)
+        row = report["per_split"][0]
+        figures = {f"{v}_{r}_{m}": row[v][str(a)][m] for v in ("faithful", "leak_free")
+                   for r, a in (("GAT", 1.0), ("Text", 0.0), ("Hybrid", 0.5)) for m in ("MAP", "RR@5", "RR@10")}
+        mlflow.log_params({"seed": seed, "epochs": config.epochs})
+        mlflow.log_metrics({k.replace("@", "_at_"): v for k, v in figures.items()})
+        mlflow.log_artifact(str(path))
+        run_id = tracker.active_run_id()
+    train_s = float(row["training"].get("train_s", float("nan")))
+    context.log.info(f"split {seed}: leak-free hybrid MAP {figures['leak_free_Hybrid_MAP']:.3f}, training "
+                     f"{train_s:.0f} s (torch threads over time: {cpu.changes})")
+    return {**figures, "seed": seed, "epochs": config.epochs, "test_queries": row["test_queries"], "train_s": train_s,
+            "torch_threads": str(cpu.changes), "report": str(path), "kb_checksum": report["kb_checksum"],
+            "mlflow_run_id": run_id}
+
+
+@asset(group_name="benchmarks", deps=["gat_embeddings", "food_text_index"], partitions_def=healthyfoodsubs_partitions,
+       description="One HealthyFoodSubs split (partition = split seed): graph rebuilt without its test pairs, GAT "
+                   "retrained, GAT / Text / Hybrid and the α sweep scored; its own report.")
+def healthyfoodsubs_split(context: AssetExecutionContext, config: HealthyFoodSubsConfig, data: DataSources,
+                          store: ArtifactStore, tracker: MlflowTracker) -> MaterializeResult:
+    return MaterializeResult(metadata=healthyfoodsubs_split_metadata(context, config, data, store, tracker,
+                                                                     int(context.partition_key)))
+
+
+class HealthyFoodSubsMergeConfig(Config):
+    """Which split reports the merged HealthyFoodSubs report covers."""
+
+    seeds: Optional[list[int]] = Field(default=None, description="Split seeds to merge; default every partition "
+                                       "of healthyfoodsubs_split (0..9).")
+    report_dir: Optional[str] = Field(default=None, description="Folder of the per-split reports; default "
+                                      "<home>/reports/healthyfoodsubs_splits.")
+
+
+@asset(group_name="benchmarks", deps=[AssetDep(healthyfoodsubs_split, partition_mapping=AllPartitionMapping())],
+       description="HealthyFoodSubs substitution ranking over every split: GAT / Text / Hybrid and an α sweep, "
+                   "mean ± sd, beside the published figures (reports/healthyfoodsubs.json).")
+def healthyfoodsubs(context: AssetExecutionContext, config: HealthyFoodSubsMergeConfig, store: ArtifactStore,
+                    tracker: MlflowTracker) -> MaterializeResult:
+    from assets.benchmarks.healthyfoodsubs import merge_split_reports
+
+    seeds = config.seeds if config.seeds is not None else [int(k) for k in
+                                                           healthyfoodsubs_partitions.get_partition_keys()]
+    report, path = merge_split_reports(store.layout, seeds, config.report_dir)
+    headline = {f"{v}_{r}_{m}": report["rankers"][v][r][m]["mean"] for v in ("faithful", "leak_free")
+                for r in ("GAT", "Text", "Hybrid") for m in ("MAP", "RR@5", "RR@10")}
     with tracker.run(context) as mlflow:
-        def log_split(k, row):
-            for variant in ("faithful", "leak_free"):
-                for a, m in row[variant].items():
-                    tag = "a" + str(a).replace(".", "_")
-                    mlflow.log_metrics({f"{variant}.{tag}.{n.replace('@', '_at_')}": v for n, v in m.items()}, step=k)
-            context.log.info(f"split {k}: hybrid faithful {row['faithful']['0.5']}")
-        report, path = run_healthyfoodsubs(cfg, store.layout, progress=False, device=config.device, on_split=log_split)
-        headline = {f"{v}_{r}_{m}": report["rankers"][v][r][m]["mean"] for v in ("faithful", "leak_free")
-                    for r in ("GAT", "Text", "Hybrid") for m in ("MAP", "RR@5", "RR@10")}
+        mlflow.log_params({"seeds": ",".join(map(str, report["seeds"])), "epochs": report["config"]["epochs"]})
         mlflow.log_metrics({k.replace("@", "_at_"): v for k, v in headline.items()})
         mlflow.log_artifact(str(path))
         run_id = tracker.active_run_id()
     return MaterializeResult(metadata={**headline, "splits": report["splits_run"], "report": str(path),
+                                       "seeds": ",".join(map(str, report["seeds"])),
+                                       "epochs": report["config"]["epochs"],
+                                       "data_checksum": report["data_checksum"],
+                                       "kb_checksum": str(report.get("kb_checksum")),
                                        "mlflow_run_id": run_id, "table": MetadataValue.md(report["comparison_table"])})
+
+
+# --------------------------------------------------------------------------- regression checks
+
+
+def regressions(current: dict, previous: dict, figures: tuple[str, ...], tolerance: float) -> dict[str, dict]:
+    """Figures (higher is better) that fell by more than ``tolerance`` (absolute) from ``previous`` to ``current``."""
+    out = {}
+    for k in figures:
+        if k in current and k in previous and current[k] < previous[k] - tolerance:
+            out[k] = {"previous": previous[k], "current": current[k], "delta": current[k] - previous[k]}
+    return out
+
+
+def _metadata_values(record) -> dict:
+    return {k: getattr(v, "value", v) for k, v in record.asset_materialization.metadata.items()}
+
+
+def regression_check(asset_def, figures: tuple[str, ...], tolerance: float, same: tuple[str, ...]):
+    """A non-blocking check on ``asset_def``: its latest materialization against the one before it.
+
+    Compared only when both ran the same protocol (the metadata keys ``same`` agree); a figure that fell by more
+    than ``tolerance`` fails the check (severity WARN). Not blocking: the merged report is already written and
+    right for what it measured; a regression is something to look at, not a reason to hold back the report."""
+    key: AssetKey = asset_def.key
+    name = f"{key.to_python_identifier()}_no_regression"
+
+    @asset_check(asset=asset_def, name=name, blocking=False,
+                 description=f"Headline figures {', '.join(figures)} did not fall by more than {tolerance:g} "
+                             f"(absolute) against the previous materialization with the same {', '.join(same)}.")
+    def _check(context) -> AssetCheckResult:
+        records = context.instance.fetch_materializations(key, limit=2).records
+        if not records:
+            return AssetCheckResult(passed=False, severity=AssetCheckSeverity.WARN,
+                                    metadata={"reason": f"{key.to_user_string()} has no materialization to check"})
+        if len(records) < 2:
+            return AssetCheckResult(passed=True, metadata={"compared": False, "reason": "no previous materialization"})
+        cur, prev = _metadata_values(records[0]), _metadata_values(records[1])
+        differs = [k for k in same if str(cur.get(k)) != str(prev.get(k))]
+        base = {"tolerance": tolerance, "previous_run_id": records[1].run_id}
+        if differs:
+            return AssetCheckResult(passed=True, metadata={**base, "compared": False,
+                                                           "reason": f"protocol differs: {', '.join(differs)}"})
+        fell = regressions(cur, prev, figures, tolerance)
+        return AssetCheckResult(passed=not fell, severity=AssetCheckSeverity.WARN,
+                                metadata={**base, "compared": True, "regressions": MetadataValue.json(fell),
+                                          **{f"delta_{k}": float(cur[k] - prev[k]) for k in figures
+                                             if k in cur and k in prev}})
+
+    return _check
+
+
+SUBS_TOLERANCE = 0.02      # 2 MAP / RR points: the split-to-split sd is 1-2 points, that of a 10-split mean ~0.5
+NUTRIBENCH_TOLERANCE = 0.01  # 1 accuracy point on the same rows, KB setting and estimator
+benchmark_checks = [
+    regression_check(healthyfoodsubs, ("leak_free_Hybrid_MAP", "leak_free_Hybrid_RR@10", "faithful_Hybrid_MAP",
+                                       "faithful_Hybrid_RR@10"), SUBS_TOLERANCE,
+                     ("splits", "epochs", "data_checksum")),
+    *[regression_check(a, ("all_carb_acc", "all_protein_acc", "all_fat_acc", "all_energy_acc"), NUTRIBENCH_TOLERANCE,
+                       ("split", "kb", "retrieval", "llm", "dagster/row_count", "data_sha256"))
+      for a in (nutribench_deterministic, nutribench_llm)],
+]
 
 
 class PatientStudyConfig(Config):
