@@ -163,6 +163,7 @@ def measure(home: Path, data_dir: Optional[str], splits: int, epochs: int, paral
     temporary Dagster instance; their wall-clock, step spans and per-split figures."""
     seeds = list(range(splits))
     out: dict = {}
+    load_before = os.getloadavg()
     old_home = os.environ.get("DAGSTER_HOME")
     with tempfile.TemporaryDirectory(prefix="hfs-timing-") as tmp:
         os.environ["DAGSTER_HOME"] = tmp           # the steps' processes open the same instance
@@ -185,6 +186,7 @@ def measure(home: Path, data_dir: Optional[str], splits: int, epochs: int, paral
             "sequential_wall_s": seq["wall_s"], "parallel_wall_s": par["wall_s"],
             "speedup_parallel_vs_sequential": seq["wall_s"] / par["wall_s"],
             "parallel_overlap_s": par["overlap_s"], "max_leak_free_hybrid_map_difference": diff,
+            "loadavg_1_5_15_before": load_before, "loadavg_1_5_15_after": os.getloadavg(),
             "runs": out}
 
 
