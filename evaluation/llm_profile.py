@@ -26,8 +26,11 @@ import numpy as np
 
 
 def _perf(llm) -> tuple[float, float, int, int]:
+    """Prompt-evaluation and decode seconds and tokens since the last reset (after the queued work finishes:
+    llama.cpp books a decode's time when it synchronizes)."""
     import llama_cpp
 
+    llama_cpp.llama_synchronize(llm.ctx)
     p = llama_cpp.llama_perf_context(llm.ctx)
     return p.t_p_eval_ms / 1000.0, p.t_eval_ms / 1000.0, int(p.n_p_eval), int(p.n_eval)
 

@@ -139,6 +139,7 @@ class LlamaCppClient:
     def _perf(self) -> tuple[float, float, int, int]:
         import llama_cpp
 
+        llama_cpp.llama_synchronize(self._llm.ctx)       # a decode's time is booked when it synchronizes
         p = llama_cpp.llama_perf_context(self._llm.ctx)
         return p.t_p_eval_ms / 1000.0, p.t_eval_ms / 1000.0, int(p.n_p_eval), int(p.n_eval)
 
