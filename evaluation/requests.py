@@ -311,7 +311,14 @@ def item_matches(name: str, expected: dict) -> bool:
     and no ``exclude`` word appears anywhere in it (the convention of ``evaluation/data/REQUESTS.md``)."""
     n = (name or "").lower()
     starts = any(re.search(rf"(?<![a-z]){re.escape(w)}", n) for w in expected["match"])
-    return starts and not any(w in n for w in expected.get("exclude", []))
+    return starts and not any(excluded(w, n) for w in expected.get("exclude", []))
+
+
+def excluded(word: str, name: str) -> bool:
+    """An ``exclude`` entry rules a name out where it starts or ends a word of it ("pie" in "pies", "nog" in
+    "Eggnog"), not where it sits inside one ("oil" is not in "boiling" or "broiled")."""
+    w = re.escape(word)
+    return bool(re.search(rf"(?<![a-z]){w}|{w}(?![a-z])", name))
 
 
 def match_intake(expected: Sequence[dict], predicted: Sequence[dict]) -> tuple[list[tuple[int, int]], list[int], list[int]]:

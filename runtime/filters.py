@@ -85,10 +85,20 @@ def without_words(texts: list[str], words: set[str]) -> np.ndarray:
     return np.ones(len(texts), bool) if rx is None else np.array([not rx.search(t) for t in texts])
 
 
+# Dislikes that name a whole class of foods whose members' names need not say the word (salmon is fish, tofu is
+# soy, tahini is sesame). A dislike of one food ("cheese", "shrimp", "milk", "eggs") is that food's own word only:
+# "no cheese" must not drop yogurt, "no shrimp" must not drop clams.
+DISLIKE_CLASS_WORDS = {"dairy", "lactose", "seafood", "shellfish", "crustacean", "crustaceans", "molluscs", "mollusc",
+                       "mollusk", "mollusks", "fish", "nuts", "nut", "tree nuts", "tree nut", "gluten", "soy", "soya",
+                       "sesame"}
+
+
 def disliked_allergens(dislikes: set[str]) -> set[str]:
     """Allergen keys that disliked class words name ("no dairy" -> milk, "no seafood" -> fish and shellfish): a
-    food or recipe labelled as containing one is disliked even when its name does not say the word."""
-    return {k for d in dislikes for k in ALIASES.get(d.lower().strip(), ())}
+    food or recipe labelled as containing one is disliked even when its name does not say the word. Single foods
+    ("no cheese") name no class (:data:`DISLIKE_CLASS_WORDS`)."""
+    words = {d.lower().strip() for d in dislikes}
+    return {k for d in words & DISLIKE_CLASS_WORDS for k in ALIASES.get(d, ())}
 
 
 def without_dislikes(texts: list[str], allergen: np.ndarray, dislikes: set[str]) -> np.ndarray:

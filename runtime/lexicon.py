@@ -128,11 +128,12 @@ ALIASES = {
     "cappuccino": "coffee, cappuccino", "espresso": "coffee, espresso",
     "cuppa": "Tea, hot, leaf, black", "tea": "Tea, hot, leaf, black", "cup of tea": "Tea, hot, leaf, black",
     "black tea": "Tea, hot, leaf, black", "brew": "Tea, hot, leaf, black",
-    "pb&j": "Peanut butter and jelly sandwich", "pbj": "Peanut butter and jelly sandwich",
-    "pb and j": "Peanut butter and jelly sandwich", "pb": "Peanut butter", "peanut butter": "Peanut butter",
-    "mac n cheese": "macaroni and cheese", "mac and cheese": "macaroni and cheese", "mac & cheese": "macaroni and cheese",
-    "spag bol": "spaghetti with meat sauce", "spaghetti bolognese": "spaghetti with meat sauce",
-    "fries": "french fries", "egg": "Egg, whole, cooked, scrambled", "eggs": "Egg, whole, cooked, scrambled",
+    "pb&j": "Peanut butter and jelly sandwich, NFS", "pbj": "Peanut butter and jelly sandwich, NFS",
+    "pb and j": "Peanut butter and jelly sandwich, NFS", "pb": "Peanut butter", "peanut butter": "Peanut butter",
+    "mac n cheese": "Macaroni or noodles with cheese", "mac and cheese": "Macaroni or noodles with cheese",
+    "mac & cheese": "Macaroni or noodles with cheese", "macaroni and cheese": "Macaroni or noodles with cheese",
+    "spag bol": "Spaghetti with meat sauce, frozen entree", "spaghetti bolognese": "Spaghetti with meat sauce, frozen entree",
+    "fries": "Potato, french fries, NFS", "french fries": "Potato, french fries, NFS", "egg": "Egg, whole, cooked, scrambled", "eggs": "Egg, whole, cooked, scrambled",
     "scrambled eggs": "Egg, whole, cooked, scrambled", "fried egg": "Egg, whole, cooked, fried",
     "fried eggs": "Egg, whole, cooked, fried", "boiled egg": "Egg, whole, cooked, hard-boiled",
     "boiled eggs": "Egg, whole, cooked, hard-boiled", "hard boiled egg": "Egg, whole, cooked, hard-boiled",
@@ -146,12 +147,21 @@ ALIASES = {
     "chicken": "Chicken breast, baked, broiled, or roasted, skin not eaten, from raw",
     "chicken breast": "Chicken breast, baked, broiled, or roasted, skin not eaten, from raw",
     "salmon": "Salmon, cooked, NS as to cooking method", "grilled salmon": "Salmon, cooked, NS as to cooking method",
-    "steak": "Beef, steak, NFS", "granola": "Granola, homemade", "pasta": "Pasta, cooked",
-    "string cheese": "mozzarella cheese stick", "cheese stick": "mozzarella cheese stick",
-    "cereal": "cereal, ready-to-eat", "smoothie": "fruit smoothie", "a salad": "salad, green, mixed",
-    "salad": "salad, green, mixed", "green salad": "salad, green, mixed", "soda": "soft drink, cola",
-    "coke": "soft drink, cola", "pop": "soft drink, cola", "sprite": "soft drink, lemon-lime",
-    "7up": "soft drink, lemon-lime", "veggies": "mixed vegetables, cooked", "brekkie": "",
+    "steak": "Beef, steak, NFS", "shortbread": "Cookies, shortbread, commercially prepared, plain",
+    "shortbread biscuits": "Cookies, shortbread, commercially prepared, plain", "granola": "Granola, homemade", "pasta": "Pasta, cooked",
+    "string cheese": "Cheese, Mozzarella, part skim", "cheese stick": "Cheese, Mozzarella, part skim",
+    "cereal": "Cereal, ready-to-eat, NFS", "smoothie": "Fruit smoothie, NFS",
+    "a salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
+    "salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
+    "green salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
+    "side salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
+    "garden salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
+    "soda": "Soft drink, cola",
+    "coke": "Soft drink, cola", "pop": "Soft drink, cola", "diet coke": "Soft drink, cola, diet",
+    "diet soda": "Soft drink, NFS, diet", "diet pepsi": "Soft drink, cola, diet", "coke zero": "Soft drink, cola, diet",
+    "sprite": "Beverages, carbonated, lemon-lime soda, no caffeine",
+    "7up": "Beverages, carbonated, lemon-lime soda, no caffeine",
+    "veggies": "Classic mixed vegetables, NS as to form, cooked", "brekkie": "",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -169,7 +179,7 @@ COMPOUND_DISHES = re.compile(
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
 DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|bagel|burrito|quesadilla|roll|casserole|stew|curry|bowl)"
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
-                        r"\bon\b(?! the side)|\bover\b|\bn\b)\s*", re.IGNORECASE)
+                        r"\bon\b(?! the side| the way| my way| the go| the run)|\bover\b|\bn\b)\s*", re.IGNORECASE)
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
                    r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
                    r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b", re.IGNORECASE)
@@ -186,8 +196,10 @@ FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|p
                     r"(?:[\s,!.?]+(?:hi|hello|hey|thanks|please|ok|okay|hmm+|so|help|now|what now|well|anyway|there|"
                     r"assistant|me|guys))*[\s!.?,]*$", re.IGNORECASE)
 EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
-                      r"consumed|finished|munched|breakfast was|lunch was|dinner was|snack was|i'm having|"
-                      r"just had|got|devoured|nibbled on|tried)\b", re.IGNORECASE)
+                      r"consumed|finished|munched|i'm having|just had|got|devoured|nibbled on|tried|"
+                      # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
+                      + "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True)).join(["(?:", r")\s+(?:was|were)"])
+                      + r")\b", re.IGNORECASE)
 ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
                  r"what(?:'s| is) (?:good|best|a good)|give me|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
@@ -331,7 +343,7 @@ CLAUSE_SPLIT = re.compile(
     r"(?:,\s*|\s+)(?:and|but|so|also|plus|then)\s+(?=(?:i|i'm|im|i've|ive|i'd|i am|my|we|we're|can you|could you|"
     r"please|what|suggest|recommend|give|plan|any|how about|help|tell|no\b|not\b|nothing|skipped|allergic|i have|"
     r"had|ate|just had|drank)\b)|"
-    r",\s*(?=(?:i|i'm|im|i've|i'd|i am|my|we|can you|could you|please|what|suggest|recommend|give|plan|any|how about|"
+    r",\s*(?:(?:now|so|ok|okay|anyway)\s+)?(?=(?:i|i'm|im|i've|i'd|i am|my|we|can you|could you|please|what|suggest|recommend|give|plan|any|how about|"
     r"help|tell|allergic|no|not|skipped|also|je|j'ai|yo|soy|tengo|ich|bin|io|sono|eu|sou|tenho|breakfast|brekkie|lunch|"
     r"dinner|supper|snack|had|ate|just had|drank|"
     r"(?:a\s+)?(?:light|quick|healthy|big|small|easy|simple|filling|low[- ]\w+|high[- ]\w+)\s+"

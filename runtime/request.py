@@ -320,6 +320,19 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
         for piece in _split_list(body):
             piece = lx.WHERE_WHEN.sub("", piece)
+            prev = req.intake[-1] if found else None
+            if prev is not None and _describes_previous(piece):
+                continue                    # "hamburger for dinner, plain", "quesadilla, cheese only"
+            hedge = HEDGED_AMOUNT.match(piece.strip())
+            if prev is not None and hedge and prev.mention.quantity in (None, 1.0) and prev.mention.unit is None:
+                # "mac and cheese, like a cup": the amount of the food before it
+                try:
+                    again = parse_meal(f"{hedge.group('amount')} {prev.mention.phrase}")
+                except ValueError:
+                    again = []
+                if len(again) == 1:
+                    req.intake[-1] = IntakeMention(again[0], prev.query, prev.meal)
+                    continue
             try:
                 mentions = parse_meal(piece)
             except ValueError:
@@ -332,6 +345,24 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                     req.intake.append(IntakeMention(m, query, span_meal))
                     found = True
     return found
+
+
+# an amount on its own after a food, hedged or not ("like a cup", "maybe two slices", "about 200g")
+HEDGED_AMOUNT = re.compile(r"^(?:like|about|around|roughly|maybe|approx(?:imately)?|probably|prob|almost|nearly)?\s*"
+                           r"(?P<amount>(?:a|an|one|two|three|half a|\d+(?:\.\d+)?(?:/\d+)?)\s*(?:cups?|bowls?|slices?|"
+                           r"pieces?|plates?|servings?|handfuls?|glass(?:es)?|mugs?|tablespoons?|tbsp|teaspoons?|tsp|"
+                           r"ounces?|oz|grams?|g|ml|pints?|scoops?|spoonfuls?|portions?)(?: or so| ish|ish)?)$",
+                           re.IGNORECASE)
+
+
+def _describes_previous(piece: str) -> bool:
+    """A list piece that only describes the food before it: descriptor words, or "<food word> only"."""
+    words = _words(piece)
+    if not words:
+        return False
+    if all(w in DESCRIPTORS or w in ("only", "just") for w in words):
+        return True
+    return len(words) <= 3 and words[-1] == "only"
 
 
 def _split_list(text: str) -> list[str]:

@@ -158,3 +158,14 @@ def test_reports_over_disjoint_seeds_merge_into_one_summary():
     assert m["splits_run"] == 2 and m["rankers"]["faithful"]["Hybrid"]["MAP"]["mean"] == pytest.approx(0.3)
     with pytest.raises(ValueError, match="overlap"):
         hfs.merge_reports([a, a])
+
+
+def test_training_stops_once_the_schedule_takes_the_rate_under_min_lr():
+    t = tiny_tables()
+    g = build.build_graph(t, tiny_pairs(t.foods))
+    lines: list[str] = []
+    cfg = gat.GATConfig(epochs=200, seed=1, threads=1, plateau_patience=0, plateau_factor=0.5, min_lr=2e-3 * 0.5 ** 3)
+    res = gat.train_gat(g, cfg, progress=False, device="cpu", log=lines.append)
+    assert len(res.history) < 200 and res.metrics["epochs_run"] == len(res.history)
+    assert res.history[-1]["lr"] < cfg.min_lr <= res.history[-2]["lr"]
+    assert any("stopped after epoch" in x for x in lines) and gat.finite(res)

@@ -84,6 +84,10 @@ def test_a_disliked_class_word_excludes_what_contains_it_even_unnamed():
     names = ["Rice, white", "Yogurt, Greek, plain", "Soup, mixed"]
     assert without_dislikes(names, allergen, {"dairy"}).tolist() == [True, False, True]
     assert without_dislikes(names, allergen, {"yogurt"}).tolist() == [True, False, True]   # a plain word still reads names
+    # one food is not its class: "no cheese" keeps the yogurt, "no shrimp" keeps clams
+    assert disliked_allergens({"cheese"}) == set() and disliked_allergens({"shrimp"}) == set()
+    assert without_dislikes(names, allergen, {"cheese"}).tolist() == [True, True, True]
+    assert disliked_allergens({"seafood"}) == {"fish", "crustacean_shellfish", "molluscs"}
 
 
 def test_food_made_for_infants_is_not_offered_as_a_dish():

@@ -69,6 +69,15 @@ def test_match_and_exclude_words():
     assert pairs == [] and missed == [0] and extra == [0]
 
 
+def test_an_exclude_rules_out_word_starts_and_ends_not_word_insides():
+    from evaluation.requests import item_matches
+
+    oats = {"mention": "oatmeal", "match": ["oat"], "exclude": ["oil", "bar", "nog"], "grams": None, "meal": None}
+    assert item_matches("Cereals, oats, cooked with water (includes boiling and microwaving)", oats)
+    assert not item_matches("Oats, cooked with oil", oats) and not item_matches("Oat bars", oats)
+    assert not item_matches("Oat eggnog", oats)
+
+
 def test_greedy_matching_in_order():
     exp = [{"mention": "a", "match": ["milk"], "exclude": [], "grams": None, "meal": None},
            {"mention": "b", "match": ["milk", "cheese"], "exclude": [], "grams": None, "meal": None}]

@@ -113,3 +113,36 @@ def test_intake_after_a_statement_and_meals_named_with_diet_or_size_words(text, 
     req = parse_request(text)
     assert [i.mention.phrase for i in req.intake] == intake
     assert req.meals == meals
+
+
+def test_parts_that_only_describe_or_measure_the_food_before_them_are_not_foods():
+    r = parse_request("hamburger for dinner, plain, no cheese")
+    assert [m.mention.phrase for m in r.intake] == ["hamburger"]
+    r = parse_request("mac and cheese, like a cup")
+    assert [(m.mention.phrase, m.mention.unit) for m in r.intake] == [("mac and cheese", "cup")]
+    r = parse_request("a clif bar on the way to work")
+    assert [m.mention.phrase for m in r.intake] == ["clif bar"]
+
+
+def test_an_informal_meal_word_with_was_is_intake_and_now_what_is_the_ask():
+    r = parse_request("brekkie was a bowl of oatmeal w/ blueberries, now what for lunch?")
+    assert [c.kind for c in r.clauses] == ["intake", "ask"] and r.meals == ["lunch"]
+    assert len(r.intake) == 2 and all(m.meal == "breakfast" for m in r.intake)
+
+
+@pytest.mark.slow
+def test_every_alias_names_a_food_of_the_built_knowledge_base():
+    """An alias is a food's exact name (it goes to that food), never a query that the ranking may send elsewhere."""
+    import os
+    from pathlib import Path
+
+    import duckdb
+
+    from runtime.lexicon import ALIASES
+
+    kb = Path(os.environ.get("NUTRI_ATLAS_BUILD_HOME") or ".nutri_atlas") / "kb.duckdb"
+    if not kb.exists():
+        pytest.fail(f"{kb} is missing: build the knowledge base first (make run)")
+    with duckdb.connect(str(kb), read_only=True) as con:
+        names = {n.lower() for (n,) in con.execute("select name from foods").fetchall()}
+    assert {k: v for k, v in ALIASES.items() if v and v.lower() not in names} == {}

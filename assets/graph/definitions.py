@@ -37,7 +37,10 @@ class GraphConfig(Config):
 class GATTrainConfig(Config):
     """GATv2 training settings (defaults are the paper's)."""
 
-    epochs: int = Field(default=90, description="Training epochs.")
+    epochs: int = Field(default=90, description="Training epochs (at most).")
+    min_lr: Optional[float] = Field(default=None, description="Stop once the plateau schedule has taken the "
+                                                             "learning rate under this (e.g. 1e-4); null trains "
+                                                             "every epoch.")
     encoder: str = Field(default="relational", description="'relational' (per-relation attention, sparse "
                                                            "aggregation) or 'typed' (stock PyG GATv2Conv).")
     seed: int = Field(default=0, description="Seed for the edge split, sampling and initialization.")
@@ -96,7 +99,7 @@ def gat_embeddings(context: AssetExecutionContext, config: GATTrainConfig, kb: K
 
     saved = torch.load(_graph_path(store), weights_only=False)
     graph, tables = saved["graph"], saved["tables"]
-    cfg = gat.GATConfig(epochs=config.epochs, seed=config.seed, encoder=config.encoder)
+    cfg = gat.GATConfig(epochs=config.epochs, seed=config.seed, encoder=config.encoder, min_lr=config.min_lr)
     categories = build.food_categories(kb.kb_path, graph["food"].ids)
     key = training_key(graph, cfg, categories, config.device)
     trained = ResultCache(cache_dir(store.layout.root) / "gat")

@@ -31,7 +31,11 @@ MMR_POOL = 72        # candidates the diversity re-rank chooses from
 W_PLATE = 0.25       # × the food's group shares · what the meal still needs of each group (0..1)
 PLATE_PER_GROUP = 12  # candidate families per MyPlate group (and as many ungrouped) for the plate pick
 # near-ties (within the margin of the best) drawn per request: Stage 2's first pick, Stage 4 inside a tier
-DITHER_MARGIN, DITHER_TEMPERATURE = 0.04, 0.02
+# variety: the candidates within DITHER_MARGIN of the best are drawn with weights exp(score / DITHER_TEMPERATURE),
+# seeded by the user, the request and the day. Chosen on the request benchmark's dev part (mean top-recipe hybrid
+# score 0.495 -> 0.473 for distinct top recipes 0.45 -> 0.60; `nutri-atlas bench requests --no-variety` is the
+# plain order)
+DITHER_MARGIN, DITHER_TEMPERATURE = 0.15, 0.04
 PLATE_FILL = 0.6     # a pick lowers its groups' need by this much (the next pick leans on another group)
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
 
@@ -174,9 +178,10 @@ def mmr_select(ctx: RequestContext, pool: np.ndarray, total: np.ndarray, k: int,
         if chosen:
             sim = f.text[pool[cand]] @ f.text[pool[chosen]].T
             value = MMR_LAMBDA * value - (1 - MMR_LAMBDA) * sim.max(axis=1)
-            best = int(np.argmax(value))
-        else:                            # the first pick: near-ties drawn with the request's seed
-            best = int(dithered_order(value, seed, DITHER_MARGIN, DITHER_TEMPERATURE)[0])
+        # every pick: near-ties drawn with the request's seed (one draw per place), so two requests with
+        # nearly the same target get different plates rather than the same five foods
+        pick_seed = None if seed is None else request_seed(seed, len(chosen))
+        best = int(dithered_order(value, pick_seed, DITHER_MARGIN, DITHER_TEMPERATURE)[0])
         j = cand.pop(best)
         chosen.append(j)
         need = np.clip(need - PLATE_FILL * groups[j], 0.0, None)

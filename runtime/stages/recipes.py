@@ -14,7 +14,7 @@ from runtime.catalog import ALLERGEN_KEYS
 from runtime.context import RequestContext
 from runtime.filters import without_dislikes, without_words
 from runtime.retrieval import dithered_order, hybrid_scores, request_seed
-from runtime.stages.foods import DITHER_MARGIN, DITHER_TEMPERATURE, macro_match, target_prose
+from runtime.stages.foods import macro_match, target_prose
 from runtime.targets import MealTarget
 
 W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.60
@@ -33,6 +33,10 @@ TIER_RELAXES = {"strict": [], "drop_macros": ["macros"],
                 "drop_overlap": ["macros", "overlap"], "drop_dislikes": ["macros", "overlap", "dislikes"]}
 PROTEIN_FLOOR = 0.8    # strict tier of a high-protein ask: per-serving protein at least 80 % of the target
 ENERGY_WINDOW = 0.20   # strict tier: per-serving energy within ±20 % of the meal's target
+# the draw among near-equal recipes inside a tier (see runtime/stages/foods.py for the foods' own): every recipe
+# of a tier already meets that tier's constraints, so a wider draw costs relevance, not compliance
+RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE = 0.20, 0.05
+RELAXED_DITHER = (0.04, 0.02)
 NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
 
 
@@ -139,7 +143,10 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     for name in TIERS:
         cand = np.flatnonzero(masks[name])
         taken = {j for j, _ in chosen}
-        order = cand[dithered_order(t["score"][cand], seed, DITHER_MARGIN, DITHER_TEMPERATURE)]
+        # the wide draw only where every candidate meets the meal's constraints; a relaxed tier keeps close to
+        # its best, which is most often the one nearest the target
+        margin, temp = (RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE) if name == "strict" else RELAXED_DITHER
+        order = cand[dithered_order(t["score"][cand], seed, margin, temp)]
         chosen += [(int(j), name) for j in order if j not in taken][: k - len(chosen)]
         if len(chosen) >= k:
             break

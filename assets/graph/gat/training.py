@@ -157,11 +157,19 @@ def train_gat(data: HeteroData, cfg: GATConfig = GATConfig(), food_category: np.
             log(epoch_line(epoch, cfg.epochs, row, time.perf_counter() - t0))
         if not math.isfinite(row["loss"]):
             raise FloatingPointError(f"GAT loss became {row['loss']} at epoch {epoch}")
+        if cfg.min_lr is not None and row["lr"] < cfg.min_lr:
+            if log is not None:
+                log(f"GATv2 stopped after epoch {epoch + 1}/{cfg.epochs}: the learning rate {row['lr']:.2g} is under "
+                    f"min_lr {cfg.min_lr:.2g} (validation has stopped improving)")
+                if (epoch + 1) % log_every:
+                    log(epoch_line(epoch, cfg.epochs, row, time.perf_counter() - t0))
+            break
+    bar.close()
     total = time.perf_counter() - t0
     test = evaluate(model, ts, ts.test_idx, ts.test_neg)
     z = embed(model, ts).cpu().numpy().astype(np.float32)
     emb = {ntp: z[ts.graph.offsets[ntp]: ts.graph.offsets[ntp] + int(data[ntp].num_nodes)] for ntp in NODE_TYPES}
-    return TrainResult(model.cpu(), emb, _final_metrics(ts, test, total, cfg.epochs), history, asdict(cfg))
+    return TrainResult(model.cpu(), emb, _final_metrics(ts, test, total, len(history)), history, asdict(cfg))
 
 
 def epoch_line(epoch: int, epochs: int, row: dict[str, float], elapsed: float) -> str:
@@ -174,7 +182,7 @@ def epoch_line(epoch: int, epochs: int, row: dict[str, float], elapsed: float) -
 
 def _final_metrics(ts: TrainingSet, test: dict[str, float], total: float, epochs: int) -> dict[str, float]:
     return {"test_rmse_log": test["rmse"], "test_existence_auc": test["auc"],
-            "train_s": total, "epoch_s_mean": total / max(epochs, 1),
+            "train_s": total, "epoch_s_mean": total / max(epochs, 1), "epochs_run": float(epochs),
             "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
             "nodes": ts.graph.num_nodes, "edges_message_passing": int(ts.edge_index.shape[1]),
             "nutrient_edges_train": len(ts.train_idx), "nutrient_edges_val": len(ts.val_idx),
