@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import re
 import shutil
@@ -337,18 +338,23 @@ def _captured_output() -> Iterator[Path]:
     import sys
     import tempfile
 
+    from llama_cpp import _logger
+
     fd, name = tempfile.mkstemp(prefix="nutri-atlas-quantize-", suffix=".log")
     sys.stdout.flush()
     sys.stderr.flush()
     saved = [os.dup(1), os.dup(2)]
     streams = sys.stdout, sys.stderr
+    level = _logger.logger.level       # a model loaded with verbose=False set it to ERROR: the log would be empty
     text = open(fd, "w", closefd=False)
     try:
         os.dup2(fd, 1)
         os.dup2(fd, 2)
         sys.stdout = sys.stderr = text
+        _logger.logger.setLevel(logging.DEBUG)
         yield Path(name)
     finally:
+        _logger.logger.setLevel(level)
         text.flush()
         ctypes.CDLL(None).fflush(None)
         sys.stdout, sys.stderr = streams
