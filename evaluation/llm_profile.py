@@ -13,6 +13,9 @@ One process, one GGUF loaded once, the same seeded meals and the prompts the est
 * ``fast``: the client's own decode loop (``decode="fast"``), grammar checked on the greedy token first;
 * ``fast_1_thread``: the same with one thread instead of every core.
 
+The paths run interleaved meal by meal (each call from an empty KV cache, so each evaluates its whole prompt), and
+llama.cpp's own speed is measured before and after them (the report keeps both and their mean).
+
 Each path's per-call time is split into prompt evaluation, decode, and the rest (sampling, grammar, template,
 tokenizing, Python), and the report gives ratios against ``raw`` and ``library``.
 """
@@ -36,8 +39,9 @@ def _perf(llm) -> tuple[float, float, int, int]:
 
 
 def raw_speed(llm, n_prompt: int, n_gen: int = 64, reps: int = 3) -> dict[str, float]:
-    """llama.cpp's own prompt and generation speed for ``llm``'s file, llama-bench style (pp ``n_prompt``, tg
-    ``n_gen``; the mean of ``reps`` repetitions after one warm-up), no sampler, no grammar."""
+    """llama.cpp's own prompt and generation speed for ``llm``'s file, llama-bench style: pp ``n_prompt`` (one
+    batch of random tokens) then tg ``n_gen`` single-token decodes after it (at the estimator's depth), greedy on
+    the raw logits, no sampler, no grammar; the mean of ``reps`` repetitions after one warm-up."""
     import llama_cpp
 
     rng = np.random.default_rng(0)
@@ -49,9 +53,7 @@ def raw_speed(llm, n_prompt: int, n_gen: int = 64, reps: int = 3) -> dict[str, f
         llama_cpp.llama_perf_context_reset(llm.ctx)
         llm.eval(tokens)
         p_s, _, n_p, _ = _perf(llm)
-        llm.reset()
-        llama_cpp.llama_perf_context_reset(llm.ctx)
-        llm.eval([tokens[0]])
+        llama_cpp.llama_perf_context_reset(llm.ctx)      # generation after the prompt (llama-bench's depth)
         for _ in range(n_gen):
             logits = np.ctypeslib.as_array(llama_cpp.llama_get_logits_ith(llm.ctx, -1), shape=(vocab,))
             llm.eval([int(np.argmax(logits))])
@@ -100,6 +102,9 @@ def profile_llm_path(model_path: Path, grounder, meals: list[str], max_tokens: i
     from runtime.estimators import ANSWER_SCHEMA, ground_meals, meal_prompt
     from runtime.llm import LlamaCppClient
 
+    import os
+
+    load_before = os.getloadavg()
     t0 = time.perf_counter()
     client = LlamaCppClient(model_path, n_ctx=n_ctx, decode="library")
     load_s = time.perf_counter() - t0
@@ -113,25 +118,38 @@ def profile_llm_path(model_path: Path, grounder, meals: list[str], max_tokens: i
                               "max_tokens": max_tokens, "n_ctx": n_ctx, "n_threads": client.n_threads,
                               "load_s": load_s, "prompt_tokens": {"mean": float(np.mean(lengths)),
                                                                   "max": int(max(lengths)), "min": int(min(lengths))}}
-    report["raw"] = raw_speed(llm, n_prompt=int(round(np.mean(lengths))))
+    n_prompt = int(round(np.mean(lengths)))
+    raw_start = raw_speed(llm, n_prompt=n_prompt)
+    runs = [("library", "library", prompts, ANSWER_SCHEMA, None),
+            ("library_no_grammar", "library", prompts, None, None),
+            ("library_minimal_prompt", "library", minimal, ANSWER_SCHEMA, None),
+            ("fast", "fast", prompts, ANSWER_SCHEMA, None),
+            ("fast_1_thread", "fast", prompts, ANSWER_SCHEMA, 1)]
+    calls: dict[str, list] = {label: [] for label, *_ in runs}
 
-    def run(label: str, decode: str, msgs: list, schema: dict | None, threads: int | None = None) -> list:
+    def call(decode: str, msgs: list[dict], schema: dict | None, threads: int | None):
         client.decode = decode
         n = threads or client.n_threads
         llama_cpp.llama_set_n_threads(llm.ctx, n, n)
-        client.chat(msgs[0], schema=schema, max_tokens=max_tokens)       # warm-up (also fills the prefix cache)
-        return [client.chat(m, schema=schema, max_tokens=max_tokens)
-                for m in tqdm(msgs, desc=label, disable=not progress, unit="meal")]
+        llm.reset()                      # every call evaluates its whole prompt: no path inherits another's cache
+        return client.chat(msgs, schema=schema, max_tokens=max_tokens)
 
-    lib = run("library", "library", prompts, ANSWER_SCHEMA)
-    ref = [c.text for c in lib]
-    paths = {"library": path_stats(lib),
-             "library_no_grammar": path_stats(run("library_no_grammar", "library", prompts, None)),
-             "library_minimal_prompt": path_stats(run("library_minimal_prompt", "library", minimal, ANSWER_SCHEMA)),
-             "fast": path_stats(run("fast", "fast", prompts, ANSWER_SCHEMA), ref),
-             "fast_1_thread": path_stats(run("fast_1_thread", "fast", prompts, ANSWER_SCHEMA, threads=1), ref)}
+    for label, decode, msgs, schema, threads in runs:        # warm-up, not counted
+        call(decode, msgs[0], schema, threads)
+    # the paths interleaved meal by meal, so a change in the machine's load falls on all of them alike
+    for i in tqdm(range(len(meals)), desc="paths", disable=not progress, unit="meal"):
+        for label, decode, msgs, schema, threads in runs:
+            calls[label].append(call(decode, msgs[i], schema, threads))
+    ref = [c.text for c in calls["library"]]
+    paths = {label: path_stats(calls[label], None if label.startswith("library") else ref) for label, *_ in runs}
+    raw_end = raw_speed(llm, n_prompt=n_prompt)
+    report["raw"] = {"prompt_tokens": n_prompt, "gen_tokens": raw_start["gen_tokens"],
+                     "prompt_tokens_per_s": (raw_start["prompt_tokens_per_s"] + raw_end["prompt_tokens_per_s"]) / 2,
+                     "gen_tokens_per_s": (raw_start["gen_tokens_per_s"] + raw_end["gen_tokens_per_s"]) / 2,
+                     "before_paths": raw_start, "after_paths": raw_end}
     llama_cpp.llama_set_n_threads(llm.ctx, client.n_threads, client.n_threads)
     report["paths"] = paths
+    report["load_average"] = {"before": list(load_before), "after": list(os.getloadavg())}
     raw = report["raw"]
     report["ratios"] = {
         "library_latency_p50_over_fast": paths["library"]["latency_p50_s"] / paths["fast"]["latency_p50_s"],

@@ -161,7 +161,7 @@ def call_metrics(calls: list[dict]) -> dict[str, float]:
     cached = [c.get("cached_prompt_tokens") for c in calls if c.get("cached_prompt_tokens") is not None]
     if cached:
         out["cached_prompt_share"] = float(sum(cached) / max(sum(c["prompt_tokens"] for c in calls), 1))
-    return {k: v for k, v in out.items()}
+    return out
 
 
 def profile_model(model_path: Path, name: str, grounder, meals: pd.DataFrame, cfg: SelectionConfig,
@@ -175,7 +175,10 @@ def profile_model(model_path: Path, name: str, grounder, meals: pd.DataFrame, cf
     from evaluation.nutribench import run_benchmark
     from runtime.estimators import LLMEstimator
 
+    import os
+
     meter, energy_reasons = detect_energy_meter()
+    load_before = os.getloadavg()
     rss_before = rss_bytes()
     t0 = time.perf_counter()
     with MemorySampler() as mem:
@@ -215,6 +218,9 @@ def profile_model(model_path: Path, name: str, grounder, meals: pd.DataFrame, cf
                          "model_rss_mb": (mem.peak_rss - rss_before) / 2**20,
                          "gpu_used_peak_mb": None if mem.peak_gpu is None else mem.peak_gpu / 2**20},
               "energy": energy, "s_model": s_model(accuracy, cfg.nutrient_weights),
+              "load_average": {"before": list(load_before), "after": list(os.getloadavg()),
+                               "note": "1/5/15-minute load averages: above the core count, other work shared the "
+                                       "cores and the timings are low"},
               "protocol": protocol if protocol is not None else cfg.protocol(), "host": host_info(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
               "errors": _error_counts(est.calls)}
     del est, warm, metered, client
@@ -430,7 +436,7 @@ def plot_front(profiles: list[dict], front: list[str], obj: dict[str, str], path
     pts = sorted(((_value(p, "generation_tokens_per_s"), 100 * p["s_model"]) for p in profiles
                   if p["name"] in front))
     if len(pts) > 1 and not energy:
-        ax.plot(*zip(*pts), color="tab:blue", lw=1, alpha=0.6)
+        ax.plot(*zip(*pts), color="tab:blue", lw=1, alpha=0.6, drawstyle="steps-pre")   # the dominated region's edge
     ax.set_xlabel("weighted generation throughput (tokens/s)")
     ax.set_ylabel("S_model × 100")
     ax.set_title("Pareto front" + (" (marker size: J/token)" if energy else " (energy not measured: 2 objectives)"),

@@ -101,18 +101,32 @@ class LlamaCppClient:
                           n_threads_batch=self.n_threads, seed=seed, n_gpu_layers=n_gpu_layers, n_batch=n_batch,
                           flash_attn=flash_attn, verbose=False)
         self.load_s = time.perf_counter() - t0
+        self.chat_format = "llama-cpp-python's default"
         self._formatter = self._chat_formatter()
         self.decode = decode if self._formatter is not None else "library"
         self._grammars: dict[str, tuple[str, str]] = {}     # schema JSON -> (GBNF text, root rule)
         self._full: Any = None                              # the whole-vocabulary candidate array, made once
 
     def _chat_formatter(self):
-        """The GGUF's own chat template as a formatter, or None when the file has none."""
+        """The GGUF's own chat template as a formatter; for a Gemma file without one, llama-cpp-python's Gemma
+        turns with the system text put before the first user turn (as Gemma's own template does); else None."""
         from llama_cpp import llama_chat_format
 
         template = self._llm.metadata.get("tokenizer.chat_template")
         if not template:
-            return None
+            if not self._llm.metadata.get("general.architecture", "").startswith("gemma"):
+                return None
+            self.chat_format = "gemma turns (no template in the file)"
+
+            def gemma(messages: list[dict]):
+                system = "\n\n".join(m["content"] for m in messages if m["role"] == "system")
+                rest = [dict(m) for m in messages if m["role"] != "system"]
+                if system and rest and rest[0]["role"] == "user":
+                    rest[0]["content"] = f"{system}\n\n{rest[0]['content']}"
+                return llama_chat_format.format_gemma(messages=rest)
+
+            return gemma
+        self.chat_format = "the file's chat template"
         model = self._llm._model
         eos, bos = self._llm.token_eos(), self._llm.token_bos()
         return llama_chat_format.Jinja2ChatFormatter(
@@ -215,7 +229,7 @@ class LlamaCppClient:
         if error is None and finish == "length":
             error = "truncated (max_tokens reached)"
         text = llm.detokenize(out).decode("utf-8", errors="replace")
-        for stop in fmt.stop or []:
+        for stop in [fmt.stop] if isinstance(fmt.stop, str) else (fmt.stop or []):
             if stop and stop in text:
                 text = text[:text.index(stop)]
         p_s, e_s, n_p, n_e = self._perf()
