@@ -308,7 +308,7 @@ def empty_answer(text: str, error: str) -> dict:
 
 def item_matches(name: str, expected: dict) -> bool:
     """A grounded food name fits an expected item: a word of the name starts with a ``match`` word (or phrase),
-    and no ``exclude`` word appears anywhere in it (the convention of ``evaluation/data/REQUESTS.md``)."""
+    and no ``exclude`` word starts or ends a word of it (the convention of ``evaluation/data/REQUESTS.md``)."""
     n = (name or "").lower()
     starts = any(re.search(rf"(?<![a-z]){re.escape(w)}", n) for w in expected["match"])
     return starts and not any(excluded(w, n) for w in expected.get("exclude", []))

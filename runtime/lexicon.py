@@ -12,6 +12,7 @@ MEAL_WORDS = {"breakfast": "breakfast", "brekkie": "breakfast", "brekky": "break
               "lunch": "lunch", "lunchtime": "lunch", "luncheon": "lunch", "midday meal": "lunch", "dinner": "dinner",
               "supper": "dinner", "dinnertime": "dinner", "evening meal": "dinner", "snack": "snack", "snacks": "snack",
               "afternoon snack": "snack", "evening snack": "snack"}
+_MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
 TIME_MEALS = {"this morning": "breakfast", "in the morning": "breakfast", "at noon": "lunch", "at midday": "lunch",
               "last night": "dinner", "this evening": "dinner", "tonight": "dinner", "this afternoon": "snack"}
 # other languages: the meal words are understood, the rest is reported as not understood
@@ -198,8 +199,7 @@ FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|p
 EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
                       r"consumed|finished|munched|i'm having|just had|got|devoured|nibbled on|tried|"
                       # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
-                      + "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True)).join(["(?:", r")\s+(?:was|were)"])
-                      + r")\b", re.IGNORECASE)
+                      rf"(?:{_MEAL_ALT})\s+(?:was|were))\b", re.IGNORECASE)
 ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
                  r"what(?:'s| is) (?:good|best|a good)|give me|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
@@ -350,7 +350,6 @@ CLAUSE_SPLIT = re.compile(
     r"(?:breakfast|brekkie|lunch|dinner|supper|snack))\b)", re.IGNORECASE)
 
 ALLERGEN_WORDS_ONLY = re.compile(r"allerg\w*", re.IGNORECASE)
-_MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
 MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+)?"
                          rf"(?:late\s+|early\s+|quick\s+)?(?P<m1>{_MEAL_ALT})|(?P<m2>{_MEAL_ALT})\s+(?:was|is|were|today)|"
                          rf"(?P<t>{'|'.join(map(re.escape, TIME_MEALS))}))\b", re.IGNORECASE)

@@ -355,14 +355,15 @@ HEDGED_AMOUNT = re.compile(r"^(?:like|about|around|roughly|maybe|approx(?:imatel
                            re.IGNORECASE)
 
 
+def _descriptors_only(words: list[str]) -> bool:
+    """Words that only describe a food ("plain", "raw", "just")."""
+    return all(w in DESCRIPTORS or w in ("only", "just") for w in words)
+
+
 def _describes_previous(piece: str) -> bool:
     """A list piece that only describes the food before it: descriptor words, or "<food word> only"."""
     words = _words(piece)
-    if not words:
-        return False
-    if all(w in DESCRIPTORS or w in ("only", "just") for w in words):
-        return True
-    return len(words) <= 3 and words[-1] == "only"
+    return bool(words) and (_descriptors_only(words) or (len(words) <= 3 and words[-1] == "only"))
 
 
 def _split_list(text: str) -> list[str]:
@@ -378,7 +379,7 @@ def _split_list(text: str) -> list[str]:
     for p in pieces:
         for token, dish in keep.items():
             p = p.replace(token, dish)
-        if out and all(w in DESCRIPTORS or w in ("only", "just") for w in _words(p)):
+        if out and _descriptors_only(_words(p)):
             out[-1] = f"{out[-1]}, {p.strip()}"          # "hamburger, plain": a descriptor of the food before it
         else:
             out.append(p.strip())

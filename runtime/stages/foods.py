@@ -30,8 +30,7 @@ MMR_LAMBDA = 0.7     # diversity re-rank: λ·score − (1 − λ)·max cosine t
 MMR_POOL = 72        # candidates the diversity re-rank chooses from
 W_PLATE = 0.25       # × the food's group shares · what the meal still needs of each group (0..1)
 PLATE_PER_GROUP = 12  # candidate families per MyPlate group (and as many ungrouped) for the plate pick
-# near-ties (within the margin of the best) drawn per request: Stage 2's first pick, Stage 4 inside a tier
-# variety: the candidates within DITHER_MARGIN of the best are drawn with weights exp(score / DITHER_TEMPERATURE),
+# variety, at every Stage 2 pick: the candidates within DITHER_MARGIN of the best are drawn with weights exp(score / DITHER_TEMPERATURE),
 # seeded by the user, the request and the day. Chosen on the request benchmark's dev part (mean top-recipe hybrid
 # score 0.495 -> 0.473 for distinct top recipes 0.45 -> 0.60; `nutri-atlas bench requests --no-variety` is the
 # plain order)

@@ -34,7 +34,8 @@ TIER_RELAXES = {"strict": [], "drop_macros": ["macros"],
 PROTEIN_FLOOR = 0.8    # strict tier of a high-protein ask: per-serving protein at least 80 % of the target
 ENERGY_WINDOW = 0.20   # strict tier: per-serving energy within ±20 % of the meal's target
 # the draw among near-equal recipes inside a tier (see runtime/stages/foods.py for the foods' own): every recipe
-# of a tier already meets that tier's constraints, so a wider draw costs relevance, not compliance
+# of the strict tier meets the meal's constraints, so its wider draw costs relevance, not compliance; a relaxed
+# tier keeps the narrow one
 RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE = 0.20, 0.05
 RELAXED_DITHER = (0.04, 0.02)
 NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
