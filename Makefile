@@ -6,9 +6,6 @@ export NUTRI_ATLAS_HOME ?= $(CURDIR)/.nutri_atlas
 export DAGSTER_HOME ?= $(NUTRI_ATLAS_HOME)/dagster
 export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
-# OpenMP threads sleep instead of spinning when they wait: steps side by side (or another program) do not
-# slow each other down several-fold (see pipelines/definitions.py)
-export OMP_WAIT_POLICY ?= PASSIVE
 # run config file(s) for the main job, e.g. `make run CONFIG=my.yaml` (passed to dagster with -c)
 CONFIG ?=
 

@@ -6,7 +6,8 @@ functions that do the work stay testable. tqdm bars stay for terminals; these li
 from __future__ import annotations
 
 import time
-from typing import Callable
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 Log = Callable[[str], None]
 
@@ -48,3 +49,20 @@ class ProgressLog:
         rate = self.done / elapsed if elapsed > 0 else float("inf")
         self.log(f"{self.label}: {self.done:,}/{self.total:,} {self.unit} ({100 * self.done / max(self.total, 1):.0f} %), "
                  f"{rate:,.0f} {self.unit}/s, {eta(self.done, self.total, elapsed)}")
+
+
+class Phases:
+    """Wall-clock of the named phases of one step: ``with phases("tags"): ...`` logs "<label>: tags in 1m02s"
+    when the phase ends and keeps the seconds in :attr:`seconds` (a step reports them as figures)."""
+
+    def __init__(self, label: str, log: Log | None) -> None:
+        self.label, self.log = label, log
+        self.seconds: dict[str, float] = {}
+
+    @contextmanager
+    def __call__(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        yield
+        self.seconds[name] = time.perf_counter() - t0
+        if self.log is not None:
+            self.log(f"{self.label}: {name} in {duration(self.seconds[name])}")

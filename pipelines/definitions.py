@@ -3,34 +3,31 @@
 The main job runs one step per core at most, each step in a process forked from a server that has imported
 this module once (``forkserver`` with ``preload_modules``), so a step starts in about a second instead of
 re-importing torch, Dagster and the assets. Torch-heavy steps that run side by side share the cores through
-``resources.compute.CpuShare`` rather than each starting one thread per core. OpenMP threads wait passively
-(``OMP_WAIT_POLICY=PASSIVE``, set before torch is imported): with the default spinning, two thread pools on
-two cores (or one beside another program) ran the text encoder three times slower than one thread.
+``resources.compute.CpuShare`` rather than each starting one thread per core, so two OpenMP pools never spin
+against each other. OpenMP keeps its default wait policy: ``OMP_WAIT_POLICY=PASSIVE`` (set here before) made
+the GAT's many small parallel regions 1.45x slower per epoch on two threads (17.8 s against 25.7 s on the
+whole graph, interleaved runs) and did not change the text encoder's speed.
 
 The long benchmarks are partitioned (``assets/benchmarks/definitions.py``): each HealthyFoodSubs split and
 NutriBench shard is its own run, merged by the asset that writes the report. Re-benchmarking (the weekly
 schedule, the merge and re-run sensors) is in ``pipelines/automation.py``; the one-run fan-out of splits on the
 multiprocess executor in ``pipelines/parallel.py``; the cluster configuration in ``pipelines/deploy/``.
 """
-import os
-
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")    # read by OpenMP when torch loads it: keep above imports
-
-from dagster import (AssetSelection, Definitions, define_asset_job, load_assets_from_modules,  # noqa: E402
+from dagster import (AssetSelection, Definitions, define_asset_job, load_assets_from_modules,
                      multiprocess_executor)
 
-from assets.benchmarks import definitions as bench_defs  # noqa: E402
-from assets.benchmarks import llm_selection as llm_selection_defs  # noqa: E402
-from assets.embeddings import definitions as embeddings_defs  # noqa: E402
-from assets.graph import definitions as graph_defs  # noqa: E402
-from assets.ingest import definitions as ingest_defs  # noqa: E402
-from assets.knowledge_base import definitions as kb_defs  # noqa: E402
-from assets.recipes import definitions as recipe_defs  # noqa: E402
-from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource  # noqa: E402
-from resources.compute import cpu_count  # noqa: E402
-from pipelines.automation import (automation_sensors, benchmark_schedules, llm_models_sensor,  # noqa: E402
+from assets.benchmarks import definitions as bench_defs
+from assets.benchmarks import llm_selection as llm_selection_defs
+from assets.embeddings import definitions as embeddings_defs
+from assets.graph import definitions as graph_defs
+from assets.ingest import definitions as ingest_defs
+from assets.knowledge_base import definitions as kb_defs
+from assets.recipes import definitions as recipe_defs
+from resources import ArtifactStore, DataSources, KnowledgeBaseDB, MlflowTracker, TextEncoderResource
+from resources.compute import cpu_count
+from pipelines.automation import (automation_sensors, benchmark_schedules, llm_models_sensor,
                                   partitioned_benchmarks, with_benchmark_automation)
-from pipelines.parallel import splits_job  # noqa: E402
+from pipelines.parallel import splits_job
 
 all_assets = load_assets_from_modules([ingest_defs, kb_defs, recipe_defs, embeddings_defs, graph_defs, bench_defs,
                                       llm_selection_defs])

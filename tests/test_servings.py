@@ -79,3 +79,61 @@ def test_too_few_epicurious_recipes_keep_the_rule():
     recipes, lines, nut, epi, _ = _synthetic(MIN_TRAIN // 2)
     out, m = estimate_servings(nut, recipes, lines, None, epi, ["energy_kcal"])
     assert m["servings_model_fitted"] == 0 and (out.servings == nut.servings).all()
+
+
+def _evidence_searching_everything(title: str, ingredients: str, directions: str) -> dict[str, float]:
+    """The evidence as first written: every pattern searched over the whole text, every dish word a search of
+    the title. :func:`evidence` skips searches that cannot match; its features must be these."""
+    from assets.recipes import servings as s
+
+    text = f"{title}\n{ingredients}\n{directions}"
+    made = [n * (12 if m.group("what").lower() == "dozen" else 1)
+            for m in s.MAKES_COUNT.finditer(text) if (n := s._num(m.group(1)))]
+    made += [d for m in s.MAKES_DOZEN.finditer(text) if (d := (s._num(m.group(1)) or 0) * 12)]
+    vols = [v for m in s.MAKES_VOLUME.finditer(text) if (v := s._volume_cups(m.group(1), m.group(2)))]
+    div = [d for m in s.DIVIDE.finditer(directions) if (d := s._num(m.group(1))) and 1 < d <= 100]
+    muf = [x for m in s.MUFFIN.finditer(text) if (x := s._num(m.group(1)))]
+    ves = [v for m in s.VESSELS.finditer(text) if (v := s._num(m.group(1))) and 1 < v <= 48]
+    stated, pieces = stated_servings(text), s._main_pieces(ingredients)
+    log_max = lambda xs: np.log(max(xs)) if xs else np.nan  # noqa: E731
+    out = {"log_stated": np.log(stated) if stated else np.nan, "log_makes_count": log_max(made),
+           "log_makes_volume_cups": log_max(vols), "makes_whole": float(bool(s.MAKES_WHOLE.search(text))),
+           "log_divide": log_max(div), "log_muffin": log_max(muf), "log_vessels": log_max(ves),
+           "log_main_pieces": np.log(pieces) if pieces else np.nan}
+    for name, rx in (("pan_13x9", s.PAN_13X9), ("pan_square", s.PAN_SQUARE), ("pan_pie", s.PAN_PIE),
+                     ("pan_loaf", s.PAN_LOAF), ("pan_tube", s.PAN_TUBE)):
+        out[name] = float(bool(rx.search(text)))
+    for w, rx in s._DISH:
+        out[f"dish_{w.replace(' ', '_')}"] = float(bool(rx.search(title)))
+    return out
+
+
+def _same(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(a[k] == b[k] or (np.isnan(a[k]) and np.isnan(b[k])) for k in a)
+
+
+@pytest.mark.parametrize("title,ings,dirs", [
+    ("ICE CREAM Pie", "4 PORK CHOPS", "SERVES 4. MAKES 12 COOKIES. Spoon into 6 RAMEKINS."),
+    ("Mini Muffins", "", "Fill 24 mini muffin cups; makes 2 dozen."),
+    ("ſoup for ſix", "", "ſerves 6; feeds a crowd"),            # long s folds to s, as re.IGNORECASE does
+    ("Tacos", "8 tortillas", "You'll have 8 tacos. Divide between 4 plates."),
+    ("Cheesecake-Bars (Vegan)", "1 9-inch pie shell", "Yield: 16 bars. Cut into 16 squares in a 9x13 pan."),
+    ("", "", ""),
+])
+def test_evidence_equals_searching_every_pattern(title, ings, dirs):
+    assert _same(evidence(title, ings, dirs), _evidence_searching_everything(title, ings, dirs))
+
+
+def test_evidence_equals_searching_every_pattern_on_the_corpus():
+    from assets.recipes.corpus import CORPUS, load_corpus
+    from runtime.config import data_dir
+
+    if not (data_dir() / CORPUS).exists():
+        pytest.skip(f"the recipe corpus is not under {data_dir()} (see recipes/PROVENANCE.md)")
+    recipes, lines = load_corpus(data_dir(), limit=1500)
+    ings = lines.raw.astype(str).groupby(lines.recipe_id, sort=False).agg("\n".join)
+    differ = [r.recipe_id for r in recipes.itertuples()
+              if not _same(evidence(r.title or "", ings.get(r.recipe_id, ""), r.directions or ""),
+                           _evidence_searching_everything(r.title or "", ings.get(r.recipe_id, ""),
+                                                          r.directions or ""))]
+    assert differ == []

@@ -22,6 +22,10 @@ CODE_VERSION = code_version(__name__)             # changes with any code these 
 TRAINING_CODE = "assets.graph.gat.training"       # the modules a trained model depends on
 
 SUBS_FILE = "healthyfoodsubs/final_substitution_2023.csv"
+# the build's GAT stops once ReduceLROnPlateau has cut the rate from 2e-3 to under 1e-4: on the whole graph that
+# is near epoch 40, where validation has stopped improving (val AUC 0.824 at epoch 40, 0.827 at 90; val RMSE
+# flat from epoch 15); the HealthyFoodSubs splits train their own GAT to the paper's 90 epochs
+MIN_LR = 1e-4
 
 
 class GraphConfig(Config):
@@ -38,9 +42,9 @@ class GATTrainConfig(Config):
     """GATv2 training settings (defaults are the paper's)."""
 
     epochs: int = Field(default=90, description="Training epochs (at most).")
-    min_lr: Optional[float] = Field(default=None, description="Stop once the plateau schedule has taken the "
-                                                             "learning rate under this (e.g. 1e-4); null trains "
-                                                             "every epoch.")
+    min_lr: Optional[float] = Field(default=MIN_LR, description="Stop once the plateau schedule has taken the "
+                                                               "learning rate under this; null trains every "
+                                                               "epoch.")
     encoder: str = Field(default="relational", description="'relational' (per-relation attention, sparse "
                                                            "aggregation) or 'typed' (stock PyG GATv2Conv).")
     seed: int = Field(default=0, description="Seed for the edge split, sampling and initialization.")

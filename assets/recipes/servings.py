@@ -95,6 +95,13 @@ DISH_WORDS = ["cookie", "cookies", "biscotti", "bars", "brownies", "blondies", "
               "crostini", "skewers", "kebabs", "wings", "meatballs", "dumplings", "stuffing", "gravy", "pickles",
               "granola", "crackers", "nuts", "popcorn", "shake", "toast", "oatmeal", "porridge", "compote"]
 _DISH = [(w, re.compile(rf"\b{re.escape(w)}\b", re.IGNORECASE)) for w in DISH_WORDS]
+_DISH_MULTI = [(w, rx) for w, rx in _DISH if not re.fullmatch(r"\w+", w)]   # "ice cream": still a search
+# a regex below cannot match a text that lacks all of its words: the evidence skips it (same result, less time)
+_NEEDS = {"serves": ("serv", "feeds", "portions", "people", "persons", "guests"),
+          "makes": ("make", "yield", "you will have", "you'll have"),
+          "muffin": ("muffin", "cupcake"),
+          "vessels": ("ramekins", "custard cups", "molds", "glasses", "mugs", "jars", "bowls", "skewers", "tortillas",
+                      "pita", "buns", "rolls")}
 MEAL_TYPES = ["appetizer", "breakfast", "brunch", "dessert", "dinner", "drink", "lunch", "side", "snack"]
 FEATURES = ["log_energy", "log_grams", "energy_density", "food_lines", "grounded_share", "fat_share", "protein_share",
             "carb_share", "sugar_share", "log_sodium", "log_stated", "log_makes_count", "log_makes_volume_cups",
@@ -140,34 +147,46 @@ def stated_servings(text: str) -> int | None:
 
 
 def evidence(title: str, ingredients: str, directions: str) -> dict[str, float]:
-    """The text evidence of one recipe as features (NaN where the recipe says nothing)."""
+    """The text evidence of one recipe as features (NaN where the recipe says nothing).
+
+    A pattern is searched only where the text holds one of the words it needs (:data:`_NEEDS`, on the
+    case-folded text), and the single-word dish words are looked up among the title's words: the features are
+    those of searching every pattern everywhere, in a fraction of the time (``tests/test_servings.py``)."""
     text = f"{title}\n{ingredients}\n{directions}"
+    low = text.casefold()
+    has = {k: any(w in low for w in words) for k, words in _NEEDS.items()}
     out: dict[str, float] = {}
-    s = stated_servings(text)
+    s = stated_servings(text) if has["serves"] else None
     out["log_stated"] = np.log(s) if s else np.nan
-    counts = [(_num(m.group(1)), m.group("what").lower()) for m in MAKES_COUNT.finditer(text)]
-    counts = [(n * (12 if w == "dozen" else 1), w) for n, w in counts if n]
-    dozen = [(_num(m.group(1)) or 0) * 12 for m in MAKES_DOZEN.finditer(text)]
-    made = [n for n, _ in counts] + [d for d in dozen if d]
+    made: list[float] = []
+    vols: list[float] = []
+    if has["makes"]:
+        counts = [(_num(m.group(1)), m.group("what").lower()) for m in MAKES_COUNT.finditer(text)]
+        counts = [(n * (12 if w == "dozen" else 1), w) for n, w in counts if n]
+        dozen = [(_num(m.group(1)) or 0) * 12 for m in MAKES_DOZEN.finditer(text)]
+        made = [n for n, _ in counts] + [d for d in dozen if d]
+        vols = [v for v in (_volume_cups(m.group(1), m.group(2)) for m in MAKES_VOLUME.finditer(text)) if v]
     out["log_makes_count"] = np.log(max(made)) if made else np.nan
-    vols = [_volume_cups(m.group(1), m.group(2)) for m in MAKES_VOLUME.finditer(text)]
-    vols = [v for v in vols if v]
     out["log_makes_volume_cups"] = np.log(max(vols)) if vols else np.nan
-    out["makes_whole"] = float(bool(MAKES_WHOLE.search(text)))
+    out["makes_whole"] = float(has["makes"] and bool(MAKES_WHOLE.search(text)))
     div = [_num(m.group(1)) for m in DIVIDE.finditer(directions or "")]
     div = [d for d in div if d and 1 < d <= 100]
     out["log_divide"] = np.log(max(div)) if div else np.nan
-    muf = [_num(m.group(1)) for m in MUFFIN.finditer(text)]
+    muf = [_num(m.group(1)) for m in MUFFIN.finditer(text)] if has["muffin"] else []
     muf = [m for m in muf if m]
     out["log_muffin"] = np.log(max(muf)) if muf else np.nan
-    ves = [_num(m.group(1)) for m in VESSELS.finditer(text)]
+    ves = [_num(m.group(1)) for m in VESSELS.finditer(text)] if has["vessels"] else []
     ves = [v for v in ves if v and 1 < v <= 48]
     out["log_vessels"] = np.log(max(ves)) if ves else np.nan
     for name, rx in (("pan_13x9", PAN_13X9), ("pan_square", PAN_SQUARE), ("pan_pie", PAN_PIE),
                      ("pan_loaf", PAN_LOAF), ("pan_tube", PAN_TUBE)):
         out[name] = float(bool(rx.search(text)))
-    out["log_main_pieces"] = np.log(_main_pieces(ingredients)) if _main_pieces(ingredients) else np.nan
-    for w, rx in _DISH:
+    pieces = _main_pieces(ingredients)
+    out["log_main_pieces"] = np.log(pieces) if pieces else np.nan
+    title_words = set(re.findall(r"\w+", (title or "").casefold()))
+    for w in DISH_WORDS:
+        out[f"dish_{w.replace(' ', '_')}"] = float(w in title_words)
+    for w, rx in _DISH_MULTI:
         out[f"dish_{w.replace(' ', '_')}"] = float(bool(rx.search(title or "")))
     return out
 
@@ -187,7 +206,7 @@ def feature_table(recipes: pd.DataFrame, lines: pd.DataFrame, nutrition: pd.Data
                   tags: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row of :data:`FEATURES` per recipe (index recipe_id) from the texts, the totals of ``nutrition``
     (``*_total`` columns, total_grams, food_lines, grounded_lines) and the meal-type ``tags`` (site or model)."""
-    ings = lines.groupby("recipe_id", sort=False).raw.apply(lambda s: "\n".join(s.astype(str)))
+    ings = lines.raw.astype(str).groupby(lines.recipe_id, sort=False).agg("\n".join)
     t = recipes[["recipe_id", "title", "directions"]].merge(nutrition, on="recipe_id", how="left")
     rows = [evidence(ti or "", ings.get(r, ""), di or "") for r, ti, di in zip(t.recipe_id, t.title, t.directions)]
     f = pd.DataFrame(rows, index=t.recipe_id)

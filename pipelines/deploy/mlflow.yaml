@@ -33,7 +33,6 @@ data:
   NUTRI_ATLAS_DATA_DIR: /mnt/nutri-atlas/data
   MLFLOW_TRACKING_URI: http://nutri-atlas-mlflow:5000
   DAGSTER_COMPUTE_LOG_DIR: /mnt/nutri-atlas/dagster/compute_logs
-  OMP_WAIT_POLICY: PASSIVE
   HF_HUB_OFFLINE: "1"
   TRANSFORMERS_OFFLINE: "1"
 ---
