@@ -179,6 +179,19 @@ COMPOUND_DISHES = re.compile(
     r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
 DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|bagel|burrito|quesadilla|roll|casserole|stew|curry|bowl)"
+# what a hot drink is taken "with" is a splash or a spoonful, not a cup of its own: "coffee with milk" logs a
+# splash (2 tbsp) of milk, "tea with honey" a teaspoon, unless an amount is said ("tea with 1 cup of milk")
+DRINK_ADDITION_AMOUNTS = {"milk": "2 tbsp", "whole milk": "2 tbsp", "skim milk": "2 tbsp", "oat milk": "2 tbsp",
+                          "soy milk": "2 tbsp", "almond milk": "2 tbsp", "cream": "1 tbsp", "creamer": "1 tbsp",
+                          "half and half": "1 tbsp", "half & half": "1 tbsp", "sugar": "1 tsp", "honey": "1 tsp",
+                          "sweetener": "1 tsp", "lemon": "1 slice"}
+_ADDITION = "|".join(sorted(map(re.escape, DRINK_ADDITION_AMOUNTS), key=len, reverse=True))
+_ONE_ADDITION = rf"(?:a\s+(?:splash|dash|drop|bit|little|spoon)\s+of\s+|some\s+|a\s+)?(?:{_ADDITION})\b"
+DRINK_ADDITION = re.compile(rf"\b(?P<drink>coffee|coffees|tea|teas|latte|espresso|americano|cappuccino|chai)\b"
+                            rf"(?P<rest>\s+(?:with|w/)\s+{_ONE_ADDITION}(?:\s+(?:and|&)\s+{_ONE_ADDITION})*)",
+                            re.IGNORECASE)
+DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and)\s+)(?:a\s+(?:splash|dash|drop|bit|little|spoon)\s+of\s+|"
+                                rf"some\s+|a\s+)?(?P<what>{_ADDITION})\b", re.IGNORECASE)
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
                         r"\bon\b(?! the side| the way| my way| the go| the run)|\bover\b|\bn\b)\s*", re.IGNORECASE)
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
@@ -201,7 +214,7 @@ EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having
                       # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
                       rf"(?:{_MEAL_ALT})\s+(?:was|were))\b", re.IGNORECASE)
 ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
-                 r"what(?:'s| is) (?:good|best|a good)|give me|ideas? for|any ideas|plan|what about|what for|"
+                 r"what(?:'s| is) (?:good|best|a good|safe|ok|okay|fine|healthy)|give me|anything (?:for|to|good|light|healthy|quick|with|i can)|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
                  r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"
                  r"something (?:for|to|light|healthy|quick|with|high|low|filling)|make me|"
@@ -232,6 +245,20 @@ CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "
               "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops"}
 NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
                         re.IGNORECASE)
+
+# the words that change what the parser reads; a request word one typo away from one of them (a letter missing,
+# added, changed or two swapped) is read as it when it has at least RESPELL_MIN_CHARS letters ("alergic",
+# "allergie", "vegitarian", "breakfsat"); inflections that must stay as typed are listed too
+CUE_WORDS = ["allergic", "allergy", "allergies", "intolerant", "intolerance", "vegetarian", "vegetarians",
+             "pescatarian", "breakfast", "breakfasts", "dinner", "dinners", "supper", "diabetes", "diabetic",
+             "diabetics", "hypertension", "celiac", "coeliac", "gluten", "shellfish", "peanuts", "peanut", "lactose"]
+RESPELL_MIN_CHARS = 6
+# an ask's time words: "what can I eat tonight" asks for dinner ("last night" is intake, never an ask)
+ASK_TIME_MEALS = {"tonight": "dinner", "this evening": "dinner", "later tonight": "dinner", "this afternoon": "snack",
+                  "at noon": "lunch", "at midday": "lunch", "this morning": "breakfast", "tomorrow morning": "breakfast",
+                  "in the morning": "breakfast"}
+ASK_TIME = re.compile(r"\b(?:" + "|".join(sorted(map(re.escape, ASK_TIME_MEALS), key=len, reverse=True)) + r")\b",
+                      re.IGNORECASE)
 
 # allergies
 ALLERGY_CUE = re.compile(r"\ballerg(?:ic|y|ies)\b|\bintoleran(?:t|ce)\b|\bceliac\b|\bcoeliac\b|\banaphyla|\bswell|"
@@ -287,7 +314,7 @@ FREE_OF = re.compile(r"\b(?:gluten|dairy|nut|peanut|egg|soy|wheat|lactose|shellf
 SOMEONE_ELSE = re.compile(r"\bruns in (?:my|the) family|\bfamily history|\bmy (?:mom|mum|mother|dad|father|wife|husband|"
                           r"son|daughter|brother|sister|friend|grandma|grandpa|grandmother|grandfather|parents?|kids?|"
                           r"partner|boss|aunt|uncle|roommate)(?:'s)?\s+(?:has|have|is|had|was)\b", re.IGNORECASE)
-ENERGY_UNIT = r"(?:k?cals?|kilocalories|calories|cal)"
+ENERGY_UNIT = r"(?:kilocalories|kilocalorie|calories|calorie|k?cals?)"   # longest first: "calorie" is not "cal"
 _UNIT = rf"(?:{ENERGY_UNIT}|grams?|g|milligrams?|mg)\b"
 _NUTRIENT = r"(?:carbs?|carbohydrates?|sodium|salt|fat|sugars?|protein|calories|kcal)"
 _BELOW = (r"(?:under|below|less than|fewer than|at most|no more than|max(?:imum)?(?: of)?|up to|not more than|within|<|"

@@ -262,7 +262,8 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool) -> bool:
     if not (asks or limits or emphasis or home):
         return False
     if not intake_clause:
-        req.meals += [m for m in _meal_words(clause) if m not in req.meals]
+        wanted = _meal_words(clause) or [lx.ASK_TIME_MEALS[m.group(0).lower()] for m in lx.ASK_TIME.finditer(clause)]
+        req.meals += [m for m in wanted if m not in req.meals]
     req.limits.update(limits)
     req.emphasis += [e for e in emphasis if e not in req.emphasis]
     for m in lx.WANTED.finditer(clause):
@@ -316,6 +317,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
         body = re.sub(r"\bw/\s*", " with ", body, flags=re.IGNORECASE)
+        body = lx.DRINK_ADDITION.sub(_drink_additions, body)
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
         for piece in _split_list(body):
@@ -345,6 +347,14 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                     req.intake.append(IntakeMention(m, query, span_meal))
                     found = True
     return found
+
+
+def _drink_additions(m: re.Match) -> str:
+    """"coffee with milk and sugar" -> "coffee with 2 tbsp milk and 1 tsp sugar" (:data:`lx.DRINK_ADDITION_AMOUNTS`)."""
+    rest = lx.DRINK_ADDITION_ONE.sub(
+        lambda a: f"{a.group('sep')}{lx.DRINK_ADDITION_AMOUNTS[a.group('what').lower()]} {a.group('what')}",
+        m.group("rest"))
+    return m.group("drink") + rest
 
 
 # an amount on its own after a food, hedged or not ("like a cup", "maybe two slices", "about 200g")
@@ -398,6 +408,8 @@ def parse_request(text: str) -> ParsedRequest:
         raise ValueError(f"Request too long ({len(text)} characters; at most {lx.MAX_REQUEST_CHARS}).")
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     req = ParsedRequest(text=text, language=detect_language(clean))
+    if req.language == "en":
+        clean = _respell(clean, req)
     if req.language != "en":
         _foreign(clean, req)
         req.clauses.append(Clause(clean, "not_understood"))
@@ -411,6 +423,38 @@ def parse_request(text: str) -> ParsedRequest:
     if all(c.kind in ("filler", "not_understood") for c in req.clauses) and not req.not_understood:
         req.not_understood.append(clean)      # nothing in it to act on: say so rather than guess a meal
     return req
+
+
+def _one_typo(a: str, b: str) -> bool:
+    """``a`` and ``b`` differ by one letter missing, added or changed, or two neighbours swapped."""
+    if a == b or abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1
+                                  and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
+    short, long_ = (a, b) if len(a) < len(b) else (b, a)
+    i = next((k for k, (x, y) in enumerate(zip(short, long_)) if x != y), len(short))
+    return short[i:] == long_[i + 1:]
+
+
+def _respell(text: str, req: ParsedRequest) -> str:
+    """Cue words typed with one typo read as written right ("alergic to shrimp" -> "allergic to shrimp"); each
+    change is noted in ``req.notes`` so the answer can say how the request was read."""
+    def fix(m: re.Match) -> str:
+        word = m.group(0)
+        low = word.lower()
+        if len(low) < lx.RESPELL_MIN_CHARS or low in _CUES:
+            return word
+        right = next((c for c in lx.CUE_WORDS if _one_typo(low, c)), None)
+        if right is None:
+            return word
+        req.notes.append(f"read '{word}' as '{right}'")
+        return right
+    return re.sub(r"[A-Za-z]+", fix, text)
+
+
+_CUES = set(lx.CUE_WORDS)
 
 
 def _foreign(text: str, req: ParsedRequest) -> None:

@@ -146,3 +146,48 @@ def test_every_alias_names_a_food_of_the_built_knowledge_base():
     with duckdb.connect(str(kb), read_only=True) as con:
         names = {n.lower() for (n,) in con.execute("select name from foods").fetchall()}
     assert {k: v for k, v in ALIASES.items() if v and v.lower() not in names} == {}
+
+
+@pytest.mark.parametrize("text, field, value", [
+    ("alergic to shrimp, dinner?", "allergies", ["crustacean_shellfish"]),
+    ("I have an allergie to eggs", "allergies", ["egg"]),
+    ("lactose intollerant, lunch ideas", "allergies", ["milk"]),
+    ("I am vegitarian", "diets", ["vegetarian"]),
+])
+def test_a_cue_word_with_one_typo_is_read_and_the_reading_is_said(text, field, value):
+    req = parse_request(text)
+    assert getattr(req, field) == value and req.intake == []
+    assert any(n.startswith("read '") for n in req.notes)
+
+
+def test_respelling_leaves_words_that_are_not_one_typo_from_a_cue_alone():
+    req = parse_request("I had 2 tv dinners and a diner coffee")
+    assert req.notes == [] and req.allergies == []
+    assert any("dinners" in m.mention.phrase for m in req.intake)
+
+
+@pytest.mark.parametrize("text, meal", [("what can I eat tonight", "dinner"), ("anything for supper tonight?", "dinner"),
+                                        ("what should I have this afternoon", "snack")])
+def test_an_asks_time_words_name_its_meal(text, meal):
+    req = parse_request(text)
+    assert req.meals == [meal] and req.intake == []
+
+
+def test_last_night_is_intake_time_not_an_ask():
+    req = parse_request("had pizza last night, what now")
+    assert req.meals == [] and [m.meal for m in req.intake] == ["dinner"]
+
+
+@pytest.mark.parametrize("text", ["a 500 calorie lunch please", "500 calorie lunch?", "suggest a 500 calorie lunch"])
+def test_a_calorie_meal_is_an_ask_with_its_limit(text):
+    req = parse_request(text)
+    assert req.meals == ["lunch"] and req.limits == {"energy_kcal_max": 500.0} and req.intake == []
+
+
+def test_what_a_hot_drink_is_taken_with_is_a_splash_unless_an_amount_is_said():
+    amounts = lambda text: [(m.mention.phrase, m.mention.quantity, m.mention.unit)  # noqa: E731
+                            for m in parse_request(text).intake]
+    assert amounts("a cup of tea with milk and sugar") == [("tea", 1, "cup"), ("milk", 2.0, "tbsp"),
+                                                           ("sugar", 1.0, "tsp")]
+    assert amounts("tea with 1 cup of milk") == [("tea", None, None), ("milk", 1.0, "cup")]
+    assert amounts("coffee and milk") == [("coffee", None, None), ("milk", None, None)]   # two drinks
