@@ -5,8 +5,8 @@ this module once (``forkserver`` with ``preload_modules``), so a step starts in 
 re-importing torch, Dagster and the assets. Torch-heavy steps that run side by side share the cores through
 ``resources.compute.CpuShare`` rather than each starting one thread per core, so two OpenMP pools never spin
 against each other. OpenMP keeps its default wait policy: ``OMP_WAIT_POLICY=PASSIVE`` (set here before) made
-the GAT's many small parallel regions 1.45x slower per epoch on two threads (17.8 s against 25.7 s on the
-whole graph, interleaved runs) and did not change the text encoder's speed.
+the GAT's many small parallel regions 1.43x slower per epoch on two threads (17.9 s against 25.7 s on the
+whole graph, interleaved runs; evaluation/results/omp_wait_policy.json) and did not change the text encoder's speed.
 
 The long benchmarks are partitioned (``assets/benchmarks/definitions.py``): each HealthyFoodSubs split and
 NutriBench shard is its own run, merged by the asset that writes the report. Re-benchmarking (the weekly
