@@ -235,6 +235,12 @@ def plus_meal(intake: dict[str, float], recipes: list[dict]) -> dict[str, float]
     return {k: intake.get(k, 0.0) + float(per.get(k, 0.0)) for k in set(intake) | set(per)}
 
 
+def _sentence(text: str) -> str:
+    """A note as a sentence of the explanation: capital first letter, closing full stop."""
+    text = text.strip()
+    return (text[:1].upper() + text[1:] + ("" if text.endswith((".", "!", "?", ")")) else ".")) if text else text
+
+
 def explain(answer: dict) -> str:
     """A short explanation built only from the answer's own fields."""
     parts = []
@@ -243,10 +249,13 @@ def explain(answer: dict) -> str:
         parts.append(f"You ate {eaten}: about {answer['intake']['totals'].get('energy_kcal', 0):.0f} kcal.")
     if answer["not_understood"]:
         parts.append("Not understood: " + "; ".join(f"'{x}'" for x in answer["not_understood"][:5]) + ".")
-    parts += answer["notes"]
+    parts += [_sentence(n) for n in answer["notes"]]
     c = answer["constraints"]
-    said = [f"allergic to {', '.join(answer['parsed']['allergies'])}"] if answer["parsed"]["allergies"] else []
-    said += [x.replace("_", " ") for x in answer["parsed"]["conditions"] + answer["parsed"]["diets"]]
+    parsed = answer["parsed"]
+    said = [f"allergic to {', '.join(parsed['allergies'])}"] if parsed["allergies"] else []
+    said += parsed["conditions"] + parsed["diets"]
+    said += [f"avoiding {', '.join(parsed['dislikes'])}"] if parsed.get("dislikes") else []
+    said = [x.replace("_", " ") for x in said]
     if said:
         parts.append("Noted: " + "; ".join(said) + ".")
     for m in answer["meals"]:

@@ -211,6 +211,15 @@ def _group(m: re.Match) -> str:
     return next(g for g in m.groups() if g)
 
 
+def covered(req: ParsedRequest) -> set[str]:
+    """The allergen keys the request's allergies cover ("shellfish" covers crustaceans and molluscs, "nuts" tree
+    nuts and peanuts), in the parser's own keys."""
+    keys = set(req.allergies)
+    if "shellfish" in keys:
+        keys |= {"crustacean_shellfish", "molluscs"}
+    return keys
+
+
 def _statement(clause: str, req: ParsedRequest) -> bool:
     """Allergies, conditions, diets, likes and dislikes; ``True`` when the clause says any of them."""
     hit = False
@@ -218,7 +227,8 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
         found = _allergies(clause) or _allergies(req.previous_clause)   # "no lobster, I'm allergic"
         if found:
             _add(req.allergies, found)
-            req.dislikes[:] = [d for d in req.dislikes if not _allergies(d)]
+            # a dislike the allergy now covers goes ("no lobster, I'm allergic"); one of another allergen stays
+            req.dislikes[:] = [d for d in req.dislikes if not _allergies(d) or not set(_allergies(d)) <= covered(req)]
             hit = True
     for cond, rx in lx.CONDITION_RX.items():
         m = rx.search(clause)

@@ -55,3 +55,11 @@ def test_a_named_users_statements_and_intake_persist_across_requests(assistant):
     assert later["target"]["meal"] == "dinner"                   # after lunch comes dinner, not breakfast
     assert later["intake"]["today_totals"]["energy_kcal"] > later["intake"]["totals"]["energy_kcal"]
     assert later["target"]["sodium_mg_max"] > 0
+
+
+def test_the_answer_says_how_it_read_a_typo_and_every_stated_avoidance(assistant):
+    ans = assistant.recommend("no fish or shellfish please, alergic to peanuts. suggest a dinner", record=False)
+    assert ans["parsed"]["allergies"] == ["peanuts"] and ans["parsed"]["dislikes"] == ["fish", "shellfish"]
+    text = ans["explanation"]
+    assert "Read 'alergic' as 'allergic'." in text
+    assert "Noted: allergic to peanuts; avoiding fish, shellfish." in text

@@ -191,3 +191,9 @@ def test_what_a_hot_drink_is_taken_with_is_a_splash_unless_an_amount_is_said():
                                                            ("sugar", 1.0, "tsp")]
     assert amounts("tea with 1 cup of milk") == [("tea", None, None), ("milk", 1.0, "cup")]
     assert amounts("coffee and milk") == [("coffee", None, None), ("milk", None, None)]   # two drinks
+
+
+def test_a_dislike_of_another_allergen_survives_an_allergy_statement():
+    req = parse_request("no fish or shellfish please, allergic to tree nuts")
+    assert req.allergies == ["tree_nuts"] and req.dislikes == ["fish", "shellfish"]
+    assert parse_request("no lobster, I'm allergic").dislikes == []      # the allergy covers it
