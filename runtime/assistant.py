@@ -31,7 +31,7 @@ from runtime.stages.foods import rank_foods
 from runtime.stages.ground import DEFAULT_ALPHA, GroundedItem, Grounder, totals
 from runtime.stages.recipes import rank_recipes
 from runtime.stages.substitutes import find_substitutes
-from runtime.targets import (MEAL_ORDER, Profile, adjust_for_emphasis, apply_limits, llm_meal_target, meal_by_clock,
+from runtime.targets import (MEAL_ORDER, Profile, asked_target, llm_meal_target, meal_by_clock,
                              meal_target)
 from runtime.text_encoder import TextEncoder, get_encoder
 
@@ -152,7 +152,7 @@ class Assistant:
         for wanted in req.meals or [None]:
             target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None
                       else meal_target(profile, intake, eaten, wanted, hour))                   # gap analysis
-            target = apply_limits(adjust_for_emphasis(target, req.emphasis), req.limits)
+            target = asked_target(target, req.emphasis, req.limits)
             foods = rank_foods(ctx, target, k_foods)                                          # Stage 2
             subs, scope = (find_substitutes(ctx, foods[0]["food_id"], 3, edible_only=True) if foods
                            else ([], "none"))                                                  # Stage 3

@@ -196,10 +196,14 @@ def _sodium_limit(left_share: float, nominal: float, sodium_day: float, reasons:
 
 
 def adjust_for_emphasis(target: MealTarget, emphasis: list[str]) -> MealTarget:
-    """Requested emphasis moves the target (documented multipliers; the diet's carbohydrate band stays)."""
+    """Requested emphasis moves the target (documented multipliers). The macros stay one plan: more protein
+    comes out of the carbohydrate, a lighter meal scales every macro with its energy; the carbohydrate band then
+    follows the plan's carbohydrate share (:func:`asked_target`)."""
     if "high-protein" in emphasis:
-        target.protein_g *= 1.5
-        target.reasons.append("high-protein request: protein target × 1.5")
+        extra = 0.5 * target.protein_g
+        target.protein_g += extra
+        target.carb_g = max(0.0, target.carb_g - extra)        # same energy: the added protein replaces carbs
+        target.reasons.append("high-protein request: protein target × 1.5, in place of carbohydrate")
     if "low-carb" in emphasis and target.diet != "low_carb":
         target.carb_g *= 0.6
         target.reasons.append("low-carb request: carbohydrate target × 0.6")
@@ -210,15 +214,23 @@ def adjust_for_emphasis(target: MealTarget, emphasis: list[str]) -> MealTarget:
         target.fat_g *= 0.6
         target.reasons.append("low-fat request: fat target × 0.6")
     if "light" in emphasis:
-        target.energy_kcal *= 0.75
+        _scale_energy(target, 0.75)
         target.reasons.append("light request: energy target × 0.75")
     return target
+
+
+def _scale_energy(target: MealTarget, factor: float) -> None:
+    """Energy and the three macros scaled together, so their shares stay those of the plan."""
+    target.energy_kcal *= factor
+    target.protein_g *= factor
+    target.fat_g *= factor
+    target.carb_g *= factor
 
 
 def apply_limits(target: MealTarget, limits: dict[str, float]) -> MealTarget:
     """Stated numeric limits cap the target (and Stage 4 enforces them as hard filters)."""
     if "energy_kcal_max" in limits and target.energy_kcal > limits["energy_kcal_max"]:
-        target.energy_kcal = limits["energy_kcal_max"] * 0.9
+        _scale_energy(target, limits["energy_kcal_max"] * 0.9 / target.energy_kcal)
         target.reasons.append(f"stated limit: under {limits['energy_kcal_max']:.0f} kcal")
     if "carb_g_max" in limits and target.carb_g > limits["carb_g_max"]:
         target.carb_g = limits["carb_g_max"] * 0.9
@@ -233,6 +245,28 @@ def apply_limits(target: MealTarget, limits: dict[str, float]) -> MealTarget:
     if "protein_g_min" in limits and target.protein_g < limits["protein_g_min"]:
         target.protein_g = limits["protein_g_min"] * 1.1
         target.reasons.append(f"stated minimum: {limits['protein_g_min']:.0f} g protein")
+    return target
+
+
+def carb_share(target: MealTarget) -> float:
+    """The plan's carbohydrate share of its energy."""
+    return 4 * target.carb_g / target.energy_kcal if target.energy_kcal > 0 else 0.0
+
+
+def asked_target(target: MealTarget, emphasis: list[str], limits: dict[str, float]) -> MealTarget:
+    """The meal target moved by the ask: emphasis, then stated limits; the carbohydrate band moves by as much as
+    the plan's carbohydrate share did, so a request for under 40 g of carbohydrate, a low-carb or a high-protein
+    meal is not held to the diet's 45-65 % band that its own numbers leave (the band is what Stage 4's strict
+    tier and the request benchmark check)."""
+    before = carb_share(target)
+    target = apply_limits(adjust_for_emphasis(target, emphasis), limits)
+    shift = carb_share(target) - before
+    if abs(shift) >= 0.01:
+        lo, hi = target.carb_pct_range
+        new = (max(0.0, lo + shift), max(0.0, hi + shift))
+        target.carb_pct_range = (round(new[0], 3), round(new[1], 3))
+        target.reasons.append(f"carbohydrate band {100 * lo:.0f}-{100 * hi:.0f} % moved with the ask to "
+                              f"{100 * new[0]:.0f}-{100 * new[1]:.0f} %")
     return target
 
 

@@ -197,3 +197,30 @@ def test_a_dislike_of_another_allergen_survives_an_allergy_statement():
     req = parse_request("no fish or shellfish please, allergic to tree nuts")
     assert req.allergies == ["tree_nuts"] and req.dislikes == ["fish", "shellfish"]
     assert parse_request("no lobster, I'm allergic").dislikes == []      # the allergy covers it
+
+
+def _macro_kcal(t) -> float:
+    return 4 * t.protein_g + 9 * t.fat_g + 4 * t.carb_g
+
+
+def test_the_carbohydrate_band_follows_what_the_ask_does_to_the_plan():
+    from runtime.targets import asked_target, carb_share
+
+    base = meal_target(Profile(), meal="dinner")
+    assert base.carb_pct_range == (0.45, 0.65)
+    capped = asked_target(meal_target(Profile(), meal="dinner"), [], {"carb_g_max": 40.0})
+    lo, hi = capped.carb_pct_range
+    assert capped.carb_g == pytest.approx(36.0) and lo <= carb_share(capped) <= hi < 0.45
+    protein = asked_target(meal_target(Profile(), meal="dinner"), ["high-protein"], {})
+    assert _macro_kcal(protein) == pytest.approx(_macro_kcal(base))        # more protein in place of carbs
+    assert protein.carb_pct_range[1] < 0.65 and protein.protein_g == pytest.approx(1.5 * base.protein_g)
+
+
+@pytest.mark.parametrize("emphasis, limits", [(["light"], {}), ([], {"energy_kcal_max": 400.0})])
+def test_a_smaller_meal_keeps_its_shares_and_its_band(emphasis, limits):
+    from runtime.targets import asked_target, carb_share
+
+    base = meal_target(Profile(), meal="dinner")
+    small = asked_target(meal_target(Profile(), meal="dinner"), emphasis, limits)
+    assert small.energy_kcal < base.energy_kcal and small.carb_pct_range == base.carb_pct_range
+    assert carb_share(small) == pytest.approx(carb_share(base))
