@@ -186,12 +186,13 @@ DRINK_ADDITION_AMOUNTS = {"milk": "2 tbsp", "whole milk": "2 tbsp", "skim milk":
                           "half and half": "1 tbsp", "half & half": "1 tbsp", "sugar": "1 tsp", "honey": "1 tsp",
                           "sweetener": "1 tsp", "lemon": "1 slice"}
 _ADDITION = "|".join(sorted(map(re.escape, DRINK_ADDITION_AMOUNTS), key=len, reverse=True))
-_ONE_ADDITION = rf"(?:a\s+(?:splash|dash|drop|bit|little|spoon)\s+of\s+|some\s+|a\s+)?(?:{_ADDITION})\b"
+_ADDITION_LEAD = r"(?:a\s+(?:splash|dash|drop|bit|little|spoon)\s+of\s+|some\s+|a\s+)?"
+_ONE_ADDITION = rf"{_ADDITION_LEAD}(?:{_ADDITION})\b"
 DRINK_ADDITION = re.compile(rf"\b(?P<drink>coffee|coffees|tea|teas|latte|espresso|americano|cappuccino|chai)\b"
                             rf"(?P<rest>\s+(?:with|w/)\s+{_ONE_ADDITION}(?:\s+(?:and|&)\s+{_ONE_ADDITION})*)",
                             re.IGNORECASE)
-DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and)\s+)(?:a\s+(?:splash|dash|drop|bit|little|spoon)\s+of\s+|"
-                                rf"some\s+|a\s+)?(?P<what>{_ADDITION})\b", re.IGNORECASE)
+DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and)\s+){_ADDITION_LEAD}(?P<what>{_ADDITION})\b",
+                                re.IGNORECASE)
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
                         r"\bon\b(?! the side| the way| my way| the go| the run)|\bover\b|\bn\b)\s*", re.IGNORECASE)
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"

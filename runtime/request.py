@@ -24,6 +24,7 @@ import re
 from dataclasses import asdict, dataclass, field
 
 from runtime import lexicon as lx
+from runtime.allergens import normalize_allergies
 from runtime.meal_parser import DESCRIPTORS, Mention, parse_meal
 
 
@@ -211,15 +212,6 @@ def _group(m: re.Match) -> str:
     return next(g for g in m.groups() if g)
 
 
-def covered(req: ParsedRequest) -> set[str]:
-    """The allergen keys the request's allergies cover ("shellfish" covers crustaceans and molluscs, "nuts" tree
-    nuts and peanuts), in the parser's own keys."""
-    keys = set(req.allergies)
-    if "shellfish" in keys:
-        keys |= {"crustacean_shellfish", "molluscs"}
-    return keys
-
-
 def _statement(clause: str, req: ParsedRequest) -> bool:
     """Allergies, conditions, diets, likes and dislikes; ``True`` when the clause says any of them."""
     hit = False
@@ -227,8 +219,10 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
         found = _allergies(clause) or _allergies(req.previous_clause)   # "no lobster, I'm allergic"
         if found:
             _add(req.allergies, found)
-            # a dislike the allergy now covers goes ("no lobster, I'm allergic"); one of another allergen stays
-            req.dislikes[:] = [d for d in req.dislikes if not _allergies(d) or not set(_allergies(d)) <= covered(req)]
+            # a dislike the allergies now cover goes ("no lobster, I'm allergic"); one of another allergen stays
+            held = normalize_allergies(req.allergies)
+            req.dislikes[:] = [d for d in req.dislikes
+                               if not (named := normalize_allergies(_allergies(d))) or not named <= held]
             hit = True
     for cond, rx in lx.CONDITION_RX.items():
         m = rx.search(clause)
@@ -418,12 +412,11 @@ def parse_request(text: str) -> ParsedRequest:
         raise ValueError(f"Request too long ({len(text)} characters; at most {lx.MAX_REQUEST_CHARS}).")
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     req = ParsedRequest(text=text, language=detect_language(clean))
-    if req.language == "en":
-        clean = _respell(clean, req)
     if req.language != "en":
         _foreign(clean, req)
         req.clauses.append(Clause(clean, "not_understood"))
         return req
+    clean = _respell(clean, req)
     for clause in split_clauses(clean):
         if detect_language(clause) != "en":      # a sentence in another language inside an English request
             _foreign(clause, req)
@@ -448,6 +441,9 @@ def _one_typo(a: str, b: str) -> bool:
     return short[i:] == long_[i + 1:]
 
 
+_CUES = set(lx.CUE_WORDS)
+
+
 def _respell(text: str, req: ParsedRequest) -> str:
     """Cue words typed with one typo read as written right ("alergic to shrimp" -> "allergic to shrimp"); each
     change is noted in ``req.notes`` so the answer can say how the request was read."""
@@ -462,9 +458,6 @@ def _respell(text: str, req: ParsedRequest) -> str:
         req.notes.append(f"read '{word}' as '{right}'")
         return right
     return re.sub(r"[A-Za-z]+", fix, text)
-
-
-_CUES = set(lx.CUE_WORDS)
 
 
 def _foreign(text: str, req: ParsedRequest) -> None:

@@ -95,7 +95,8 @@ DISH_WORDS = ["cookie", "cookies", "biscotti", "bars", "brownies", "blondies", "
               "crostini", "skewers", "kebabs", "wings", "meatballs", "dumplings", "stuffing", "gravy", "pickles",
               "granola", "crackers", "nuts", "popcorn", "shake", "toast", "oatmeal", "porridge", "compote"]
 _DISH = [(w, re.compile(rf"\b{re.escape(w)}\b", re.IGNORECASE)) for w in DISH_WORDS]
-_DISH_MULTI = [(w, rx) for w, rx in _DISH if not re.fullmatch(r"\w+", w)]   # "ice cream": still a search
+_DISH_SINGLE = [w for w in DISH_WORDS if re.fullmatch(r"\w+", w)]        # looked up among the title's words
+_DISH_MULTI = [(w, rx) for w, rx in _DISH if w not in _DISH_SINGLE]   # "ice cream": still a search
 # a regex below cannot match a text that lacks all of its words: the evidence skips it (same result, less time)
 _NEEDS = {"serves": ("serv", "feeds", "portions", "people", "persons", "guests"),
           "makes": ("make", "yield", "you will have", "you'll have"),
@@ -184,8 +185,8 @@ def evidence(title: str, ingredients: str, directions: str) -> dict[str, float]:
     pieces = _main_pieces(ingredients)
     out["log_main_pieces"] = np.log(pieces) if pieces else np.nan
     title_words = set(re.findall(r"\w+", (title or "").casefold()))
-    for w in DISH_WORDS:
-        out[f"dish_{w.replace(' ', '_')}"] = float(w in title_words)
+    for w in _DISH_SINGLE:
+        out[f"dish_{w}"] = float(w in title_words)
     for w, rx in _DISH_MULTI:
         out[f"dish_{w.replace(' ', '_')}"] = float(bool(rx.search(title or "")))
     return out

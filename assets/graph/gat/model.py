@@ -36,9 +36,8 @@ class GATConfig:
     weight_decay: float = 1e-4
     plateau_factor: float = 0.6
     plateau_patience: int = 4
-    # training stops once the plateau schedule has taken the learning rate under this (``None``: all ``epochs``).
-    # In the whole-graph build of 2026-12-20 the rate fell under 1e-4 at epoch ~40 of 90, after which val AUC
-    # gained 0.003 (0.824 -> 0.827) and val RMSE nothing; off by default until its effect on the benchmarks is measured
+    # training stops once the plateau schedule has taken the learning rate under this (``None``: all ``epochs``,
+    # as the HealthyFoodSubs splits train); the build's gat_embeddings sets 1e-4 (assets/graph/definitions.py)
     min_lr: float | None = None
     existence_weight: float = 0.4
     substitution_weight: float = 1.0
