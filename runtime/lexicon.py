@@ -191,7 +191,7 @@ _ONE_ADDITION = rf"{_ADDITION_LEAD}(?:{_ADDITION})\b"
 DRINK_ADDITION = re.compile(rf"\b(?P<drink>coffee|coffees|tea|teas|latte|espresso|americano|cappuccino|chai)\b"
                             rf"(?P<rest>\s+(?:with|w/)\s+{_ONE_ADDITION}(?:\s+(?:and|&)\s+{_ONE_ADDITION})*)",
                             re.IGNORECASE)
-DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and)\s+){_ADDITION_LEAD}(?P<what>{_ADDITION})\b",
+DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and|&)\s+){_ADDITION_LEAD}(?P<what>{_ADDITION})\b",
                                 re.IGNORECASE)
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
                         r"\bon\b(?! the side| the way| my way| the go| the run)|\bover\b|\bn\b)\s*", re.IGNORECASE)

@@ -190,6 +190,7 @@ def test_what_a_hot_drink_is_taken_with_is_a_splash_unless_an_amount_is_said():
     assert amounts("a cup of tea with milk and sugar") == [("tea", 1, "cup"), ("milk", 2.0, "tbsp"),
                                                            ("sugar", 1.0, "tsp")]
     assert amounts("tea with 1 cup of milk") == [("tea", None, None), ("milk", 1.0, "cup")]
+    assert amounts("tea with milk & sugar")[2] == ("sugar", 1.0, "tsp")
     assert amounts("coffee and milk") == [("coffee", None, None), ("milk", None, None)]   # two drinks
 
 
