@@ -299,12 +299,14 @@ def run_events(build_id: str) -> tuple[str | None, list]:
 
 @dataclass
 class StepTime:
-    """One step of the run: its wall-clock from the process starting to its end, and how it ended."""
+    """One step of the run: its wall-clock from the process starting to its end, its compute from STEP_START to
+    its end, how it ended and when (epoch seconds)."""
 
     step: str
     status: str
     wall_s: float
     compute_s: float
+    end: float
 
 
 def step_times(events: list) -> tuple[list[StepTime], float, set[str], dict[str, bool]]:
@@ -331,7 +333,7 @@ def step_times(events: list) -> tuple[list[StepTime], float, set[str], dict[str,
         elif ev.event_type in (E.STEP_SUCCESS, E.STEP_FAILURE, E.STEP_SKIPPED):
             status = {E.STEP_SUCCESS: "built", E.STEP_FAILURE: "failed", E.STEP_SKIPPED: "not run"}[ev.event_type]
             steps.append(StepTime(key, status, rec.timestamp - first.get(key, rec.timestamp),
-                                  rec.timestamp - start.get(key, rec.timestamp)))
+                                  rec.timestamp - start.get(key, rec.timestamp), rec.timestamp))
         elif ev.event_type == E.ASSET_MATERIALIZATION:
             materialized.add(ev.asset_key.to_user_string())
         elif ev.event_type == E.ASSET_CHECK_EVALUATION:

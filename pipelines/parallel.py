@@ -88,19 +88,12 @@ def run_config(home: str, data_dir: Optional[str], seeds: list[int], epochs: int
 
 
 def step_times(instance, run_id: str) -> dict[str, dict[str, float]]:
-    """Start and end (epoch seconds) of each step of a run, from its event log."""
-    from dagster import DagsterEventType
+    """Start (STEP_START) and end (epoch seconds) of each step of a run that ended, read from its event log by
+    the build's own :func:`pipelines.build.step_times`."""
+    from pipelines.build import step_times as run_step_times
 
-    out: dict[str, dict[str, float]] = {}
-    for rec in instance.all_logs(run_id):
-        ev = rec.dagster_event
-        if ev is None or ev.step_key is None:
-            continue
-        if ev.event_type == DagsterEventType.STEP_START:
-            out.setdefault(ev.step_key, {})["start"] = rec.timestamp
-        elif ev.event_type in (DagsterEventType.STEP_SUCCESS, DagsterEventType.STEP_FAILURE):
-            out.setdefault(ev.step_key, {})["end"] = rec.timestamp
-    return out
+    return {s.step: {"start": s.end - s.compute_s, "end": s.end}
+            for s in run_step_times(list(instance.all_logs(run_id)))[0]}
 
 
 def run_splits(instance, config: dict) -> dict:

@@ -252,7 +252,7 @@ def test_every_main_job_asset_declares_its_artifacts():
 def test_timing_report_rows_and_text():
     plans = [b.AssetPlan("a", False, [], {}, [], ["a_ok"], {"run_id": "0123456789", "built_at": "t"}),
              b.AssetPlan("b", True, ["data changed: x"], {}, ["a"], ["b_ok"])]
-    steps = [b.StepTime("b", "built", 12.5, 11.0), b.StepTime("b_ok", "built", 1.5, 0.2)]
+    steps = [b.StepTime("b", "built", 12.5, 11.0, 0.0), b.StepTime("b_ok", "built", 1.5, 0.2, 0.0)]
     rep = b.timing_report(plans, steps, 15.0, 20.0, "run2", {})
     assert rep["built"] == 1 and rep["skipped"] == 1
     assert rep["steps"][0] == {"asset": "a", "status": "skipped", "wall_s": 0.0, "compute_s": 0.0, "checks_s": 0.0,
