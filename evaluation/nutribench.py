@@ -447,7 +447,7 @@ def merge_nutribench_shards(data_path: Path, shards: int, estimator: str = "dete
             raise ValueError(f"NutriBench shard {k} was run with limit {s['limit']}, retrieval {s['retrieval']}, "
                              f"{s['shards']} shards; the merge asks for limit {limit}, retrieval {retrieval}, "
                              f"{shards} shards.")
-    configs = {json.dumps({k: v for k, v in s["config"].items()}, sort_keys=True) for s in summaries}
+    configs = {json.dumps(s["config"], sort_keys=True) for s in summaries}
     if len(configs) > 1:
         raise ValueError(f"NutriBench shards disagree on their settings: {sorted(configs)}")
     ends = [0] + [s["end"] for s in summaries]
