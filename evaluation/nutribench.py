@@ -462,12 +462,10 @@ def merge_nutribench_shards(data_path: Path, shards: int, estimator: str = "dete
     metrics["meals_per_s"] = len(pred) / metrics["wall_s"] if metrics["wall_s"] > 0 else float("nan")
     calls = None
     if estimator == "llm":
-        from runtime.estimators import LLMEstimator
+        from runtime.estimators import call_stats
 
-        merged = LLMEstimator(grounder=None, client=None)
-        merged.calls = [c for s in summaries for c in s["calls"]]
-        metrics.update(merged.call_stats())
-        calls = merged.calls
+        calls = [c for s in summaries for c in s["calls"]]
+        metrics.update(call_stats(calls))
     config = {**summaries[0]["config"], "shards": shards}
     out = _write_all(pred, metrics, config, data_path, layout, estimator, kb, retrieval, calls)
     return pred, metrics, config, out

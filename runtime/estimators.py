@@ -121,17 +121,22 @@ class LLMEstimator:
         return out
 
     def call_stats(self) -> dict[str, float]:
-        """Per-call accounting: latency percentiles, time to first token, tokens/s, validity."""
-        import numpy as np
+        """Per-call accounting of this estimator's calls (:func:`call_stats`)."""
+        return call_stats(self.calls)
 
-        if not self.calls:
-            return {}
-        total = np.array([c["total_s"] for c in self.calls])
-        ttft = np.array([c["ttft_s"] for c in self.calls if c["ttft_s"] is not None] or [np.nan])
-        comp = np.array([c["completion_tokens"] for c in self.calls])
-        return {"llm_calls": float(len(self.calls)), "llm_valid_share": float(np.mean([c["valid"] for c in self.calls])),
-                "llm_latency_p50_s": float(np.percentile(total, 50)), "llm_latency_p95_s": float(np.percentile(total, 95)),
-                "llm_ttft_p50_s": float(np.nanpercentile(ttft, 50)),
-                "llm_prompt_tokens_mean": float(np.mean([c["prompt_tokens"] for c in self.calls])),
-                "llm_completion_tokens_mean": float(comp.mean()),
-                "llm_tokens_per_s": float(comp.sum() / total.sum()) if total.sum() > 0 else float("nan")}
+
+def call_stats(calls: list[dict]) -> dict[str, float]:
+    """Per-call accounting: latency percentiles, time to first token, tokens/s, validity."""
+    import numpy as np
+
+    if not calls:
+        return {}
+    total = np.array([c["total_s"] for c in calls])
+    ttft = np.array([c["ttft_s"] for c in calls if c["ttft_s"] is not None] or [np.nan])
+    comp = np.array([c["completion_tokens"] for c in calls])
+    return {"llm_calls": float(len(calls)), "llm_valid_share": float(np.mean([c["valid"] for c in calls])),
+            "llm_latency_p50_s": float(np.percentile(total, 50)), "llm_latency_p95_s": float(np.percentile(total, 95)),
+            "llm_ttft_p50_s": float(np.nanpercentile(ttft, 50)),
+            "llm_prompt_tokens_mean": float(np.mean([c["prompt_tokens"] for c in calls])),
+            "llm_completion_tokens_mean": float(comp.mean()),
+            "llm_tokens_per_s": float(comp.sum() / total.sum()) if total.sum() > 0 else float("nan")}
