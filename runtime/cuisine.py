@@ -12,7 +12,7 @@ about other countries say "maize", "groundnuts", "brinjal", "biscuits", and name
   porridge: about one part flour to two of water, so a third of the cooked mass is flour), not fitted values.
 * :data:`PORTION_WORDS`: household measures of those cuisines, in grams or millilitres each.
 
-Every entry was written from the dev split's non-USA meals and general culinary knowledge, so dev figures
+Every entry was written from the dev split's meals and general culinary knowledge, so dev figures
 measured with them are tuned figures.
 """
 from __future__ import annotations
@@ -38,6 +38,12 @@ ALIASES: list[tuple[str, str]] = [
     (r"coriander leaves|fresh coriander", "coriander (cilantro) leaves"),
     (r"prawns?", "shrimp"),
     (r"minced meat|mince", "ground beef"),
+    # American shorthand the SR Legacy names spell out
+    (r"diet (?:pepper(?:-type)? )?(?:colas?|cokes?|pepsi|sodas?|soft drinks?)",
+     "diet soft drink, carbonated beverage, low calorie, cola or pepper-type"),
+    (r"pepper(?:-type)? (?:soft drinks?|sodas?)|dr\.? ?pepper", "pepper-type soft drink"),
+    (r"whole milk", "milk, whole, 3.25% milkfat"),
+    (r"(?<!honey )(?<!hot )mustard(?! greens| seeds?| oil| sauce| powder| spinach| dressing)", "mustard, prepared, yellow"),
     (r"crisps", "potato chips"),
     (r"curd", "yogurt"),
     (r"dh?als?|dh?aal", "lentils, cooked"),
@@ -135,8 +141,34 @@ _BREAD = re.compile(r"\b(?:on|in|with)\s+(?:an?\s+)?(?P<bread>(?:[\w%-]+\s+){0,3
                     r"toast|baguette|pita|tortilla|biscuit|english muffin))\b", re.IGNORECASE)
 
 
+# "a frankfurter on a white bun", "hamburger on a wheat bun": a filling served in a bun or roll is a sandwich
+# too; what sits in the bun is named by its meat, since "hot dog" and "hamburger" alone name the whole sandwich.
+ON_BUN = re.compile(r"^(?P<filling>.+?)\s+(?:served\s+)?(?:on|in)\s+(?:an?\s+)?(?P<bread>(?:[\w%-]+\s+){0,3}"
+                    r"(?:bun|roll))s?(?P<rest>(?:\s+(?:with|and)\b.*)?)$", re.IGNORECASE)
+_BUN_FILLING = [(re.compile(r"\b(?:hot ?dogs?|wieners?)\b", re.IGNORECASE), "frankfurter"),
+                (re.compile(r"\b(?:cheese|ham)?burgers?\b", re.IGNORECASE), "ground beef patty, cooked")]
+_SPREAD = re.compile(r"^(?:an?\s+|some\s+)?(?:butter|margarine|jam|jelly|honey|cream cheese|peanut butter|nutella|"
+                     r"mayo(?:nnaise)?|ketchup|mustard)$", re.IGNORECASE)
+
+
+def _bun_dish(phrase: str) -> Dish | None:
+    m = ON_BUN.match(phrase.strip())
+    if not m or _SPREAD.match(m.group("filling").strip()) or not re.search(r"[a-z]{3,}", m.group("filling"), re.I):
+        return None
+    filling = re.sub(r"^(?:an?|one|the|plain)\s+", "", m.group("filling").strip(), flags=re.IGNORECASE)
+    for rx, meat in _BUN_FILLING:
+        if rx.search(filling):
+            filling = rx.sub(meat, filling)
+            break
+    rest = m.group("rest").strip()
+    return Dish("sandwich", "sandwich", ((m.group("bread"), 0.45), (f"{filling} {rest}".strip(), 0.55)), 120)
+
+
 def sandwich_dish(phrase: str) -> Dish | None:
     """A sandwich as its filling and its bread (white bread when none is named), or ``None``."""
+    bun = _bun_dish(phrase)
+    if bun is not None:
+        return bun
     m = SANDWICH.match(phrase.strip())
     if not m or not re.search(r"[a-z]{3,}", m.group("filling"), re.IGNORECASE) or \
             re.search(r"ice cream|cookie|wafer|cracker|cake", m.group("filling"), re.IGNORECASE):

@@ -66,8 +66,21 @@ def _units_in_measure(measure: str, words: list[str]) -> float:
     return 1.0
 
 
+# A measure that opens with a length ("6 inch sub", SR's only such measure in bulk) states its amount as a size:
+# "6 inch sub" = 184 g is one 6-inch sub, not six subs of 31 g.
+_LENGTH_MEASURE = re.compile(r"^(?:-\s*)?(?:inch|in\.|\"|cm)(?:\s|$)", re.IGNORECASE)
+
+
 def _per_unit(p: Portion) -> float:
+    if _LENGTH_MEASURE.match(p.measure.strip()):
+        return p.gram_weight
     return p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0)
+
+
+def _serving(p: Portion) -> float:
+    """One item of a food named without a unit ("a tamale") whose first portion is a mass ("4 oz" = 113 g): the
+    portion as listed, the serving its source gives, not one ounce; any other measure: one of its unit."""
+    return p.gram_weight if _WEIGHT_MEASURE.match(p.measure.strip()) else _per_unit(p)
 
 
 def _volume_portion(portions: list[Portion]) -> tuple[Portion, str] | None:
@@ -166,5 +179,6 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         if qns:
             return q * _per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
         if portions:
-            return q * _per_unit(portions[0]), f"first portion '{portions[0].amount:g} {portions[0].measure}'"
+            per = _serving(portions[0]) if not m.unit else _per_unit(portions[0])
+            return q * per, f"first portion '{portions[0].amount:g} {portions[0].measure}'"
     return q * DEFAULT_GRAMS, f"default {DEFAULT_GRAMS:g} g (no portion)"

@@ -94,3 +94,16 @@ def test_grams_fallbacks():
     assert g == DEFAULT_GRAMS and "default" in how
     # whole-dish portions are the last resort for a count
     assert grams_for(one("a cake slice thing"), [Portion("cake (9\" dia)", 1, 1100, "f"), Portion("piece", 1, 80, "f")])[0] == 80
+
+
+def test_length_measures_and_mass_only_portions():
+    # "6 inch sub" = 184 g is one six-inch sub (its amount is a length), not six subs of 31 g
+    sub = [Portion("inch sub", 6, 184, "sr28"), Portion("inch sub", 12, 367, "sr28")]
+    assert grams_for(one("a turkey sub"), sub)[0] == 184
+    assert grams_for(one("2 turkey subs"), sub)[0] == 368
+    # a unitless count of a food listed only by mass takes the listed serving, not one ounce
+    tamale = [Portion("oz", 4, 113, "sr28")]
+    assert grams_for(one("one tamale filled with meat"), tamale)[0] == 113
+    # ... but a named unit that the food lacks still counts that mass once per unit
+    assert grams_for(one("2 slices of meatloaf"), tamale)[0] == pytest.approx(2 * 113 / 4)
+

@@ -117,6 +117,17 @@ def test_cuisine_aliases_and_dishes():
     assert match_dish("boiled rice") is None
     assert names_dish("Porridge, maize, stiff", match_dish("ugali"))
     assert not names_dish("Corn flour, whole-grain, white", match_dish("ugali"))
+    # a filling in a bun or roll is a sandwich; "hot dog" and "hamburger" inside it are their meat
+    assert match_dish("frankfurter in a white bun").parts == (("white bun", 0.45), ("frankfurter", 0.55))
+    assert match_dish("beef hot dog on a plain white bun").parts[1][0] == "beef frankfurter"
+    assert match_dish("hamburger on a wheat bun").parts[1][0] == "ground beef patty, cooked"
+    assert match_dish("hot dog on a bun with chili").parts[1][0] == "frankfurter with chili"
+    assert match_dish("butter on a roll") is None and match_dish("egg roll") is None
+    # American shorthand into SR Legacy's words, without touching neighbours
+    assert "low calorie" in alias_phrase("diet pepper soft drink")
+    assert alias_phrase("whole milk") == "milk, whole, 3.25% milkfat"
+    assert alias_phrase("mustard") == "mustard, prepared, yellow"
+    assert alias_phrase("honey mustard") == "honey mustard" and alias_phrase("mustard greens") == "mustard greens"
 
 
 def test_wet_state_check():
