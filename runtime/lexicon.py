@@ -14,18 +14,21 @@ MEAL_WORDS = {"breakfast": "breakfast", "brekkie": "breakfast", "brekky": "break
               "afternoon snack": "snack", "evening snack": "snack"}
 _MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
 TIME_MEALS = {"this morning": "breakfast", "in the morning": "breakfast", "at noon": "lunch", "at midday": "lunch",
-              "last night": "dinner", "this evening": "dinner", "tonight": "dinner", "this afternoon": "snack"}
+              "last night": "dinner", "this evening": "dinner", "tonight": "dinner", "this afternoon": "snack",
+              "this am": "breakfast"}
 # other languages: the meal words are understood, the rest is reported as not understood
 FOREIGN_MEALS = {"desayuno": "breakfast", "almuerzo": "lunch", "mediodía": "lunch", "cena": "dinner",
                  "merienda": "snack", "petit-déjeuner": "breakfast", "petit déjeuner": "breakfast", "déjeuner": "lunch",
                  "midi": "lunch", "dîner": "dinner", "goûter": "snack", "frühstück": "breakfast", "mittagessen": "lunch",
                  "mittag": "lunch", "abendessen": "dinner", "abendbrot": "dinner", "colazione": "breakfast",
                  "pranzo": "lunch", "café da manhã": "breakfast", "almoço": "lunch", "jantar": "dinner",
-                 "lanche": "snack", "spuntino": "snack"}
+                 "lanche": "snack", "spuntino": "snack", "merendar": "snack", "stasera": "dinner", "ce soir": "dinner",
+                 "heute abend": "dinner", "esta noche": "dinner", "hoje à noite": "dinner"}
 FOREIGN_WORDS = {
     "es": {"de", "la", "el", "y", "para", "que", "una", "un", "comí", "tomé", "desayuno", "almuerzo", "cena", "qué",
            "por", "con", "me", "puedes", "recomienda", "recomiendas", "sugiere", "soy", "alérgico", "alérgica", "nada",
-           "tengo", "desayuné", "almorcé", "cené", "quiero", "algo", "sin", "como", "al", "mediodía", "huevos"},
+           "tengo", "desayuné", "almorcé", "cené", "quiero", "algo", "sin", "como", "al", "mediodía", "huevos",
+           "puedo", "merendar", "baja", "bajo", "alta", "presión"},
     "fr": {"le", "la", "les", "et", "pour", "que", "un", "une", "j'ai", "mangé", "déjeuner", "dîner", "avec", "du",
            "des", "au", "je", "suis", "propose", "proposez", "quoi", "midi", "ce", "soir", "bu", "idée", "aux",
            "léger", "légère", "allergique", "sans", "petit-déjeuner"},
@@ -33,10 +36,13 @@ FOREIGN_WORDS = {
            "einen", "eine", "mit", "bin", "empfiehl", "empfehlen", "heute", "ein", "zu", "getrunken", "bitte", "hatte",
            "viel", "keine", "mag", "fürs", "vorschlag", "mittag", "essen", "zwei", "scheiben"},
     "it": {"ho", "mangiato", "per", "colazione", "pranzo", "cena", "che", "una", "con", "il", "cosa", "mi",
-           "consigli", "sono", "della", "di", "bevuto", "idee", "leggera", "leggero", "quello", "frigo", "senza"},
+           "consigli", "sono", "della", "di", "bevuto", "idee", "leggera", "leggero", "quello", "frigo", "senza",
+           "stamattina", "stasera", "oggi", "intollerante", "lattosio", "proteico", "proteica", "spuntino", "preparo",
+           "mi", "sono", "fatto", "intera", "ristorante", "spremuta", "cornetto", "al", "e"},
     "pt": {"eu", "comi", "da", "manhã", "almoço", "jantar", "para", "que", "uma", "com", "o", "sugira", "sou",
            "tomei", "no", "um", "recomende", "devo", "comer", "algo", "pouco", "tenho", "pressão", "alta", "menos",
-           "pão", "manteiga", "sem"},
+           "pão", "manteiga", "sem", "almocei", "jantei", "feijão", "bife", "e", "vegana", "vegano", "sugestão",
+           "lanche", "muita", "fibra"},
 }
 # what a request in another language can still say, read by pattern: (pattern, field, value)
 FOREIGN_FACTS = [
@@ -50,12 +56,18 @@ FOREIGN_FACTS = [
      "allergies", "tree_nuts"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa]|intoleran\w*)\b[^.?!]*?\b(?:lait|leche|milch|latte|"
      r"leite|lactose|lactosa|laktose|lattosio)", "allergies", "milk"),
+    (r"intoll?eran\w*\s+(?:al\s+|à\s+|a\s+|gegen\s+)?(?:lattosio|lactosa|lactose|laktose)", "allergies", "milk"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:mariscos|fruits de mer|meeresfrüchte|"
      r"frutti di mare|frutos do mar)", "allergies", "shellfish"),
     (r"diab[eé]t\w*", "conditions", "diabetes"),
     (r"hipertens\w*|hypertens\w*|ipertens\w*|bluthochdruck|hoher blutdruck|press[ãa]o alta|presi[oó]n alta|"
      r"tensi[oó]n alta|pressione alta", "conditions", "hypertension"),
     (r"liger[oa]|l[ée]g[eè]re?|leicht\w*|legger[oa]|leve", "emphasis", "light"),
+    (r"baj[oa] en (?:sal|sodio)|pauvre en sel|peu sal[ée]e?|sans sel|salzarm|wenig salz|pover[oa] di sale|poco sale|"
+     r"pouco sal|baix[oa] (?:em|de) (?:sal|s[óo]dio)|pobre em sal", "diets", "low_sodium"),
+    (r"prote(?:ic[oa]|in(?:é|ée)e?|inreich|ica)\b", "emphasis", "high-protein"),
+    (r"(?:muita|mucha|rica? en|riche en|viel|molta|ricc[oa] di|alto en|alta em)\s+(?:fibras?|fibres?|ballaststoff\w*)",
+     "emphasis", "high-fiber"),
     (r"(?:viel|mucha|rica? en|riche en|molte|muita|ricco di|alto en|alta em)\s+(?:prote[ií]nas?|prot[ée]ines?|"
      r"eiweiß|eiweiss|proteine?)", "emphasis", "high-protein"),
     (r"(?:pocos?|peu de|wenig|pochi|pouco|bajo en|baixo em)\s+(?:carbohidratos|glucides|kohlenhydrate\w*|"
@@ -168,9 +180,12 @@ ALIASES = {
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
              "n": "and", "bfast": "breakfast", "veg": "vegetables"}
 # where and when something was eaten, not part of the food ("at my desk", "before bed", "at 10ish")
-WHERE_WHEN = re.compile(r"\s+(?:at|before|after|on the way to|during|around|in)\s+(?:\d{1,2}(?::\d\d)?\s*(?:ish|am|pm)?|"
-                        r"my desk|work|home|bed|school|the office|the gym|night|noon|midnight|lunchtime|the \w+)\b.*$",
-                        re.IGNORECASE)
+WHERE_WHEN = re.compile(r"\s+(?:(?:right|just|straight)\s+)?(?:at|before|after|post|pre|on the way to|during|around|in|till|"
+                        r"until)[\s-]+(?:\d{1,2}(?::\d\d)?\s*(?:ish|am|pm)?|my desk|work|home|bed|school|the office|"
+                        r"the gym|night|noon|midnight|lunchtime|the \w+|(?:my\s+|a\s+|the\s+)?(?:\w+\s+)?(?:run|workout|"
+                        r"day|gym|practice|training|class|breakfast|brunch|lunch|dinner|supper|hike|swim|ride|game|shift|"
+                        r"meeting|party|movie))\b.*$|\s+(?:to break (?:the|my) fast|all (?:day|morning|afternoon|evening|night)|this am|this pm|lol|lmao|haha|"
+                        r"oops|rn)\b.*$", re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
@@ -179,6 +194,12 @@ COMPOUND_DISHES = re.compile(
     r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
 DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|bagel|burrito|quesadilla|roll|casserole|stew|curry|bowl)"
+# a dish described with its own ingredients is one food ("a spinach omelette with feta", "a croissant sandwich w
+# ham n cheese"), up to the next list item that has its own article or number ("..., and a coffee")
+DISH_WITH = re.compile(r"\b(?:sandwich|wrap|omelet|omelette|salad|burrito|bowl|quesadilla|panini|sub|tacos?|pizza|"
+                       r"crepe|frittata)\s+(?:with|w/?)\s+(?:(?!\b(?:and|n|with|w|plus|along with|&)\s+(?:a|an|some|the|"
+                       r"my|one|two|three|\d+)\b)[\w' &-])+?(?=\s*(?:$|[,;+]|\b(?:and|n|with|w|plus|along with|&)\s+"
+                       r"(?:a|an|some|the|my|one|two|three|\d+)\b))", re.IGNORECASE)
 # what a hot drink is taken "with" is a splash or a spoonful, not a cup of its own: "coffee with milk" logs a
 # splash (2 tbsp) of milk, "tea with honey" a teaspoon, unless an amount is said ("tea with 1 cup of milk")
 DRINK_ADDITION_AMOUNTS = {"milk": "2 tbsp", "whole milk": "2 tbsp", "skim milk": "2 tbsp", "oat milk": "2 tbsp",
@@ -194,10 +215,15 @@ DRINK_ADDITION = re.compile(rf"\b(?P<drink>coffee|coffees|tea|teas|latte|espress
 DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and|&)\s+){_ADDITION_LEAD}(?P<what>{_ADDITION})\b",
                                 re.IGNORECASE)
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
-                        r"\bon\b(?! the side| the way| my way| the go| the run)|\bover\b|\bn\b)\s*", re.IGNORECASE)
+                        r"\bon\b(?! the side| the way| my way| the go| the run| top)|\bover\b|\bn\b)\s*", re.IGNORECASE)
+# "a pb&j on wheat", "turkey on rye": the bread a sandwich is on, said by its kind alone, is not a food of its own
+ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough|multigrain|multi-grain|grain|"
+                           r"pumpernickel)\b(?=\s*(?:$|[,;.!?+&]|\band\b|\bwith\b|\bw\b|\bplus\b))", re.IGNORECASE)
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
                    r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
-                   r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b", re.IGNORECASE)
+                   r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b|\b(?:drop|lose|losing|shed|dropping) "
+                   r"(?:\d+|a few|some|a couple(?: of)?)\s*(?:lbs?|pounds|kilos?|kg|stone)\b|\bkeep(?:ing)? kosher\b|"
+                   r"\bkosher\b|\bhalal\b", re.IGNORECASE)
 
 # what a person tells the robot to do on the way ("ask the guest at reception", "check the pantry"): the agent's
 # planner acts on it; for the assistant it is neither food nor an ask
@@ -207,14 +233,17 @@ FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|p
                     r"nvm|never ?mind|are you there|you there|i'm (?:so |really )?(?:stuffed|full)|stuffed|"
                     r"i (?:don't|do not) have (?:it|that|one|any)|not that hungry|not very hungry|"
                     r"help|help me|please help|what now|now what|anyway|good morning|good evening|oh|ah|lol|"
-                    r"any ideas|ideas|thoughts|cheers|yes|no|sure|right|hm+|erm|quick question|question)"
+                    r"any ideas|ideas|thoughts|cheers|yes|no|sure|right|hm+|erm|quick question|question|"
+                    r"where do i (?:even )?start|idk|i don'?t know|no idea|any meal|whatever meal|"
+                    r"i (?:only )?have (?:about |like )?\d+ ?(?:min|mins|minutes|hours?)|i'?m in a (?:hurry|rush))"
                     r"(?:[\s,!.?]+(?:hi|hello|hey|thanks|please|ok|okay|hmm+|so|help|now|what now|well|anyway|there|"
                     r"assistant|me|guys))*[\s!.?,]*$", re.IGNORECASE)
 EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
-                      r"consumed|finished|munched|i'm having|just had|got|devoured|nibbled on|tried|"
+                      r"consumed|finished|munched|i'm having|just had|got|devoured|nibbled on|tried|chugged|snacking on|"
+                      r"so far(?: only| just)?|"
                       # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
                       rf"(?:{_MEAL_ALT})\s+(?:was|were))\b", re.IGNORECASE)
-ASK = re.compile(r"\b(?:suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
+ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|pack|get|bring|order)|whats|what(?:'s| is) (?:a |an |the )?(?:good|best|safe|ok|okay|fine|healthy|quick|easy|decent|nice)|suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
                  r"what(?:'s| is) (?:good|best|a good|safe|ok|okay|fine|healthy)|give me|anything (?:for|to|good|light|healthy|quick|with|i can)|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
                  r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"
@@ -230,9 +259,12 @@ NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|didn'?t have|did not have|d
 NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didnt)\s+(?:eat(?:en)?|had)\s+"
                            r"(?:anything|a thing|yet|today)|nothing\s+(?:yet|today|so far|at all|since)|(?:i've|i have)?"
                            r"\s*eaten nothing|ate nothing|had nothing|not eaten (?:yet|today)|empty stomach|"
-                           r"haven't eaten|have not eaten|nothing)\b", re.IGNORECASE)
+                           r"haven't eaten|have not eaten|nothing(?!\s+(?:too\s+)?(?:heavy|fancy|big|spicy|fried|greasy|sweet|"
+                           r"complicated|special|crazy|rich|with)\b))\b", re.IGNORECASE)
 NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|"
-                         r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch)\b|"
+                         r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
+                         r"cooked|order|ordered)\b|\b(?:passed on|turned down|said no to|resisted|skipped)\b|"
+                         r"^\s*no\s+(?:\w+\s+){1,3}(?:today|yet|so far|all day)\b|"
                          r"\bgoing to have\b.*\bbut (?:didn'?t|did not)\b", re.IGNORECASE)
 EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for)\b\s+"
                     r"(?!didn|did not|not|never|no\b)(?:had\s+|a\s+bit\s+of\s+)?",
@@ -243,7 +275,8 @@ CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "
               "ugh", "whatever", "anyway", "yesterday", "morning", "afternoon", "evening", "night", "tonight",
               "ago", "hours", "hour", "bit", "little", "lot", "much", "more", "less", "though", "tho", "quite", "oops",
               "light", "heavy", "small", "filling", "greasy", "so", "was", "were",
-              "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops"}
+              "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops",
+              "classic", "lmao", "rn", "em", "them", "tbh"}
 NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
                         re.IGNORECASE)
 
@@ -266,6 +299,34 @@ ALLERGY_CUE = re.compile(r"\ballerg(?:ic|y|ies)\b|\bintoleran(?:t|ce)\b|\bceliac
                          r"\bhives\b|\breaction\b|\bepipen\b|\bbreaks? me out\b|\bmakes? me sick\b|"
                          r"\bcan(?:'t|not| not) (?:have|eat|tolerate)\b|\bsensitive to\b|\bsensitivity\b",
                          re.IGNORECASE)
+# questions about the assistant itself, not about food ("can you hear me", "what can you do")
+META_QUESTION = re.compile(r"^(?:can you hear me|are you (?:there|a robot|real|listening|working)|what can you do|"
+                           r"who are you|what are you|how do (?:you|i use you|i use this)|what do you do|is this working)"
+                           r"[\s?!.]*$", re.IGNORECASE)
+# someone else eating ("my sister got the rest", "the kids had pizza"): not the person's intake
+SOMEONE_ELSE_ATE = re.compile(r"^(?:and\s+|but\s+)?(?:my|our|the)\s+(?:sister|brother|friend|friends|wife|husband|kids?|"
+                              r"son|daughter|mom|mum|dad|partner|roommate|family|boyfriend|girlfriend|colleague|"
+                              r"coworker|dog|cat)\s+(?:got|had|ate|took|finished|drank|wanted|is having|are having)\b|"
+                              r"^(?:he|she|they)\s+(?:got|had|ate|took|finished)\b", re.IGNORECASE)
+# "no soda today", "no snacks yet": a day's abstinence, not a dislike
+TODAY_ONLY = re.compile(r"\b(?:today|yet|so far|all day|this morning|since breakfast|since lunch)\b", re.IGNORECASE)
+# "only water all day", "just a salad": after a negation, what was eaten after all
+ONLY_LEAD = re.compile(r"^\s*(?:but\s+)?(?:only|just)\s+(?:had\s+|ate\s+|drank\s+)?", re.IGNORECASE)
+# who or what a meal is for, in an ask ("dinner for two", "snacks for a long hike")
+ASK_PURPOSE = re.compile(r"\bfor (?:a |the |my |our )?(?:\w+\s+)?(?:two|three|four|\d+|us|family|kids|hike|trip|road|work|"
+                         r"school|office|gym|flight|drive|week|night|party|game|crowd|people|guests)\b|"
+                         r"\ba couple(?: of)?\b|\bseveral\b|\bsome\b|\bpre[- ]workout\b|\bpost[- ]workout\b|"
+                         r"\bmidnight\b|\bafternoon\b|\bmorning\b|\bevening\b|\bok\b|\bokay\b|\bfine\b|\bis\b",
+                         re.IGNORECASE)
+# an allergy denied ("no allergies", "not allergic to anything", "not an allergy tho"): nothing becomes an allergy
+NO_ALLERGY = re.compile(r"\bno (?:food |known )?allerg(?:y|ies)\b|\bnot (?:an? )?allerg(?:y|ic|ies)\b|"
+                        r"\bnot allergic to anything\b|\ballergic to nothing\b|\bnothing i'?m allergic to\b", re.IGNORECASE)
+# where an allergy clause goes on to a dislike ("allergic to shellfish and also hate fish")
+DISLIKE_TURN = re.compile(r"\s*(?:,|\band\b|\bbut\b)?\s*(?:also\s+|i\s+)?(?:hate|hates|dislike|dislikes|don'?t like|"
+                          r"can'?t stand|not a fan of)\b.*$", re.IGNORECASE)
+# allergen nouns a misspelling of which is read as the noun inside an allergy clause ("allergic to egss")
+ALLERGEN_NOUNS = ["eggs", "peanuts", "peanut", "dairy", "wheat", "shellfish", "sesame", "almonds", "walnuts",
+                  "cashews", "shrimp", "gluten", "lactose", "salmon", "lobster", "pecans", "soybeans"]
 ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
     (r"tree[- ]?nuts?|almonds?|walnuts?|cashews?|pecans?|pistachios?|hazelnuts?|macadamias?|brazil nuts?", "tree_nuts"),
     (r"peanuts?|peanut butter|groundnuts?", "peanuts"),
@@ -276,6 +337,7 @@ ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
     (r"eggs?", "egg"),
     (r"fish|salmon|tuna|cod", "fish"),
     (r"wheat", "wheat"),
+    (r"bread|pasta|flour", "gluten"),        # gluten's label covers wheat, barley and rye alike
     (r"gluten|celiac|coeliac", "gluten"),
     (r"soy|soya|soybeans?|tofu", "soybeans"),
     (r"sesame|tahini", "sesame"),
@@ -283,13 +345,15 @@ ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
 ALLERGEN_RX = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), k) for p, k in ALLERGEN_WORDS]
 CONDITION_RX = {"diabetes": re.compile(r"\bdiabet(?:es|ic)\b|\bprediabet|\bblood sugar\b|\bt2d\b", re.IGNORECASE),
                 "hypertension": re.compile(r"\bhypertensi(?:on|ve)\b|\bhigh blood pressure\b|\bhigh bp\b|\bhbp\b|"
-                                           r"\b(?:blood pressure|bp)(?:'s| is| has been| was| been)*\s+(?:been\s+)?"
+                                           r"\b(?:blood pressure|bp)(?:'s| is| has been| was| been| runs| tends to run| is running| running)*\s+(?:been\s+)?"
                                            r"(?:high|up|elevated|through the roof)\b", re.IGNORECASE),
                 "obesity": re.compile(r"\bobes(?:e|ity)\b", re.IGNORECASE)}
 DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal products\b", re.IGNORECASE),
            "vegetarian": re.compile(r"\bvegetarian\b|\bveggie\b(?!\s+(?:burger|wrap|pizza|sandwich|omelet|stir))|"
                                     r"\bno meat\b|\bdon'?t eat meat\b|\bmeat-free\b|\bmeatless\b", re.IGNORECASE),
-           "pescatarian": re.compile(r"\bpesc[ae]tarian\b", re.IGNORECASE),
+           "pescatarian": re.compile(r"\bpesc[ae]tarian\b|\b(?:eat|have|do) fish but (?:no|not) (?:other |any other )?meat\b|"
+                                     r"\bno meat (?:but|except|other than) (?:fish|seafood)\b|\bfish but no meat\b",
+                                     re.IGNORECASE),
            "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\bless (?:salt|sodium)\b|\b(?:cut|cutting|reduce|"
                                     r"reducing|watch|watching|limit|limiting|avoid|avoiding) (?:back on |down on )?"
                                     r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b", re.IGNORECASE),
@@ -302,8 +366,9 @@ LIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+|\bi\s+(?:really\s+|do\s+|al
                      r"(?P<x>[^.,;!?]+)|\bi\s+(?:really\s+|do\s+|also\s+|just\s+)?(?:like|prefer|fancy|dig)\s+"
                      r"(?P<y>[^.,;!?]+)|\b(?:(?:i'm|i am|im)\s+)?(?:a\s+)?(?:big\s+|huge\s+)?(?:fan of|sucker for|into|"
                      r"crazy about)\s+(?P<z>[^.,;!?]+)", re.IGNORECASE)
-DISLIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+|\bi\s+(?:really\s+|just\s+|also\s+|kinda\s+)?)(?:hate|dislike|detest|loathe|"
-                        r"can't stand|cannot stand)\s+(?P<x>[^.,;!?]+)|\bi\s+(?:don't|do not|won't|never|dont)\s+"
+DISLIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+(?:also\s+)?|\b(?:i|who)\s+(?:really\s+|just\s+|also\s+|kinda\s+)?)(?:hates?|"
+                        r"dislikes?|detests?|loathes?|can't stand|cannot stand)\s+(?P<x>(?:(?!\bbut\b)[^.,;!?])+)|"
+                        r"\bnothing (?:too )?(?P<u>spicy|fried|greasy|sweet|fishy|raw|deep[- ]fried)\b|\bi\s+(?:don't|do not|won't|never|dont)\s+"
                         r"(?:like|want|eat|do)\s+(?P<y>[^.,;!?]+)|\bnot (?:a (?:big |huge )?fan of|into)\s+"
                         r"(?P<z>[^.,;!?]+)|\b(?:sick|tired) of\s+(?P<w>[^.,;!?]+)|^(?:and\s+|also\s+|please\s+|but\s+)?(?:no|without|"
                         r"hold the|skip the|nothing with|avoid|avoiding)\s+(?P<v>[a-z][a-z ]{1,30})", re.IGNORECASE)
@@ -331,10 +396,12 @@ PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no les
                          r"(?:g|grams?)\s*(?:of\s+)?protein", re.IGNORECASE)
 EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|more protein|lots of protein|"
                             r"high in protein|plenty of protein|protein[- ]heavy",
-            "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in carbs|low[- ]carbohydrate",
-            "high-fiber": r"high[- ]fib(?:er|re)|fib(?:er|re)[- ]rich|more fib(?:er|re)|lots of fib(?:er|re)|high in fib(?:er|re)",
+            "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in carbs|low[- ]carbohydrate|light on (?:the )?carbs",
+            "high-fiber": r"high[- ]fib(?:er|re)|fib(?:er|re)[- ](?:rich|packed|heavy)|more fib(?:er|re)|lots of fib(?:er|re)|"
+                          r"high in fib(?:er|re)|full of fib(?:er|re)",
             "low-fat": r"low[- ]fat|less fat|lean\b|low in fat",
-            "light": r"\blight\b|low[- ]cal(?:orie)?|something small|not too heavy|small (?:lunch|dinner|meal)"}
+            "light": r"\blight\b(?! on)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
+                     r"small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
 # ingredients the ask wants ("dinner ideas with chicken", "something using lentils")
 # words that introduce what a dish should have ("ideas with chicken", "a lunch using leftovers")
@@ -351,6 +418,7 @@ NOT_WANTED = re.compile(r"^(?:what|whatever|less|more|lots|high|low|no|little|fe
                         r"my|our|me|us|food|something|anything|stuff|what's|whats)\b", re.IGNORECASE)
 FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|grab|"
                        r"what (?:we|i)(?:'ve| have| got)|(?:we|i) have (?:here|at home|in)|we've got|on hand|in stock|"
+                       r"we have (?!\d|no\b|to\b|time\b|guests\b|people\b)|(?:that |which )?we have$|"
                        r"available|availability|make here|cook here|here at home|from home|what's (?:here|there|around))\b",
                        re.IGNORECASE)
 # words a short clause may hold besides meal words and still be an ask ("high fiber dinner?", "lunch ideas")
@@ -359,7 +427,7 @@ ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "goo
                   "nice", "tasty", "simple", "filling", "hearty", "decent", "proper", "real", "meal", "food", "eat"}
 FOREIGN_ASK = re.compile(r"\?|\b(?:id[ée]es?|ideas?|idee|ideias?|vorschlag|sugerencias?|suggestions?|consigli\w*|"
                          r"sugest\w*|sugir\w*|recomiend\w*|recomend\w*|recommand\w*|empfiehl\w*|empfehl\w*|"
-                         r"propos\w*|qu[ée]|quoi|was|cosa|o que)\b", re.IGNORECASE)
+                         r"propos\w*|qu[ée]|quoi|was|cosa|o que|quiero|puedo|preparo)\b", re.IGNORECASE)
 STOPWORDS = {"a", "an", "the", "and", "or", "of", "for", "to", "with", "i", "me", "my", "we", "our", "is", "am", "are",
              "was", "it", "some", "this", "that", "today", "now", "just", "also", "so", "then", "please", "thanks",
              "you", "can", "could", "would", "should", "what", "in", "on", "at", "but", "too", "really", "very",
@@ -367,7 +435,7 @@ STOPWORDS = {"a", "an", "the", "and", "or", "of", "for", "to", "with", "i", "me"
              "hmm", "um", "hi", "hey", "hello", "as", "by", "up", "any", "all", "earlier", "later", "again", "still"}
 _WORD = re.compile(r"[a-zà-ÿ']+", re.IGNORECASE)
 CLAUSE_SPLIT = re.compile(
-    r"(?<!\d)[.!?;]+(?!\d)|\n+|"
+    r"(?<!\d)[.!?;]+(?!\d)|(?<=\d)[.!?;]+(?=\s)|\n+|"
     r"(?:,\s*|\s+)(?:and|but|so|also|plus|then)\s+(?=(?:i|i'm|im|i've|ive|i'd|i am|my|we|we're|can you|could you|"
     r"please|what|suggest|recommend|give|plan|any|how about|help|tell|no\b|not\b|nothing|skipped|allergic|i have|"
     r"had|ate|just had|drank)\b)|"
@@ -383,4 +451,5 @@ MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|
                          rf"(?P<t>{'|'.join(map(re.escape, TIME_MEALS))}))\b", re.IGNORECASE)
 EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
                       r"grabbed|snacked on|consumed|finished|munched on|devoured|tried|got)\b|"
-                      r"\b(?:had|ate|eaten|drank|having|eating|drinking)\b", re.IGNORECASE)
+                      r"\b(?:had|ate|eaten|drank|having|eating|drinking|chugged|snacked on|snacking on|munched on|"
+                      r"munching on|nibbled on)\b|^\s*so far(?:\s+(?:only|just))?\b", re.IGNORECASE)

@@ -132,7 +132,10 @@ def _not_negated(text: str, start: int) -> bool:
 
 
 def _allergies(clause: str) -> list[str]:
-    """Allergens named in an allergy clause (user-level keys; "nuts" alone covers tree nuts and peanuts)."""
+    """Allergens named in an allergy clause (user-level keys; "nuts" alone covers tree nuts and peanuts), up to
+    where it turns to a dislike ("allergic to shellfish and also hate fish": shellfish only); an allergen noun with
+    one typo counts as the noun ("allergic to egss")."""
+    clause = lx.DISLIKE_TURN.sub("", clause)
     keys, taken = [], []
     for rx, key in lx.ALLERGEN_RX:
         for m in rx.finditer(clause):
@@ -142,6 +145,11 @@ def _allergies(clause: str) -> list[str]:
             keys += ["tree_nuts", "peanuts"] if key == "nuts" else [key]
     if re.search(r"\bceliac|coeliac\b", clause, re.IGNORECASE) and "gluten" not in keys:
         keys.append("gluten")
+    if not keys and lx.ALLERGY_CUE.search(clause):
+        for w in _words(clause):
+            right = next((n for n in lx.ALLERGEN_NOUNS if len(w) >= 4 and _one_typo(w, n)), None)
+            if right:
+                return _allergies(right)
     return list(dict.fromkeys(keys))
 
 
@@ -149,9 +157,10 @@ def _items(text: str) -> list[str]:
     """A like/dislike phrase as items: "mushrooms and onions" -> ["mushrooms", "onions"]."""
     text = re.sub(r"\b(?:food|foods|stuff|things|dishes|very much|a lot|so much|anything|at all|in my food|"
                   r"(?:for|at|in|with) (?:my |the |a )?(?:breakfast|lunch|dinner|snack|meal|it)|please|pls|thanks|"
-                  r"for me|today|tonight|lately|these days|anymore|haha|lol|tbh|honestly|ugh|really)\b", "", text, flags=re.IGNORECASE)
+                  r"for me|today|tonight|lately|these days|anymore|haha|lol|tbh|honestly|ugh|really|though|tho|my)\b", "",
+                  text, flags=re.IGNORECASE)
     items = []
-    for it in re.split(r"\s*(?:,|\band\b|\bor\b|&|/)\s*", text):
+    for it in re.split(r"\s*(?:,|:|\band\b|\bn\b|\bor\b|&|/)\s*", text):
         it = re.sub(r"^(?:the|a|an|any|some|eating|having)\s+", "", it.strip(), flags=re.IGNORECASE).strip(" .!?")
         if it and it.lower() not in lx.STOPWORDS and len(it) <= 40:
             items.append(it.lower())
@@ -215,7 +224,9 @@ def _group(m: re.Match) -> str:
 def _statement(clause: str, req: ParsedRequest) -> bool:
     """Allergies, conditions, diets, likes and dislikes; ``True`` when the clause says any of them."""
     hit = False
-    if lx.ALLERGY_CUE.search(clause) or lx.FREE_OF.search(clause):
+    if lx.NO_ALLERGY.search(clause):
+        hit = True      # "no allergies", "not an allergy tho": understood, and nothing becomes an allergy
+    elif lx.ALLERGY_CUE.search(clause) or (lx.FREE_OF.search(clause) and not lx.EAT_VERB.search(clause)):
         found = _allergies(clause) or _allergies(req.previous_clause)   # "no lobster, I'm allergic"
         if found:
             _add(req.allergies, found)
@@ -242,12 +253,21 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
             _add(req.likes, _items(_group(m)))
             hit = True
     for m in lx.DISLIKE_RX.finditer(clause):
-        if lx.NEGATED_MEAL.search(clause) or lx.NOTHING_EATEN.search(clause) or lx.ALLERGY_CUE.search(clause):
+        if m.group("u"):
+            _add(req.dislikes, [m.group("u").lower()])       # "nothing spicy"
+            hit = True
             continue
+        if lx.NEGATED_MEAL.search(clause) or lx.NOTHING_EATEN.search(clause) or (
+                lx.ALLERGY_CUE.search(clause[m.start():]) and not lx.NO_ALLERGY.search(clause)):
+            continue        # "no lobster, I'm allergic": the allergy reads it ("allergic to X, also hate Y" does not)
         if m.group("v") and req.clauses and req.clauses[-1].kind == "intake":
             continue        # "a hamburger for dinner, plain, no cheese" describes what was eaten
+        if m.group("v") and lx.TODAY_ONLY.search(clause):
+            continue        # "no soda today": what was not had, not what the person avoids
         hit = hit or bool(req.allergies and _allergies(_group(m)))       # "lactose intolerant so no milk"
-        items = [x for x in _items(_group(m)) if not (_allergies(x) and req.allergies)
+        held = normalize_allergies(req.allergies)
+        items = [x for x in _items(_group(m))
+                 if not ((named := normalize_allergies(_allergies(x))) and named <= held)
                  and not lx.NOT_DISLIKE.match(x) and not lx.MEAL_WORDS.get(x)
                  and not any(rx.search(f"no {x}") for rx in lx.DIET_RX.values())]
         if items:
@@ -256,10 +276,19 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
     return hit
 
 
-def _ask(clause: str, req: ParsedRequest, intake_clause: bool) -> bool:
-    """Meals wanted, emphasis, limits and the home flag; ``True`` when the clause asks for something."""
-    asks = bool(lx.ASK.search(clause)) or (not intake_clause and bool(_meal_words(clause))
-                                           and (_only_ask_words(clause) or bool(lx.MEAL_WITH.search(clause))))
+def _continues_ask(clause: str, req: ParsedRequest) -> bool:
+    """A clause of meal words right after an ask, cut from it by the list ("breakfast, lunch and a couple snacks
+    for a hike")."""
+    return bool(req.clauses and req.clauses[-1].kind == "ask" and _meal_words(clause)
+                and not lx.EAT_VERB.search(clause))
+
+
+def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = False) -> bool:
+    """Meals wanted, emphasis, limits and the home flag; ``True`` when the clause asks for something (``question``:
+    a clause asked as a question, where a meal word is the ask: "is a midnight snack ok?")."""
+    meal_words = bool(_meal_words(clause))
+    asks = bool(lx.ASK.search(clause)) or (not intake_clause and meal_words and (
+        question or _only_ask_words(clause) or bool(lx.MEAL_WITH.search(clause))))
     limits = _limits(clause)
     emphasis = [k for k, rx in lx._EMPHASIS_RX.items() if rx.search(clause)]
     home = bool(lx.FROM_HOME.search(clause))
@@ -283,7 +312,7 @@ def _only_ask_words(clause: str) -> bool:
     "low sodium dinner")."""
     rest = clause
     for rx in [*lx._EMPHASIS_RX.values(), *lx.DIET_RX.values(), lx.LIMIT_MAX, lx.LIMIT_PRE, lx.LIMIT_POST,
-               lx.FROM_HOME]:
+               lx.FROM_HOME, lx.ASK_PURPOSE]:
         rest = rx.sub(" ", rest)
     words = [w for w in _words(rest) if w not in lx.STOPWORDS and w not in lx.MEAL_WORDS and w not in lx.ASK_ONLY_WORDS]
     return not words
@@ -321,11 +350,14 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
         body = re.sub(r"\bw/\s*", " with ", body, flags=re.IGNORECASE)
+        body = lx.ON_BREAD_KIND.sub("", body)
         body = lx.DRINK_ADDITION.sub(_drink_additions, body)
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
         for piece in _split_list(body):
             piece = lx.WHERE_WHEN.sub("", piece)
+            if _words(piece) and set(_words(piece)) <= lx.CHAT_WORDS | lx.STOPWORDS:
+                continue                    # "grilled cheese and tomato soup, classic"
             prev = req.intake[-1] if found else None
             if prev is not None and _describes_previous(piece):
                 continue                    # "hamburger for dinner, plain", "quesadilla, cheese only"
@@ -383,8 +415,8 @@ def _describes_previous(piece: str) -> bool:
 def _split_list(text: str) -> list[str]:
     """Split a food list on commas and list words, keeping dish names ("mac and cheese") whole."""
     protected, keep = text, {}
-    for i, m in enumerate(list(lx.COMPOUND_DISHES.finditer(text)) +
-                          list(re.finditer(rf"\b\w+ (?:and|&) \w+ {lx.DISH_NOUNS}\b", text, re.IGNORECASE))):
+    for i, m in enumerate(list(lx.DISH_WITH.finditer(text)) + list(lx.COMPOUND_DISHES.finditer(text)) +
+                          list(re.finditer(rf"(?<!grilled )\b\w+ (?:and|&) (?!(?:a|an|the|some|my)\b)\w+ {lx.DISH_NOUNS}\b", text, re.IGNORECASE))):
         token = f"dish{i}x"
         keep[token] = m.group(0)
         protected = protected.replace(m.group(0), token, 1)
@@ -417,12 +449,18 @@ def parse_request(text: str) -> ParsedRequest:
         req.clauses.append(Clause(clean, "not_understood"))
         return req
     clean = _respell(clean, req)
+    # "I eat fish but no other meat" is one statement, though its "but no" would start a clause of its own
+    clean = lx.DIET_RX["pescatarian"].sub("pescatarian", clean)
+    pos = 0
     for clause in split_clauses(clean):
         if detect_language(clause) != "en":      # a sentence in another language inside an English request
             _foreign(clause, req)
             req.clauses.append(Clause(clause, "not_understood"))
             continue
-        req.clauses.append(Clause(clause, _classify(clause, req)))
+        at = clean.find(clause, pos)
+        pos = at + len(clause) if at >= 0 else pos
+        question = at >= 0 and clean[pos:].lstrip(" )").startswith("?")
+        req.clauses.append(Clause(clause, _classify(clause, req, question)))
     if all(c.kind in ("filler", "not_understood") for c in req.clauses) and not req.not_understood:
         req.not_understood.append(clean)      # nothing in it to act on: say so rather than guess a meal
     return req
@@ -512,10 +550,14 @@ def _foreign_intake(text: str, req: ParsedRequest) -> None:
             req.intake.append(IntakeMention(mention, lx.ALIASES.get(english, english) or english, meal))
 
 
-def _classify(clause: str, req: ParsedRequest) -> str:
-    """Read one clause into ``req``; returns the clause's kind."""
+def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
+    """Read one clause into ``req`` (``question``: the clause ends with a question mark); returns its kind."""
     if lx.FILLER.match(clause) and not lx.ASK.search(clause):
         return "filler"
+    if lx.META_QUESTION.match(clause):
+        return "filler"       # "can you hear me", "what can you do": alone, the request is reported as not understood
+    if lx.SOMEONE_ELSE_ATE.match(clause):
+        return "filler"                         # "my sister got the rest": not the person's intake
     if lx.AGENT_DIRECTIVE.match(clause) and not lx.ASK.search(clause):
         req.from_home = req.from_home or bool(lx.FROM_HOME.search(clause))
         return "directive"
@@ -536,8 +578,11 @@ def _classify(clause: str, req: ParsedRequest) -> str:
             _ask(rest, req, intake_clause=False)
         return "negation"
     intake_clause = bool(lx.EAT_VERB.search(clause)) and not lx.ASK.search(clause)
-    if _ask(clause, req, intake_clause):
+    if _ask(clause, req, intake_clause, question or _continues_ask(clause, req)):
         return "ask"
+    if req.clauses and req.clauses[-1].kind in ("negation", "statement") and lx.ONLY_LEAD.match(clause) and \
+            _intake(lx.ONLY_LEAD.sub("", clause), req):
+        return "intake"                         # "no snacks today! only water and a salad for lunch"
 
     chat = set(_words(_content(clause))) - set(lx.MEAL_WORDS)
     if not _content(clause) or chat <= lx.CHAT_WORDS:

@@ -225,3 +225,55 @@ def test_a_smaller_meal_keeps_its_shares_and_its_band(emphasis, limits):
     small = asked_target(meal_target(Profile(), meal="dinner"), emphasis, limits)
     assert small.energy_kcal < base.energy_kcal and small.carb_pct_range == base.carb_pct_range
     assert carb_share(small) == pytest.approx(carb_share(base))
+
+
+# Classes the second dev set (evaluation/data/requests_dev2.jsonl) found; phrased here anew.
+@pytest.mark.parametrize("text, intake", [
+    ("a glass of orange juice post workout", ["orange juice"]),            # trailing context is not food
+    ("ate a bagel right after spin class", ["bagel"]),
+    ("a slice of pizza after dinner lol", ["pizza"]),
+    ("a turkey sandwich on rye", ["turkey sandwich"]),                       # the bread's kind is not a food
+    ("a blueberry muffin, my brother had the rest", ["blueberry muffin"]),   # someone else's share
+    ("snacked on pretzels and grapes", ["pretzels", "grapes"]),
+    ("so far just a latte and a granola bar", ["latte", "granola bar"]),
+    ("grilled cheese and tomato soup", ["grilled cheese", "tomato soup"]),
+    ("chicken noodle soup, classic", ["chicken noodle soup"]),
+])
+def test_context_around_foods_is_not_food(text, intake):
+    assert _phrases(text) == intake
+
+
+@pytest.mark.parametrize("text, field, value", [
+    ("what snack should I pack for work", "meals", ["snack"]),              # "what <meal> should I ..."
+    ("is a late snack ok?", "meals", ["snack"]),                            # a question naming a meal asks for it
+    ("breakfast, lunch and a couple of snacks for a road trip", "meals", ["breakfast", "lunch", "snack"]),
+    ("lunch for the family, nothing heavy", "emphasis", ["light"]),
+    ("dinner that's light on carbs?", "emphasis", ["low-carb"]),
+    ("fibre-packed breakfast?", "emphasis", ["high-fiber"]),
+    ("I eat fish but no meat", "diets", ["pescatarian"]),
+    ("my bp runs high", "conditions", ["hypertension"]),
+    ("allergic to pecans and also hate salmon", "dislikes", ["salmon"]),
+    ("allergic to pecans and also hate salmon", "allergies", ["tree_nuts"]),
+    ("allergic to sesmae", "allergies", ["sesame"]),                         # an allergen noun with one typo
+    ("no pork or shrimp, not an allergy though", "allergies", []),          # a denied allergy is a dislike
+    ("no pork or shrimp, not an allergy though", "dislikes", ["pork", "shrimp"]),
+    ("not into seafood, no allergies", "allergies", []),
+    ("I'm a vegan who dislikes tofu", "dislikes", ["tofu"]),
+    ("I like my food mild, nothing spicy", "dislikes", ["spicy"]),
+    ("we have rice and eggs, dinner?", "from_home", True),
+])
+def test_asks_and_statements_in_other_phrasings(text, field, value):
+    assert getattr(parse_request(text), field) == value
+
+
+def test_food_free_of_an_allergen_eaten_is_not_an_allergy_and_a_days_abstinence_is_not_a_dislike():
+    req = parse_request("allergic to cashews. had a nut-free cookie this morning")
+    assert req.allergies == ["tree_nuts"] and [m.mention.phrase for m in req.intake] == ["nut-free cookie"]
+    req = parse_request("no coffee today! only tea all morning")
+    assert req.dislikes == [] and [m.mention.phrase for m in req.intake] == ["tea"]
+
+
+def test_questions_about_the_assistant_are_reported_as_not_understood():
+    for text in ["can you hear me", "what can you do?"]:
+        req = parse_request(text)
+        assert req.not_understood == [text] and req.meals == [] and req.intake == []

@@ -38,6 +38,9 @@ DRY_STATES = {"dried", "dry", "powder", "powdered", "dehydrated", "candied", "mi
 COOKED = {"cooked", "boiled", "fried", "baked", "roasted", "grilled", "steamed", "stewed", "sauteed", "sautéed",
           "broiled", "braised", "poached", "toasted", "prepared", "reconstituted", "porridge", "scrambled"}
 RAWISH = {"raw", "uncooked", "unprepared", "dry"}
+# where a food was made, when the mention does not say so ("Broccoli, cooked, from restaurant" for "steamed
+# broccoli"): a restaurant's version carries its added fat and salt, so it is pushed down too
+SETTING_WORDS = {"restaurant", "restaurants"}
 STATE_PENALTY = 0.08
 LEXICAL_WEIGHT = 0.10
 # A candidate whose family (the name before the first comma: "Pie" in "Pie, oatmeal") is absent from the
@@ -57,7 +60,7 @@ WET_MAX_CARB = 45.0
 WET_PENALTY = 0.15
 # a food's name that is only its family and plain-state words ("Peaches, yellow, raw", "Egg, whole, raw, fresh")
 PLAIN_NAME = re.compile(r"^[^,]+(?:,\s*(?:raw|nfs|plain|whole|regular|cooked|fresh|yellow|ripe|boiled|"
-                        r"all commercial varieties|with skin))*\s*$", re.IGNORECASE)
+                        r"all commercial varieties|with skin|excluding [a-z ]+))*\s*$", re.IGNORECASE)
 CUISINE_K = 30        # cuisine mode re-ranks a deeper top-k, so a cooked form ranked below its dry forms is reached
 # A mention is reported as not grounded when its best food shares none of its content words, or when the best
 # re-ranked score is under GROUNDED_MIN_SCORE for the retrieval mode (measured on dev, non-USA mentions: under
@@ -77,6 +80,8 @@ def state_penalty(phrase: str, name: str) -> float:
     if (nw & DRY_STATES) - pw and not (pw & DRY_STATES):
         units += 1.0
     if pw & COOKED and nw & RAWISH and not pw & RAWISH:
+        units += 1.0
+    if nw & SETTING_WORDS and not pw & (SETTING_WORDS | {"takeout", "take-out", "diner", "ordered", "chain"}):
         units += 1.0
     return units
 
