@@ -175,6 +175,16 @@ ALIASES = {
     "sprite": "Beverages, carbonated, lemon-lime soda, no caffeine",
     "7up": "Beverages, carbonated, lemon-lime soda, no caffeine",
     "veggies": "Classic mixed vegetables, NS as to form, cooked", "brekkie": "",
+    # brand and informal names the second dev set used (each an exact knowledge-base name)
+    "bread": "Bread, white", "lox": "Fish, salmon, chinook, smoked, (lox), regular",
+    "smoked salmon": "Fish, salmon, chinook, smoked, (lox), regular", "chai": "Tea, hot, chai, with milk",
+    "chai latte": "Tea, hot, chai, with milk", "oreos": "Cookie, chocolate sandwich", "oreo": "Cookie, chocolate sandwich",
+    "lays": "Potato chips, plain", "potato chips": "Potato chips, plain", "crisps": "Potato chips, plain",
+    "blt": "Bacon, lettuce, and tomato sandwich with spread", "ginger snaps": "Cookies, gingersnaps",
+    "gingersnaps": "Cookies, gingersnaps", "burger patty": "Beef, ground, patty",
+    "hamburger patty": "Beef, ground, patty", "dinner roll": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
+    "dinner rolls": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
+    "carrot sticks": "Carrots, raw", "baby carrots": "Carrots, raw", "tuna salad": "Tuna salad, made with mayonnaise",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -185,7 +195,7 @@ WHERE_WHEN = re.compile(r"\s+(?:(?:right|just|straight)\s+)?(?:at|before|after|p
                         r"the gym|night|noon|midnight|lunchtime|the \w+|(?:my\s+|a\s+|the\s+)?(?:\w+\s+)?(?:run|workout|"
                         r"day|gym|practice|training|class|breakfast|brunch|lunch|dinner|supper|hike|swim|ride|game|shift|"
                         r"meeting|party|movie))\b.*$|\s+(?:to break (?:the|my) fast|all (?:day|morning|afternoon|evening|night)|this am|this pm|lol|lmao|haha|"
-                        r"oops|rn)\b.*$", re.IGNORECASE)
+                        r"oops|rn|instead|for once)\b.*$", re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
@@ -251,6 +261,7 @@ ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we)
                  r"looking for|need (?:a|an|some)|want (?:a|an|some)|ideas|what should|what can|what could|"
                  r"what do you|tell me)\b", re.IGNORECASE)
 NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|didn'?t have|did not have|didn'?t eat|did not eat|haven'?t had|"
+                          r"never got|didn'?t get|did not get|never ate|never had|"
                           r"not eating|not having|no time for|"
                           r"have not had|no|without|forgot|never had)\s+(?:my\s+|any\s+|a\s+|the\s+)?"
                           r"(?:(?:usual|morning|afternoon|evening|late|early|mid-morning)\s+)?"

@@ -46,7 +46,8 @@ COUNT_UNITS = ["slice", "slices", "piece", "pieces", "can", "cans", "bottle", "b
                "pouch", "pouches", "order", "orders", "spoonful", "spoonfuls", "dollop", "drizzle", "pinch",
                "dash", "splash", "sprinkle", "cube", "cubes", "bag", "bags", "tub", "carafe", "pitcher", "drumstick"]
 SIZES = ["extra small", "extra large", "small", "medium", "large", "regular", "jumbo", "mini", "big", "thin",
-         "thick", "individual", "snack-size", "fun size", "king size", "standard"]
+         "thick", "individual", "snack-size", "fun size", "king size", "standard", "huge", "massive", "giant",
+         "tall", "tiny", "little", "generous", "hefty", "venti", "grande"]
 
 _NUM = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?|[½⅓⅔¼¾⅛⅕]|\d+\s*[½⅓⅔¼¾⅛⅕])"
 _WORDNUM = "|".join(sorted((re.escape(w) for w in NUMBER_WORDS), key=len, reverse=True))

@@ -182,3 +182,13 @@ def test_paper_kb_of_the_build_has_no_fndds():
     portions = cat.kb_portions("paper")
     assert set(portions) <= set(pool.tolist())
     assert not any(p.source.startswith("fndds") for ps in portions.values() for p in ps)
+
+
+def test_plainness_prefers_fndds_unspecified_forms_and_restaurant_versions_are_pushed_down():
+    from runtime.stages.ground import _plainness, state_penalty
+    assert _plainness("Pork chop, NS as to cooking method, NS as to fat eaten") == 0
+    assert _plainness("Walnuts, excluding honey roasted") == 0
+    assert _plainness("Apple, raw") == 1
+    assert _plainness("Pork chop, fried, NS as to fat eaten") == 2 and _plainness("Walnuts, honey roasted") == 2
+    assert state_penalty("steamed broccoli", "Broccoli, cooked, from restaurant") == 1.0
+    assert state_penalty("broccoli from a restaurant", "Broccoli, cooked, from restaurant") == 0.0

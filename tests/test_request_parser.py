@@ -277,3 +277,9 @@ def test_questions_about_the_assistant_are_reported_as_not_understood():
     for text in ["can you hear me", "what can you do?"]:
         req = parse_request(text)
         assert req.not_understood == [text] and req.meals == [] and req.intake == []
+
+
+def test_plain_names_and_size_words():
+    assert _phrases("a huge steak and a tall glass of iced tea") == ["steak", "iced tea"]
+    req = parse_request("never got lunch. had a couple of oreos")
+    assert req.skipped_meals == ["lunch"] and [m.query for m in req.intake] == ["Cookie, chocolate sandwich"]

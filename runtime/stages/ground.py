@@ -72,6 +72,18 @@ _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some"
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
 
 
+_GENERIC_REST = re.compile(r"^[^,]+(?:,\s*(?:nfs|ns as to [^,]+|cooked|raw|plain|fresh|excluding [^,]+|"
+                           r"lean and fat eaten))+$", re.IGNORECASE)
+
+
+def _plainness(name: str) -> int:
+    """0 for a name that is its head and FNDDS's unspecified forms ("Pork chop, NS as to cooking method, NS as to
+    fat eaten"), 1 for a head with only plain-state words ("Apple, raw"), 2 for anything more specific."""
+    if not _GENERIC_REST.match(name):
+        return 2
+    return 0 if re.search(r",\s*(?:nfs|ns as to|excluding)\b", name, re.IGNORECASE) else 1
+
+
 def state_penalty(phrase: str, name: str) -> float:
     """How inconsistent the food state of candidate ``name`` is with the mention ``phrase`` (0, 1 or 2 units)."""
     pw = set(_WORD.findall(phrase.lower()))
@@ -348,10 +360,12 @@ class Grounder:
             return None
         names = self.catalog.names
         plain = [i for i in rows if re.search(r"^[^,]+(?:,\s*(?:raw|nfs|plain|whole|regular|brewed|cooked|"
-                                              r"yellow|fresh))?(?:,|$)", names[i], re.IGNORECASE)
+                                              r"yellow|fresh|ns as to [^,]+))?(?:,|$)", names[i], re.IGNORECASE)
                  and not re.search(r"baby|infant|toddler|dehydrated|dried|powder|canned|frozen|juice|nectar",
                                    names[i], re.IGNORECASE)]
-        return min(plain, key=lambda i: (len(names[i]), names[i])) if plain else None
+        # FNDDS's own unspecified form ("Green beans, NS as to form, cooked"; "Pork chop, NS as to cooking
+        # method") is what a plain name means when the knowledge base has one; else the shortest plain name
+        return min(plain, key=lambda i: (_plainness(names[i]), len(names[i]), names[i])) if plain else None
 
     def ground_plain(self, mentions: list[Mention]) -> list[GroundedItem]:
         """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
