@@ -53,9 +53,12 @@ FISH_CATEGORY = re.compile(r"fish|shellfish|seafood", re.IGNORECASE)
 # filled with meat"); the meat-free versions say so ("Bacon, meatless", "Vegetarian meatloaf or patties")
 MEAT_NAME = re.compile(r"\b(?:chicken|beef|pork|turkey|lamb|veal|mutton|goat|venison|bison|duck|goose|ham|bacon|"
                        r"sausages?|pepperoni|salami|bologna|chorizo|prosciutto|pastrami|meat|meats|meatballs?|"
-                       r"meatloaf|liver|giblets|lard|suet|tallow|gelatin|oxtail|tripe|rabbit|quail|pheasant)\b",
+                       r"meatloaf|liver|giblets|lard|suet|tallow|gelatin|oxtail|tripe|rabbit|quail|pheasant|steaks?|"
+                       r"sirloin|rib-?eye|t-bone|brisket|tenderloin|filet mignon|jerky|frankfurters?|hot ?dogs?(?!\s+(?:buns?|rolls?))|"
+                       r"wieners?(?!\s+(?:buns?|rolls?))|bratwursts?|kielbasa|pancetta|guanciale|mortadella|spare ?ribs|short ribs|"
+                       r"back ribs|(?:ham|cheese)?burgers?(?!\s+(?:buns?|rolls?|or\b))|foie gras|squab|elk|boar)\b",
                        re.IGNORECASE)
-NOT_MEAT_NAME = re.compile(r"\b(?:meatless|no meat|without meat|vegetarian|vegan|imitation|meat substitutes?|meat-free|plant-based|"
+NOT_MEAT_NAME = re.compile(r"^rolls?,|\b(?:meatless|no meat|without meat|vegetarian|vegan|imitation|meat substitutes?|meat-free|plant-based|"
                            r"soy-based|veggie|meat analog)\b", re.IGNORECASE)
 FISH_ALLERGENS = ("fish", "crustacean_shellfish", "molluscs")
 
@@ -63,7 +66,8 @@ FISH_ALLERGENS = ("fish", "crustacean_shellfish", "molluscs")
 def contains_any(allergen: np.ndarray, keys) -> np.ndarray:
     """Rows of an allergen-code matrix (foods or recipes) that *contain* any of ``keys``."""
     return (allergen[:, [ALLERGEN_KEYS.index(a) for a in keys]] == ALLERGEN_CODE["contains"]).any(axis=1)
-ANIMAL_NAME = re.compile(r"\b(?:milk|cheese|egg|eggs|yogurt|butter|cream|honey|whey|gelatin)\b", re.IGNORECASE)
+ANIMAL_NAME = re.compile(r"\b(?:milk|cheese|egg|eggs|yogurt|butter|cream|honey|whey|gelatin|mayonnaise|mayo|aioli|"
+                         r"ghee|custard|buttermilk|meringue|eggnog|casein|lactose|kefir)\b", re.IGNORECASE)
 
 
 def family_key(name: str) -> str:

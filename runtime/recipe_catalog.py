@@ -113,6 +113,8 @@ class RecipeCatalog:
         raw = dict(zip(names.recipe_id, names.raw_text.fillna("")))
         self.meat |= np.array([bool(MEAT_NAME.search(f"{t} | {raw.get(r, '')}")) for r, t in zip(self.ids, self.titles)])
         self.fish |= contains_any(self.allergen, FISH_ALLERGENS)
+        # not vegan: any animal food grounded, meat or fish, or a milk or egg label ("Mayonnaise, regular": egg)
+        self.animal |= self.meat | self.fish | contains_any(self.allergen, ("milk", "egg"))
         self.text = self._aligned(layout, RECIPE_INDEX_NAME, required=True)
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50

@@ -17,7 +17,7 @@ from runtime.retrieval import hybrid_scores
 from runtime.context import RequestContext
 from runtime.filters import Constraints
 from runtime.stages.foods import rank_foods, target_prose, target_queries
-from runtime.stages.recipes import TIERS, rank_recipes
+from runtime.stages.recipes import TIERS, macro_misses, rank_recipes
 from runtime.stages.substitutes import find_substitutes
 from runtime.targets import Profile, TargetAnswer, daily_energy, llm_meal_target, meal_target
 from tests.runtime_fixture import write_runtime_home
@@ -157,6 +157,32 @@ def test_stage4_cascade_order_and_tier_reporting(assistant):
     assert r3["tier"] == "drop_dislikes" and r3["tier_index"] == len(TIERS)
     counts = list(r3["tier_counts"].values())
     assert counts[:4] == [0, 0, 0, 0] and counts[4] > 0
+
+
+def test_a_relaxed_tier_relaxes_as_little_as_it_can(assistant):
+    foods = assistant.foods
+    chicken, rice = foods.pos["sr:05064"], foods.pos["sr:20037"]
+    t = meal_target(Profile(daily_energy_kcal=1300), meal="lunch")
+    ctx = _ctx(assistant)
+    out = rank_recipes(ctx, [chicken, rice], t, k=8)
+    misses = macro_misses(ctx, t)
+    per_tier: dict[str, list[int]] = {}
+    for rec in out["recipes"]:
+        per_tier.setdefault(rec["tier"], []).append(int(misses[assistant.recipes.pos[rec["recipe_id"]]]))
+    assert set(per_tier) - {"strict"}, per_tier                       # the cascade was reached
+    assert all(m == 0 for m in per_tier.get("strict", []))
+    assert all(v == sorted(v) for v in per_tier.values()), per_tier
+
+
+def test_diet_words_of_names_that_do_not_say_meat_or_dairy():
+    from runtime.catalog import ANIMAL_NAME, MEAT_NAME, NOT_MEAT_NAME
+    for meat in ["Sirloin Steaks with Potatoes", "T.G.I. FRIDAY'S, classic sirloin steak (10 oz)", "2 bratwursts",
+                 "Fast foods, hamburger; single, regular patty"]:
+        assert MEAT_NAME.search(meat), meat
+    for not_meat in ["4 hamburger buns", "hot dog buns", "2 ribs celery"]:
+        assert not MEAT_NAME.search(not_meat), not_meat
+    assert NOT_MEAT_NAME.search("Rolls, hamburger or hotdog, plain")
+    assert ANIMAL_NAME.search("Mayonnaise, regular") and ANIMAL_NAME.search("Ghee") and not ANIMAL_NAME.search("Olive oil")
 
 
 def test_stage4_never_relaxes_allergies_and_excludes_uncertain_labels(assistant):

@@ -4,7 +4,8 @@ The recommended foods' vectors are pooled into a mean query; recipes are narrowe
 filter, hybrid-ranked, and re-scored with ingredient overlap, pantry share, missing share, macro share, energy
 fit and liked cuisine. The cascade (strict → drop_macros → loosen_overlap → drop_overlap → drop_dislikes) fills the
 k places tier by tier, so a stricter tier's recipes always come first and a looser tier is used only for places
-the stricter ones could not fill; allergies and restrictions are never in it.
+the stricter ones could not fill; inside a relaxed tier, recipes that miss fewer of the nutrition conditions
+(energy, carbohydrate band, sodium, protein) come first. Allergies and restrictions are never in it.
 """
 from __future__ import annotations
 
@@ -41,17 +42,20 @@ RELAXED_DITHER = (0.04, 0.02)
 NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
 
 
-def macro_ok(ctx: RequestContext, target: MealTarget) -> np.ndarray:
-    """Recipes within ±``ENERGY_WINDOW`` of the target energy, inside the diet's carbohydrate band and the sodium
-    limit; when the ask is high-protein, with at least ``PROTEIN_FLOOR`` of the target's protein (a "high-protein
-    snack" of 4 g protein is not one)."""
+def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
+    """How many of the meal's nutrition conditions each recipe misses (0 to 4): per-serving energy within
+    ±``ENERGY_WINDOW`` of the target, carbohydrate inside the diet's band, sodium within the limit, and, when the
+    ask is high-protein, at least ``PROTEIN_FLOOR`` of the target's protein (a "high-protein snack" of 4 g protein
+    is not one)."""
     nut = ctx.recipes.nut
     e = nut["energy_kcal"]
     carb_pct = np.where(e > 0, 4 * nut["carb_g"] / np.maximum(e, 1e-9), 0)
     lo, hi = target.carb_pct_range
-    return ((e >= (1 - ENERGY_WINDOW) * target.energy_kcal) & (e <= (1 + ENERGY_WINDOW) * target.energy_kcal) & (carb_pct >= lo) &
-            (carb_pct <= hi) & (nut["sodium_mg"] <= target.sodium_mg_max)
-            & (nut["protein_g"] >= (PROTEIN_FLOOR * target.protein_g if "high-protein" in ctx.emphasis else 0.0)))
+    energy = (e >= (1 - ENERGY_WINDOW) * target.energy_kcal) & (e <= (1 + ENERGY_WINDOW) * target.energy_kcal)
+    protein = nut["protein_g"] >= (PROTEIN_FLOOR * target.protein_g if "high-protein" in ctx.emphasis else 0.0)
+    return (~energy).astype(np.int8) + ~((carb_pct >= lo) & (carb_pct <= hi)) + ~(nut["sodium_mg"] <= target.sodium_mg_max) \
+        + ~protein
+
 
 
 def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
@@ -131,7 +135,8 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     s = query_scores(ctx.foods, r, rows, ctx.encoder.encode([prose], query=True)[0], ctx.alpha, pool)
     t = rescore(ctx, pool, rows, target, s)
     no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes)
-    macro = macro_ok(ctx, target)[pool]
+    misses = macro_misses(ctx, target)[pool]
+    macro = misses == 0
     masks = {"strict": macro & (t["overlap"] > 0) & no_dislike, "drop_macros": (t["overlap"] > 0) & no_dislike,
              "loosen_overlap": (t["loose_overlap"] > 0) & no_dislike, "drop_overlap": no_dislike,
              "drop_dislikes": np.ones(len(pool), bool)}
@@ -148,6 +153,10 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
         # its best, which is most often the one nearest the target
         margin, temp = (RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE) if name == "strict" else RELAXED_DITHER
         order = cand[dithered_order(t["score"][cand], seed, margin, temp)]
+        if name != "strict":
+            # a relaxed tier relaxes as little as it can: recipes missing fewer of the nutrition conditions
+            # (energy, carbohydrate band, sodium, protein) come first, each group in its score order
+            order = order[np.argsort(misses[order], kind="stable")]
         chosen += [(int(j), name) for j in order if j not in taken][: k - len(chosen)]
         if len(chosen) >= k:
             break
