@@ -99,22 +99,77 @@ UNIT_ALIASES = {"slice": ["slice", "piece"], "piece": ["piece", "slice"], "bar":
                 "strip": ["strip", "slice"], "wedge": ["wedge", "slice", "piece"], "square": ["square", "piece"]}
 
 
-def _countlike(portions: list[Portion]) -> list[Portion]:
-    """Single-item portions ("1 sandwich", "1 medium"), whole-dish and container measures last."""
+# a piece of a food, not the food ("1 slice" of an avocado, "1 wedge" of a melon, "1 cube" of cheese)
+SUB_PIECE = re.compile(r"\b(?:slices?|wedges?|cubes?|balls?|chunks?|pieces?|strips?|spears?|sprigs?|leaf|leaves|"
+                       r"segments?|sections?|florets?|cubic inch|surface inch|tbsp|tsp)\b", re.IGNORECASE)
+
+
+_HEAD_END = re.compile(r"\s+(?:of|with|without|in|on|that|which|from|topped|filled|served|made)\b|,", re.IGNORECASE)
+
+
+def head_noun(phrase: str) -> str:
+    """The noun a mention counts: its last word before "of", "with", a comma … ("ear" of "ear of corn", "cake"
+    of "rice cakes", "patty" of "sausage patty"), singular."""
+    words = re.findall(r"[a-z]+", _HEAD_END.split(phrase.lower())[0])
+    w = words[-1] if words else ""
+    return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
+        w[:-1] if w.endswith("s") and not w.endswith("ss") else w
+
+
+def _names_item(measure: str, head: str) -> bool:
+    """The measure is one of what the mention counts ("1 cake" for "2 rice cakes", "1 regular ear" for "an ear
+    of corn"), and one whole one, not a measure of several pieces ("10 Butterfinger BB's")."""
+    return len(head) > 2 and any(w in (head, head + "s", head + "es")
+                                 for w in re.findall(r"[a-z]+", measure.lower()))
+
+
+def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
+    """Single-item portions ("1 sandwich", "1 medium", "1 fruit"): unsized or medium ones before small, large and
+    extreme sizes; among them a measure that names the food first, pieces of the food ("1 slice" of an avocado)
+    and whole-dish and container measures last."""
     out = []
     for p in portions:
         m = p.measure.lower()
         if "quantity not specified" in m or _WEIGHT_MEASURE.match(m) or _volume_portion([p]):
             continue
         out.append(p)
-    return sorted(out, key=lambda p: (bool(WHOLE_ITEM.search(p.measure)), _size_rank(p.measure)))
+    head = head_noun(phrase)
+
+    def whole(p: Portion) -> bool:     # "1 medium pizza (11-12" diameter)" is the dish; "1 cake" of rice cakes is not
+        return bool(WHOLE_ITEM.search(p.measure)) and (not _names_item(p.measure, head) or
+                                                        bool(re.search(r"\d|\"|diameter|\bdia\b|whole|entire",
+                                                                       p.measure, re.IGNORECASE)))
+    return sorted(out, key=lambda p: (_size_rank(p.measure) >= 2, whole(p),
+                                      p.amount > 1 or not _names_item(p.measure, head),
+                                      bool(SUB_PIECE.search(p.measure)), _size_rank(p.measure)))
+
+
+HANDFUL_UNITS = {"handful", "handfuls"}
+# a hot drink's own name (its family, before the first comma): "Coffee, brewed", "Tea, hot, leaf, black"; not
+# "Cream, ... (coffee cream)" or "Coffee creamer"
+HOT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:coffee|tea|chai|cocoa|hot chocolate)\b(?![^,]*\b(?:creamer|cream|whitener|"
+                       r"liqueur|cake|substitute))(?!.*\b(?:latte|mocha|cappuccino|frappuccino|iced|powder|instant|dry|"
+                       r"ready to drink|bottled)\b)", re.IGNORECASE)
+
+
+def _handful(portions: list[Portion], category: str, name: str) -> float:
+    """Grams in a handful: an ounce of nuts, seeds or dried fruit and snacks; half a cup of anything else that
+    has a volume portion (berries, grapes, cereal); else 40 g."""
+    if re.search(r"\b(?:nuts?|seeds?|almonds?|cashews?|peanuts?|pecans?|walnuts?|pistachios?|raisins?|dried|chips|"
+                 r"pretzels?|crackers?|trail mix|popcorn)\b|nut and seed|snacks", f"{category} {name}", re.IGNORECASE):
+        return 28.35
+    vp = _volume_portion(portions)
+    if vp:
+        p, unit = vp
+        return 0.5 * ML_PER["cup"] / ML_PER[unit] * _per_unit(p)
+    return 40.0
 
 
 def _size_rank(measure: str) -> int:
     """Order of preference when a count names no size: a medium or regular item, then an unsized one, then small
     or large, then the extremes ("1 extra small" is not what "a banana" means)."""
     m = measure.lower()
-    if re.search(r"\b(?:extra|jumbo|mini|miniature|bite|snack size|fun size|king)\b", m):
+    if re.search(r"\b(?:extra|jumbo|mini|miniature|bite|snack[- ]size|fun[- ]size|king|cracker[- ]size|crust not|baby)\b", m):
         return 3
     if re.search(r"\b(?:medium|regular|standard|average)\b", m):
         return 0
@@ -144,6 +199,13 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
             return ml / ML_PER[unit] * _per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
         d, how = category_density(category, name)
         return ml * d, f"volume at {how} (no volume portion)"
+    if m.unit in HANDFUL_UNITS:
+        return q * _handful(portions, category, name), f"handful ({_handful(portions, category, name):.0f} g)"
+    if m.unit_kind == "count" and m.unit is None and HOT_DRINK.search(name or "") and not size:
+        vp = _volume_portion(portions)
+        if vp:           # "a coffee", "a cuppa": a cup of it, not a café's medium (16 fl oz)
+            p, unit = vp
+            return q * ML_PER["cup"] / ML_PER[unit] * _per_unit(p), f"1 cup via '{p.measure}'"
     if m.unit_kind == "count" and m.unit:
         cands = []
         for word in UNIT_ALIASES.get(m.unit, [m.unit]):
@@ -153,6 +215,7 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         if size:
             sized = [p for p in cands if size in p.measure.lower()]
             cands = sized or cands
+        cands = sorted(cands, key=lambda p: _size_rank(p.measure))     # "slice, regular" before "slice, snack-size"
         if cands:
             return q * _per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
         if m.unit in CONTAINER_ML:
@@ -164,7 +227,7 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
             d, how = category_density(category, name)
             return q * CONTAINER_ML[m.unit] * d, f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at {how}"
     if m.unit_kind in ("count", "none") or (m.unit_kind == "count" and m.unit):
-        count = _countlike(portions)
+        count = _countlike(portions, m.phrase)
         if size:
             sized = [p for p in portions if size in p.measure.lower()]
             if sized:

@@ -107,3 +107,29 @@ def test_length_measures_and_mass_only_portions():
     # ... but a named unit that the food lacks still counts that mass once per unit
     assert grams_for(one("2 slices of meatloaf"), tamale)[0] == pytest.approx(2 * 113 / 4)
 
+
+
+def test_counts_take_one_whole_item_not_a_piece_of_it():
+    avocado = [Portion("slice", 1, 15, "f"), Portion("fruit", 1, 150, "f"), Portion("cup", 1, 150, "f")]
+    assert grams_for(one("half an avocado"), avocado)[0] == 75                     # half a fruit, not half a slice
+    melon = [Portion("cube", 1, 15, "f"), Portion("medium wedge/slice", 1, 70, "f"), Portion("medium melon", 1, 550, "f")]
+    assert grams_for(one("half a cantaloupe"), melon)[0] == 275
+    cakes = [Portion("cake", 1, 9, "f"), Portion("small or medium single serving bag", 1, 45, "f")]
+    assert grams_for(one("2 rice cakes"), cakes)[0] == 18                          # "cake" is what is counted
+    bar = [Portion("Butterfinger BB's", 10, 30, "f"), Portion("bar (1.6 oz)", 1, 45, "f")]
+    assert grams_for(one("a Butterfinger bar"), bar)[0] == 45
+    pizza = [Portion('medium pizza (11-12" diameter)', 1, 883, "f"), Portion("piece, NFS", 1, 164, "f")]
+    assert grams_for(one("a cheese pizza"), pizza)[0] == 164                       # a piece, not the whole pie
+    bread = [Portion("slice, snack-size", 1, 10, "f"), Portion("medium or regular slice", 1, 32, "f")]
+    assert grams_for(one("two slices of rye bread"), bread)[0] == 64
+
+
+def test_handfuls_and_hot_drinks():
+    berries = [Portion("berry", 1, 2, "f"), Portion("cup", 1, 150, "f")]
+    assert grams_for(one("a handful of blueberries"), berries, name="Blueberries, raw")[0] == 75
+    assert grams_for(one("a handful of almonds"), [], category="Nut and Seed Products", name="Almonds")[0] == \
+        pytest.approx(28.35)
+    coffee = [Portion("fl oz", 1, 30, "f"), Portion("medium", 1, 480, "f")]
+    assert grams_for(one("a coffee"), coffee, name="Coffee, brewed")[0] == pytest.approx(240, rel=0.02)
+    cream = [Portion("container, individual", 1, 15, "f"), Portion("fl oz", 1, 30, "f")]
+    assert grams_for(one("cream"), cream, name="Cream, fluid, light (coffee cream or table cream)")[0] == 15
