@@ -185,6 +185,10 @@ ALIASES = {
     "hamburger patty": "Beef, ground, patty", "dinner roll": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
     "dinner rolls": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
     "carrot sticks": "Carrots, raw", "baby carrots": "Carrots, raw", "tuna salad": "Tuna salad, made with mayonnaise",
+    "hot dog": "Hot dog sandwich, NFS, on white bun", "hot dogs": "Hot dog sandwich, NFS, on white bun",
+    "hotdog": "Hot dog sandwich, NFS, on white bun", "club sandwich": "Club sandwich on white",
+    "turkey club": "Club sandwich on white", "macchiato": "Coffee, macchiato",
+    "caramel macchiato": "Coffee, macchiato, sweetened",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -225,7 +229,11 @@ DRINK_ADDITION = re.compile(rf"\b(?P<drink>coffee|coffees|tea|teas|latte|espress
 DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and|&)\s+){_ADDITION_LEAD}(?P<what>{_ADDITION})\b",
                                 re.IGNORECASE)
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
-                        r"\bon\b(?! the side| the way| my way| the go| the run| top)|\bover\b|\bn\b)\s*", re.IGNORECASE)
+                        r"\bon\b(?! the side| the way| my way| the go| the run| top)|\bover\b|\bn\b|"
+                        r"\bin my\b(?!\s+(?:car|office|room|bed|kitchen|desk|lunch ?box|bag|house|apartment|break|"
+                        r"hotel|dorm|sleep|dreams?))|\bpiled on\b)\s*", re.IGNORECASE)
+# whose food it was, not part of the food ("my friend's brownie", "my smoothie", "her fries")
+POSSESSIVE = re.compile(r"\b(?:my|his|her|their|our|your)\s+(?:(?:\w+\s+)?\w+'s\s+)?", re.IGNORECASE)
 # "a pb&j on wheat", "turkey on rye": the bread a sandwich is on, said by its kind alone, is not a food of its own
 ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough|multigrain|multi-grain|grain|"
                            r"pumpernickel)\b(?=\s*(?:$|[,;.!?+&]|\band\b|\bwith\b|\bw\b|\bplus\b))", re.IGNORECASE)
@@ -270,7 +278,7 @@ NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|didn'?t have|did not have|d
 NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didnt)\s+(?:eat(?:en)?|had)\s+"
                            r"(?:anything|a thing|yet|today)|nothing\s+(?:yet|today|so far|at all|since)|(?:i've|i have)?"
                            r"\s*eaten nothing|ate nothing|had nothing|not eaten (?:yet|today)|empty stomach|"
-                           r"haven't eaten|have not eaten|nothing(?!\s+(?:too\s+)?(?:heavy|fancy|big|spicy|fried|greasy|sweet|"
+                           r"haven't eaten|have not eaten|fasted|fasting|zero food|no food|nothing(?!\s+(?:too\s+)?(?:heavy|fancy|big|spicy|fried|greasy|sweet|"
                            r"complicated|special|crazy|rich|with)\b))\b", re.IGNORECASE)
 NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|"
                          r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
@@ -459,7 +467,9 @@ CLAUSE_SPLIT = re.compile(
 ALLERGEN_WORDS_ONLY = re.compile(r"allerg\w*", re.IGNORECASE)
 MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+)?"
                          rf"(?:late\s+|early\s+|quick\s+)?(?P<m1>{_MEAL_ALT})|(?P<m2>{_MEAL_ALT})\s+(?:was|is|were|today)|"
-                         rf"(?P<t>{'|'.join(map(re.escape, TIME_MEALS))}))\b", re.IGNORECASE)
+                         rf"(?P<t>{'|'.join(map(re.escape, TIME_MEALS))}))\b|"
+                         # "Lunch: chicken caesar salad", "lunch at my desk: a scoop of tuna salad"
+                         rf"\b(?P<m4>{_MEAL_ALT})(?:\s+at\s+[\w' ]{{1,30}}?)?\s*:", re.IGNORECASE)
 EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
                       r"grabbed|snacked on|consumed|finished|munched on|devoured|tried|got)\b|"
                       r"\b(?:had|ate|eaten|drank|having|eating|drinking|chugged|snacked on|snacking on|munched on|"

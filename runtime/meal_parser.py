@@ -44,7 +44,8 @@ COUNT_UNITS = ["slice", "slices", "piece", "pieces", "can", "cans", "bottle", "b
                "container", "containers", "carton", "cartons", "jar", "jars", "plate", "plates", "shot", "shots",
                "pat", "pats", "sprig", "sprigs", "clove", "cloves", "leaf", "leaves", "square", "squares",
                "pouch", "pouches", "order", "orders", "spoonful", "spoonfuls", "dollop", "drizzle", "pinch",
-               "dash", "splash", "sprinkle", "cube", "cubes", "bag", "bags", "tub", "carafe", "pitcher", "drumstick"]
+               "dash", "splash", "sprinkle", "cube", "cubes", "bag", "bags", "tub", "carafe", "pitcher", "drumstick",
+               "bite", "bites", "sip", "sips", "forkful", "forkfuls"]
 SIZES = ["extra small", "extra large", "small", "medium", "large", "regular", "jumbo", "mini", "big", "thin",
          "thick", "individual", "snack-size", "fun size", "king size", "standard", "huge", "massive", "giant",
          "tall", "tiny", "little", "generous", "hefty", "venti", "grande"]

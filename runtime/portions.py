@@ -145,6 +145,8 @@ def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
 
 
 HANDFUL_UNITS = {"handful", "handfuls"}
+# a mouthful, whatever the food: a bite or a forkful about 15 g, a sip about 15 ml
+MOUTHFUL_G = {"bite": 15.0, "bites": 15.0, "forkful": 15.0, "forkfuls": 15.0, "sip": 15.0, "sips": 15.0}
 # a hot drink's own name (its family, before the first comma): "Coffee, brewed", "Tea, hot, leaf, black"; not
 # "Cream, ... (coffee cream)" or "Coffee creamer"
 HOT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:coffee|tea|chai|cocoa|hot chocolate)\b(?![^,]*\b(?:creamer|cream|whitener|"
@@ -199,6 +201,8 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
             return ml / ML_PER[unit] * _per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
         d, how = category_density(category, name)
         return ml * d, f"volume at {how} (no volume portion)"
+    if m.unit in MOUTHFUL_G:
+        return q * MOUTHFUL_G[m.unit], f"{m.unit} = {MOUTHFUL_G[m.unit]:g} g"
     if m.unit in HANDFUL_UNITS:
         return q * _handful(portions, category, name), f"handful ({_handful(portions, category, name):.0f} g)"
     if m.unit_kind == "count" and m.unit is None and HOT_DRINK.search(name or "") and not size:

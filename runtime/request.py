@@ -324,8 +324,8 @@ def _meal_spans(clause: str) -> list[tuple[str, str | None]]:
     out, last = [], 0
     markers = list(lx.MEAL_MARKER.finditer(clause))
     for i, m in enumerate(markers):
-        meal = lx.MEAL_WORDS[(m.group("m1") or m.group("m2")).lower()] if (m.group("m1") or m.group("m2")) \
-            else lx.TIME_MEALS[m.group("t").lower()]
+        word = m.group("m1") or m.group("m2") or m.group("m4")
+        meal = lx.MEAL_WORDS[word.lower()] if word else lx.TIME_MEALS[m.group("t").lower()]
         before = clause[last:m.start()]
         if _content(lx.EAT_LEAD.sub(" ", before)):
             out.append((before, meal))
@@ -356,6 +356,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
         for piece in _split_list(body):
             piece = lx.WHERE_WHEN.sub("", piece)
+            piece = lx.POSSESSIVE.sub("", piece)          # "a bite of my friend's brownie", "my smoothie"
             if _words(piece) and set(_words(piece)) <= lx.CHAT_WORDS | lx.STOPWORDS:
                 continue                    # "grilled cheese and tomato soup, classic"
             prev = req.intake[-1] if found else None

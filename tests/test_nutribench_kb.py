@@ -192,3 +192,7 @@ def test_plainness_prefers_fndds_unspecified_forms_and_restaurant_versions_are_p
     assert _plainness("Pork chop, fried, NS as to fat eaten") == 2 and _plainness("Walnuts, honey roasted") == 2
     assert state_penalty("steamed broccoli", "Broccoli, cooked, from restaurant") == 1.0
     assert state_penalty("broccoli from a restaurant", "Broccoli, cooked, from restaurant") == 0.0
+    from runtime.stages.ground import brand_penalty
+    assert brand_penalty("salad with grilled chicken", "McDONALD'S, Bacon Ranch Salad with Grilled Chicken") == 1.0
+    assert brand_penalty("mcdonald's salad", "McDONALD'S, Bacon Ranch Salad with Grilled Chicken") == 0.0
+    assert brand_penalty("salad with grilled chicken", "Chicken or turkey garden salad") == 0.0

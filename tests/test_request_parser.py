@@ -283,3 +283,12 @@ def test_plain_names_and_size_words():
     assert _phrases("a huge steak and a tall glass of iced tea") == ["steak", "iced tea"]
     req = parse_request("never got lunch. had a couple of oreos")
     assert req.skipped_meals == ["lunch"] and [m.query for m in req.intake] == ["Cookie, chocolate sandwich"]
+
+
+def test_possessives_bites_and_meal_headings():
+    req = parse_request("just had a bite of my sister's cheesecake")
+    assert [(m.mention.phrase, m.mention.unit) for m in req.intake] == [("cheesecake", "bite")]
+    req = parse_request("Dinner: grilled salmon and a baked potato")
+    assert [(m.mention.phrase, m.meal) for m in req.intake] == [("grilled salmon", "dinner"), ("baked potato", "dinner")]
+    assert [m.mention.phrase for m in parse_request("oat milk in my coffee").intake] == ["oat milk", "coffee"]
+    assert parse_request("fasted until noon").intake == []

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from runtime.catalog import NUTRIENTS, FoodCatalog
+from runtime.catalog import BRAND, NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
 from runtime.cuisine import Dish, alias_phrase, match_dish
 from runtime.meal_parser import Mention
@@ -96,6 +96,14 @@ def state_penalty(phrase: str, name: str) -> float:
     if nw & SETTING_WORDS and not pw & (SETTING_WORDS | {"takeout", "take-out", "diner", "ordered", "chain"}):
         units += 1.0
     return units
+
+
+def brand_penalty(phrase: str, name: str) -> float:
+    """1 when candidate ``name`` is a branded product (KELLOGG'S, McDONALD'S) whose brand the mention does not
+    name: "McDONALD'S, Bacon Ranch Salad with Grilled Chicken" for "a big salad w grilled chicken"."""
+    brand = BRAND.search(name)
+    pw = set(_WORD.findall(phrase.lower()))
+    return 1.0 if brand and not any(w in pw for w in _WORD.findall(brand.group(0).lower()) if len(w) > 2) else 0.0
 
 
 def _stem(w: str) -> str:
@@ -238,13 +246,17 @@ class Grounder:
     def rerank(self, phrases: list[str], rows: np.ndarray, scores: np.ndarray,
                wet_check: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Re-score the hybrid top-k: plus ``LEXICAL_WEIGHT`` × word overlap, minus ``STATE_PENALTY`` per food-state
-        conflict and ``FAMILY_PENALTY`` × family mismatch (and, with ``wet_check``, ``WET_PENALTY`` for a dry,
-        carbohydrate-dense food named for a drink or a cooked dish); re-sort each row."""
+        conflict and ``FAMILY_PENALTY`` × family mismatch; with ``wet_check`` (meal descriptions from any country),
+        ``WET_PENALTY`` for a dry, carbohydrate-dense food named for a drink or a cooked dish, and without it (a
+        person's own words, recipe lines) ``STATE_PENALTY`` for a brand the mention does not name. Survey meal
+        descriptions name fast-food and packaged foods as eaten, and on NutriBench's dev rows the brand penalty
+        lost 22 rows for 10 won (carbohydrate), so it is off there; re-sort each row."""
         names = self.catalog.names
         carb = self.catalog.per100[:, self.catalog.col["carb_g"]]
         adj = scores + np.array([[LEXICAL_WEIGHT * lexical_overlap(p, names[i]) - STATE_PENALTY *
                                   state_penalty(p, names[i]) - FAMILY_PENALTY * family_mismatch(p, names[i])
-                                  - (WET_PENALTY * wet_conflict(p, names[i], carb[i]) if wet_check else 0.0)
+                                  - (WET_PENALTY * wet_conflict(p, names[i], carb[i]) if wet_check
+                                     else STATE_PENALTY * brand_penalty(p, names[i]))
                                   for i in r] for p, r in zip(phrases, rows)])
         order = np.argsort(-adj, axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
