@@ -199,7 +199,7 @@ WHERE_WHEN = re.compile(r"\s+(?:(?:right|just|straight)\s+)?(?:at|before|after|p
                         r"the gym|night|noon|midnight|lunchtime|the \w+|(?:my\s+|a\s+|the\s+)?(?:\w+\s+)?(?:run|workout|"
                         r"day|gym|practice|training|class|breakfast|brunch|lunch|dinner|supper|hike|swim|ride|game|shift|"
                         r"meeting|party|movie))\b.*$|\s+(?:to break (?:the|my) fast|all (?:day|morning|afternoon|evening|night)|this am|this pm|lol|lmao|haha|"
-                        r"oops|rn|instead|for once)\b.*$", re.IGNORECASE)
+                        r"oops|rn|instead|for once|so far|for now|earlier)\b.*$", re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
@@ -253,7 +253,7 @@ FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|p
                     r"help|help me|please help|what now|now what|anyway|good morning|good evening|oh|ah|lol|"
                     r"any ideas|ideas|thoughts|cheers|yes|no|sure|right|hm+|erm|quick question|question|"
                     r"where do i (?:even )?start|idk|i don'?t know|no idea|any meal|whatever meal|"
-                    r"i (?:only )?have (?:about |like )?\d+ ?(?:min|mins|minutes|hours?)|i'?m in a (?:hurry|rush))"
+                    r"(?:i|we) (?:only )?have (?:about |like )?\d+ ?(?:min|mins|minutes|hours?)|i'?m in a (?:hurry|rush))"
                     r"(?:[\s,!.?]+(?:hi|hello|hey|thanks|please|ok|okay|hmm+|so|help|now|what now|well|anyway|there|"
                     r"assistant|me|guys))*[\s!.?,]*$", re.IGNORECASE)
 EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
@@ -440,6 +440,10 @@ FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freeze
                        r"we have (?!\d|no\b|to\b|time\b|guests\b|people\b)|(?:that |which )?we have$|"
                        r"available|availability|make here|cook here|here at home|from home|what's (?:here|there|around))\b",
                        re.IGNORECASE)
+# foods the home has, said in the request ("we have eggs, spinach and feta, what can I cook"): what to cook with
+HAVE_FOODS = re.compile(r"^(?:so\s+|and\s+|but\s+)?(?:we|i)(?:'ve| have)(?:\s+got)?\s+(?:some\s+|a\s+|an\s+|the\s+)?"
+                        r"(?P<x>[a-z][a-z ,&'-]{1,80}?)(?:\s+(?:at home|in the fridge|in the pantry|here|left|leftover))?"
+                        r"\s*$", re.IGNORECASE)
 # words a short clause may hold besides meal words and still be an ask ("high fiber dinner?", "lunch ideas")
 ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "good", "big", "small", "tonight", "today",
                   "later", "tomorrow", "next", "now", "please", "suggestions", "suggestion", "options", "option", "then",

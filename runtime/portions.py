@@ -144,6 +144,7 @@ def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
                                       bool(SUB_PIECE.search(p.measure)), _size_rank(p.measure)))
 
 
+SOFT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:soft drink|carbonated|cola\b|soda\b)", re.IGNORECASE)
 HANDFUL_UNITS = {"handful", "handfuls"}
 # a mouthful, whatever the food: a bite or a forkful about 15 g, a sip about 15 ml
 MOUTHFUL_G = {"bite": 15.0, "bites": 15.0, "forkful": 15.0, "forkfuls": 15.0, "sip": 15.0, "sips": 15.0}
@@ -210,6 +211,11 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         if vp:           # "a coffee", "a cuppa": a cup of it, not a café's medium (16 fl oz)
             p, unit = vp
             return q * ML_PER["cup"] / ML_PER[unit] * _per_unit(p), f"1 cup via '{p.measure}'"
+    if m.unit_kind == "count" and m.unit is None and SOFT_DRINK.search(name or "") and not size:
+        vp = _volume_portion(portions)    # "a diet coke": a can of it, not a fast-food medium (16.9 fl oz)
+        if vp:
+            p, unit = vp
+            return q * CONTAINER_ML["can"] / ML_PER[unit] * _per_unit(p), f"can = {CONTAINER_ML['can']:g} ml via '{p.measure}'"
     if m.unit_kind == "count" and m.unit:
         cands = []
         for word in UNIT_ALIASES.get(m.unit, [m.unit]):

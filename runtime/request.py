@@ -157,7 +157,7 @@ def _items(text: str) -> list[str]:
     """A like/dislike phrase as items: "mushrooms and onions" -> ["mushrooms", "onions"]."""
     text = re.sub(r"\b(?:food|foods|stuff|things|dishes|very much|a lot|so much|anything|at all|in my food|"
                   r"(?:for|at|in|with) (?:my |the |a )?(?:breakfast|lunch|dinner|snack|meal|it)|please|pls|thanks|"
-                  r"for me|today|tonight|lately|these days|anymore|haha|lol|tbh|honestly|ugh|really|though|tho|my)\b", "",
+                  r"for me|today|tonight|lately|these days|anymore|haha|lol|tbh|honestly|ugh|really|though|tho|my|leftovers?)\b", "",
                   text, flags=re.IGNORECASE)
     items = []
     for it in re.split(r"\s*(?:,|:|\band\b|\bn\b|\bor\b|&|/)\s*", text):
@@ -303,6 +303,10 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
         x = m.group("x").strip().lower()
         if not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
             _add(req.wanted, [x])
+    have = lx.HAVE_FOODS.match(clause) if home else None
+    if have and not lx.CONDITION_RX["diabetes"].search(clause):
+        _add(req.wanted, [x for x in _items(have.group("x")) if not lx.NOT_WANTED.match(x) and not re.search(
+            r"\d|\b(?:time|minutes?|hours?|kids|guests|people|friends|no|nothing|diabetes|allerg\w*)\b", x)])
     req.from_home = req.from_home or home
     return True
 
@@ -345,7 +349,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
     when any was found."""
     found = False
     for span, span_meal in _meal_spans(clause):
-        span_meal = span_meal or meal
+        span_meal = span_meal or meal or ("snack" if re.search(r"\bsnack(?:ed|ing) on\b", span, re.IGNORECASE) else None)
         body = lx.EAT_LEAD.sub(" ", span)
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)

@@ -133,3 +133,5 @@ def test_handfuls_and_hot_drinks():
     assert grams_for(one("a coffee"), coffee, name="Coffee, brewed")[0] == pytest.approx(240, rel=0.02)
     cream = [Portion("container, individual", 1, 15, "f"), Portion("fl oz", 1, 30, "f")]
     assert grams_for(one("cream"), cream, name="Cream, fluid, light (coffee cream or table cream)")[0] == 15
+    soda = [Portion("fl oz", 1, 30, "f"), Portion("medium drink", 1, 495, "f")]
+    assert grams_for(one("a diet coke"), soda, name="Soft drink, cola, diet")[0] == pytest.approx(355, rel=0.02)

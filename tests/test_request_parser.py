@@ -292,3 +292,11 @@ def test_possessives_bites_and_meal_headings():
     assert [(m.mention.phrase, m.meal) for m in req.intake] == [("grilled salmon", "dinner"), ("baked potato", "dinner")]
     assert [m.mention.phrase for m in parse_request("oat milk in my coffee").intake] == ["oat milk", "coffee"]
     assert parse_request("fasted until noon").intake == []
+
+
+def test_foods_the_home_has_are_what_to_cook_with_and_snacking_is_a_snack():
+    req = parse_request("we have eggs, spinach and feta, what can I cook tonight")
+    assert req.wanted == ["eggs", "spinach", "feta"] and req.from_home and req.meals == ["dinner"] and req.intake == []
+    assert parse_request("we have 20 minutes, dinner?").intake == []
+    req = parse_request("snacked on grapes and cheese sticks")
+    assert {m.meal for m in req.intake} == {"snack"}
