@@ -194,7 +194,9 @@ ALIASES = {
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
              "n": "and", "bfast": "breakfast", "veg": "vegetables"}
 # where and when something was eaten, not part of the food ("at my desk", "before bed", "at 10ish")
-WHERE_WHEN = re.compile(r"\s+(?:(?:right|just|straight)\s+)?(?:at|before|after|post|pre|on the way to|during|around|in|till|"
+WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+(?:a\s+|my\s+|the\s+)?(?:\w+\s+)?(?:run|workout|gym|"
+                        r"game|training|practice|class|ride|swim|hike|lift|session)\s*$|"
+                        r"\s+(?:(?:right|just|straight)\s+)?(?:at|before|after|on the way to|during|around|in|till|"
                         r"until)[\s-]+(?:\d{1,2}(?::\d\d)?\s*(?:ish|am|pm)?|my desk|work|home|bed|school|the office|"
                         r"the gym|night|noon|midnight|lunchtime|the \w+|(?:my\s+|a\s+|the\s+)?(?:\w+\s+)?(?:run|workout|"
                         r"day|gym|practice|training|class|breakfast|brunch|lunch|dinner|supper|hike|swim|ride|game|shift|"
@@ -212,7 +214,7 @@ DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|b
 # ham n cheese"), up to the next list item that has its own article or number ("..., and a coffee")
 DISH_WITH = re.compile(r"\b(?:sandwich|wrap|omelet|omelette|salad|burrito|bowl|quesadilla|panini|sub|tacos?|pizza|"
                        r"crepe|frittata)\s+(?:with|w/?)\s+(?:(?!\b(?:and|n|with|w|plus|along with|&)\s+(?:a|an|some|the|"
-                       r"my|one|two|three|\d+)\b)[\w' &-])+?(?=\s*(?:$|[,;+]|\b(?:and|n|with|w|plus|along with|&)\s+"
+                       r"my|one|two|three|\d+)\b)[\w' &-]){1,120}?(?=\s*(?:$|[,;+]|\b(?:and|n|with|w|plus|along with|&)\s+"
                        r"(?:a|an|some|the|my|one|two|three|\d+)\b))", re.IGNORECASE)
 # what a hot drink is taken "with" is a splash or a spoonful, not a cup of its own: "coffee with milk" logs a
 # splash (2 tbsp) of milk, "tea with honey" a teaspoon, unless an amount is said ("tea with 1 cup of milk")
@@ -260,7 +262,7 @@ EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having
                       r"consumed|finished|munched|i'm having|just had|got|devoured|nibbled on|tried|chugged|snacking on|"
                       r"so far(?: only| just)?|"
                       # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
-                      rf"(?:{_MEAL_ALT})\s+(?:was|were))\b", re.IGNORECASE)
+                      rf"(?:{_MEAL_ALT})\s+(?:was|were))\b|\b(?:{_MEAL_ALT})\s*:", re.IGNORECASE)   # "Lunch: tuna salad"
 ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|pack|get|bring|order)|whats|what(?:'s| is) (?:a |an |the )?(?:good|best|safe|ok|okay|fine|healthy|quick|easy|decent|nice)|suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
                  r"what(?:'s| is) (?:good|best|a good|safe|ok|okay|fine|healthy)|give me|anything (?:for|to|good|light|healthy|quick|with|i can)|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
@@ -283,7 +285,7 @@ NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didn
 NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|"
                          r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
                          r"cooked|order|ordered)\b|\b(?:passed on|turned down|said no to|resisted|skipped)\b|"
-                         r"^\s*no\s+(?:\w+\s+){1,3}(?:today|yet|so far|all day)\b|"
+                         r"^\s*no\s+(?:\w+\s+){1,3}(?:today|yet|so far|all day)\b(?!\s*(?:please|pls|plz|for me|thanks|thx))|"
                          r"\bgoing to have\b.*\bbut (?:didn'?t|did not)\b", re.IGNORECASE)
 EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for)\b\s+"
                     r"(?!didn|did not|not|never|no\b)(?:had\s+|a\s+bit\s+of\s+)?",
@@ -328,7 +330,8 @@ SOMEONE_ELSE_ATE = re.compile(r"^(?:and\s+|but\s+)?(?:my|our|the)\s+(?:sister|br
                               r"coworker|dog|cat)\s+(?:got|had|ate|took|finished|drank|wanted|is having|are having)\b|"
                               r"^(?:he|she|they)\s+(?:got|had|ate|took|finished)\b", re.IGNORECASE)
 # "no soda today", "no snacks yet": a day's abstinence, not a dislike
-TODAY_ONLY = re.compile(r"\b(?:today|yet|so far|all day|this morning|since breakfast|since lunch)\b", re.IGNORECASE)
+TODAY_ONLY = re.compile(r"\b(?:today|yet|so far|all day|this morning|since breakfast|since lunch)\b"
+                        r"(?!\s*(?:please|pls|plz|for me|thanks|thx))", re.IGNORECASE)
 # "only water all day", "just a salad": after a negation, what was eaten after all
 ONLY_LEAD = re.compile(r"^\s*(?:but\s+)?(?:only|just)\s+(?:had\s+|ate\s+|drank\s+)?", re.IGNORECASE)
 # who or what a meal is for, in an ask ("dinner for two", "snacks for a long hike")
@@ -338,8 +341,13 @@ ASK_PURPOSE = re.compile(r"\bfor (?:a |the |my |our )?(?:\w+\s+)?(?:two|three|fo
                          r"\bmidnight\b|\bafternoon\b|\bmorning\b|\bevening\b|\bok\b|\bokay\b|\bfine\b|\bis\b",
                          re.IGNORECASE)
 # an allergy denied ("no allergies", "not allergic to anything", "not an allergy tho"): nothing becomes an allergy
-NO_ALLERGY = re.compile(r"\bno (?:food |known )?allerg(?:y|ies)\b|\bnot (?:an? )?allerg(?:y|ic|ies)\b|"
-                        r"\bnot allergic to anything\b|\ballergic to nothing\b|\bnothing i'?m allergic to\b", re.IGNORECASE)
+# The denial's own span is taken out of the clause, and what is left is read as usual: "no allergies except
+# shellfish", "not allergic to anything but peanuts", "not an allergy, it's celiac" keep shellfish, peanuts, gluten.
+NO_ALLERGY = re.compile(r"\bno (?:food |known |real )?allerg(?:y|ies)\b|\bnot allergic to (?:anything|any food)(?: else)?\b|"
+                        r"\ballergic to nothing(?: else)?\b|\bnothing i'?m allergic to\b|\bnot (?:an? )?allerg(?:y|ic|ies)\b",
+                        re.IGNORECASE)
+# what reopens an allergy after its denial ("no allergies except shellfish")
+ALLERGY_REOPEN = re.compile(r"\b(?:except(?: for)?|apart from|other than|besides|save for|but|only)\b", re.IGNORECASE)
 # where an allergy clause goes on to a dislike ("allergic to shellfish and also hate fish")
 DISLIKE_TURN = re.compile(r"\s*(?:,|\band\b|\bbut\b)?\s*(?:also\s+|i\s+)?(?:hate|hates|dislike|dislikes|don'?t like|"
                           r"can'?t stand|not a fan of)\b.*$", re.IGNORECASE)
@@ -394,6 +402,11 @@ DISLIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+(?:also\s+)?|\b(?:i|who)\
 NOT_DISLIKE = re.compile(r"^(?:idea|ideas|time|cooking|more|less|rush|problem|problems|worries|thanks|way|money|"
                          r"energy|appetite|pressure|clue|plans?|preference|preferences|restrictions?|allerg\w*|"
                          r"big deal|hurry|fuss|oven|stove|kitchen|one|thing|things|matter)\b", re.IGNORECASE)
+# "had a nut-free granola bar": a food eaten that is free of an allergen says nothing about the person
+FREE_OF_EATEN = re.compile(r"\b(?:had|ate|grabbed|drank|got|having|eating|bought|tried)\s+(?:a|an|the|some|my|\d+)\s+"
+                           r"(?:[\w-]+\s+){0,2}?[\w]+[- ]free\s+\w+", re.IGNORECASE)
+# allergen nouns' misspellings that are other common words ("daily" is one letter from "dairy")
+NOT_ALLERGEN_TYPO = {"daily", "fishy", "wheats", "milky", "eggy", "dairy"}
 FREE_OF = re.compile(r"\b(?:gluten|dairy|nut|peanut|egg|soy|wheat|lactose|shellfish|fish|sesame|milk)[- ]free\b",
                      re.IGNORECASE)
 SOMEONE_ELSE = re.compile(r"\bruns in (?:my|the) family|\bfamily history|\bmy (?:mom|mum|mother|dad|father|wife|husband|"
@@ -437,7 +450,9 @@ NOT_WANTED = re.compile(r"^(?:what|whatever|less|more|lots|high|low|no|little|fe
                         r"my|our|me|us|food|something|anything|stuff|what's|whats)\b", re.IGNORECASE)
 FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|grab|"
                        r"what (?:we|i)(?:'ve| have| got)|(?:we|i) have (?:here|at home|in)|we've got|on hand|in stock|"
-                       r"we have (?!\d|no\b|to\b|time\b|guests\b|people\b)|(?:that |which )?we have$|"
+                       r"we have (?!\d|no\b|not\b|to\b|been\b|had\b|got to\b|a\b|an\b|time\b|guests\b|people\b|company\b|"
+                       r"plans?\b|kids\b|friends\b|family\b|dinner\b|lunch\b|breakfast\b|a party\b|party\b)|"
+                       r"(?:that |which )?we have$|"
                        r"available|availability|make here|cook here|here at home|from home|what's (?:here|there|around))\b",
                        re.IGNORECASE)
 # foods the home has, said in the request ("we have eggs, spinach and feta, what can I cook"): what to cook with

@@ -59,7 +59,7 @@ QUANTITY_RE = re.compile(
     rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?:(?<!\bon )|(?=an?\s+(?:{_UNIT})\b))(?<!\blike )"
     rf"(?<!\bthan )(?<!\babout )(?P<word>{_WORDNUM})\b)"
     rf"(?:\s+(?P<inner>{_NUM})\s*-?\s*(?P<innerunit>{_UNIT})\b)?"
-    rf"\s*-?\s*(?:(?P<size>{_SIZE})\s+)?(?:(?P<unit>{_UNIT})\b\.?)?(?:\s+of\b)?",
+    rf"\s*-?\s*(?:(?P<size>{_SIZE})\s+)?(?:(?P<unit>{_UNIT})\b(?![- ]?siz)\.?)?(?:\s+of\b)?",   # not "bite-size"
     re.IGNORECASE)
 MEAL_CONTEXT = re.compile(
     r"\b(?:(?:for|as|at|during|with)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+|this\s+)?(?:quick\s+|light\s+|late\s+|early\s+|mid-morning\s+|afternoon\s+|evening\s+|morning\s+|school\s+)?"
@@ -76,8 +76,9 @@ LEAD_IN = re.compile(
     r"today|tonight|this morning|grabbed|grabbing|snacking on|munching on|sipping on|sipping|treating myself to|"
     r"went for|going for|consuming|consumed|including|includes|featuring|that|which|plate of|bowl of|cup of|"
     r"glass of|serving of|portion of)\b[\s,]*", re.IGNORECASE)
-TRAIL = re.compile(r"(?:[\s,;:.!]+|\b(?:and|with|plus|along|also|a|an|the|of|some|on the side|i|to drink|too|as well|"
-                   r"had|have|having|drinking|eating|drank|ate|enjoying|from|that's about|that is about|about|my)\s*)+$",
+# one character or one word per step (no nested repetition: a run of spaces must not backtrack exponentially)
+TRAIL = re.compile(r"(?:[\s,;:.!]|\b(?:and|with|plus|along|also|a|an|the|of|some|on the side|i|to drink|too|as well|"
+                   r"had|have|having|drinking|eating|drank|ate|enjoying|from|that's about|that is about|about|my)\b)+$",
                    re.IGNORECASE)
 SPLIT = re.compile(r"[,;!?]|\.(?!\d)|\band\s+(?:had|have|drank|ate|drinking|eating|having|enjoying|i)\b|\band\b(?=\s+(?:a|an|some|\d|one|two|three|half))|\bwith\b(?=\s+(?:a|an|some|\d|one|two|three|half)\b)"
                    r"|\balong with\b|\bpaired with\b|\bplus\b|\bas well as\b|\bI also\b|\btogether with\b|\balongside\b",
@@ -87,7 +88,7 @@ SPLIT = re.compile(r"[,;!?]|\.(?!\d)|\band\s+(?:had|have|drank|ate|drinking|eati
 _MASS = r"\d+(?:\.\d+)?\s*-?\s*(?:g|grams?|gr|kg|oz|ounces?|ml|milliliters?|millilitres?|fl oz|lbs?|pounds?)\b"
 # "a burrito that weighs 285g" / "milk (244 g)" -> "285g of burrito" / "244 g of milk"
 POSTFIX_WEIGHT = re.compile(
-    rf"(?:\b(?:a|an|one|the|my|some)\s+)?(?P<food>[^,.;:()]+?)\s*(?:,\s*)?(?:\(\s*(?:about\s+|around\s+|roughly\s+)?"
+    rf"(?:\b(?:a|an|one|the|my|some)\s+)?(?P<food>[^,.;:()]{{1,120}}?)\s*(?:,\s*)?(?:\(\s*(?:about\s+|around\s+|roughly\s+)?"
     rf"(?P<q1>{_MASS})\s*\)|\b(?:that|which)?\s*(?:weighs|weighing|weighed|weighs in at|weighing in at|totaling|"
     rf"totalling|amounting to|that's|that is|which is|at)\s+(?:about\s+|around\s+|roughly\s+|approximately\s+)?"
     rf"(?P<q2>{_MASS}))",

@@ -124,9 +124,9 @@ def _names_item(measure: str, head: str) -> bool:
 
 
 def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
-    """Single-item portions ("1 sandwich", "1 medium", "1 fruit"): unsized or medium ones before small, large and
-    extreme sizes; among them a measure that names the food first, pieces of the food ("1 slice" of an avocado)
-    and whole-dish and container measures last."""
+    """Single-item portions ("1 sandwich", "1 medium", "1 fruit"): whole-dish and container measures last; before
+    them, unsized or medium ones before small, large and extreme sizes; among those, a measure that names what the
+    mention counts first and pieces of the food ("1 slice" of an avocado) after."""
     out = []
     for p in portions:
         m = p.measure.lower()
@@ -139,7 +139,7 @@ def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
         return bool(WHOLE_ITEM.search(p.measure)) and (not _names_item(p.measure, head) or
                                                         bool(re.search(r"\d|\"|diameter|\bdia\b|whole|entire",
                                                                        p.measure, re.IGNORECASE)))
-    return sorted(out, key=lambda p: (_size_rank(p.measure) >= 2, whole(p),
+    return sorted(out, key=lambda p: (whole(p), _size_rank(p.measure) >= 2,
                                       p.amount > 1 or not _names_item(p.measure, head),
                                       bool(SUB_PIECE.search(p.measure)), _size_rank(p.measure)))
 
@@ -151,7 +151,8 @@ MOUTHFUL_G = {"bite": 15.0, "bites": 15.0, "forkful": 15.0, "forkfuls": 15.0, "s
 # a hot drink's own name (its family, before the first comma): "Coffee, brewed", "Tea, hot, leaf, black"; not
 # "Cream, ... (coffee cream)" or "Coffee creamer"
 HOT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:coffee|tea|chai|cocoa|hot chocolate)\b(?![^,]*\b(?:creamer|cream|whitener|"
-                       r"liqueur|cake|substitute))(?!.*\b(?:latte|mocha|cappuccino|frappuccino|iced|powder|instant|dry|"
+                       r"liqueur|cake|substitute))(?!.*\b(?:latte|mocha|cappuccino|frappuccino|espresso|macchiato|cortado|ristretto|iced|"
+                       r"powder|instant|dry|"
                        r"ready to drink|bottled)\b)", re.IGNORECASE)
 
 
@@ -252,6 +253,6 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         if qns:
             return q * _per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
         if portions:
-            per = _serving(portions[0]) if not m.unit else _per_unit(portions[0])
+            per = _serving(portions[0]) if not m.unit and m.quantity in (None, 1.0) else _per_unit(portions[0])
             return q * per, f"first portion '{portions[0].amount:g} {portions[0].measure}'"
     return q * DEFAULT_GRAMS, f"default {DEFAULT_GRAMS:g} g (no portion)"

@@ -135,7 +135,10 @@ def _allergies(clause: str) -> list[str]:
     """Allergens named in an allergy clause (user-level keys; "nuts" alone covers tree nuts and peanuts), up to
     where it turns to a dislike ("allergic to shellfish and also hate fish": shellfish only); an allergen noun with
     one typo counts as the noun ("allergic to egss")."""
-    clause = lx.DISLIKE_TURN.sub("", clause)
+    cue = lx.ALLERGY_CUE.search(clause)
+    if cue:     # a dislike after the allergy is not part of it; one before it ("I hate that I'm allergic to X") is kept
+        turn = lx.DISLIKE_TURN.search(clause, cue.end())
+        clause = clause[: turn.start()] if turn else clause
     keys, taken = [], []
     for rx, key in lx.ALLERGEN_RX:
         for m in rx.finditer(clause):
@@ -145,12 +148,27 @@ def _allergies(clause: str) -> list[str]:
             keys += ["tree_nuts", "peanuts"] if key == "nuts" else [key]
     if re.search(r"\bceliac|coeliac\b", clause, re.IGNORECASE) and "gluten" not in keys:
         keys.append("gluten")
-    if not keys and lx.ALLERGY_CUE.search(clause):
-        for w in _words(clause):
-            right = next((n for n in lx.ALLERGEN_NOUNS if len(w) >= 4 and _one_typo(w, n)), None)
-            if right:
-                return _allergies(right)
+    for _, right in _allergen_typos(clause, taken):
+        keys += [k for k in _allergies(right) if k not in keys]
     return list(dict.fromkeys(keys))
+
+
+def _allergen_typos(clause: str, taken: list[tuple[int, int]] | None = None) -> list[tuple[str, str]]:
+    """(word, allergen noun) for each word after an allergy cue that is one typo from an allergen noun and not
+    already read as an allergen ("allergic to egss and sesmae")."""
+    cue = lx.ALLERGY_CUE.search(clause)
+    if not cue:
+        return []
+    out = []
+    for m in re.finditer(r"[a-z]+", clause[cue.end():], re.IGNORECASE):
+        w, at = m.group(0).lower(), cue.end() + m.start()
+        if len(w) < 4 or w in lx.NOT_ALLERGEN_TYPO or any(a <= at < b for a, b in taken or []) or \
+                any(rx.fullmatch(w) for rx, _ in lx.ALLERGEN_RX):
+            continue
+        right = next((n for n in lx.ALLERGEN_NOUNS if _one_typo(w, n)), None)
+        if right:
+            out.append((m.group(0), right))
+    return out
 
 
 def _items(text: str) -> list[str]:
@@ -223,11 +241,19 @@ def _group(m: re.Match) -> str:
 
 def _statement(clause: str, req: ParsedRequest) -> bool:
     """Allergies, conditions, diets, likes and dislikes; ``True`` when the clause says any of them."""
-    hit = False
-    if lx.NO_ALLERGY.search(clause):
-        hit = True      # "no allergies", "not an allergy tho": understood, and nothing becomes an allergy
-    elif lx.ALLERGY_CUE.search(clause) or (lx.FREE_OF.search(clause) and not lx.EAT_VERB.search(clause)):
-        found = _allergies(clause) or _allergies(req.previous_clause)   # "no lobster, I'm allergic"
+    # a denied allergy ("no allergies", "not an allergy tho") is taken out; what is left is read as usual, and an
+    # allergen after "except" / "apart from" / "but" is an allergy ("no allergies except shellfish")
+    denied = bool(lx.NO_ALLERGY.search(clause))
+    text = lx.NO_ALLERGY.sub(" ", clause) if denied else clause
+    hit = denied
+    reopen = lx.ALLERGY_REOPEN.search(text) if denied else None
+    cued = bool(lx.ALLERGY_CUE.search(text)) or bool(lx.FREE_OF.search(text) and not lx.FREE_OF_EATEN.search(text))
+    if cued or (reopen and _allergies(text[reopen.end():])):
+        if cued:
+            found = _allergies(text) or ([] if denied else _allergies(req.previous_clause))  # "no lobster, I'm allergic"
+        else:
+            found = _allergies(text[reopen.end():])
+        req.notes += [f"read '{w}' as '{n}'" for w, n in _allergen_typos(text)]
         if found:
             _add(req.allergies, found)
             # a dislike the allergies now cover goes ("no lobster, I'm allergic"); one of another allergen stays
@@ -252,13 +278,12 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
         if not re.search(r"\bi(?:'d| would) like\b", clause, re.IGNORECASE) and _not_negated(clause, m.start()):
             _add(req.likes, _items(_group(m)))
             hit = True
-    for m in lx.DISLIKE_RX.finditer(clause):
+    for m in lx.DISLIKE_RX.finditer(text):
         if m.group("u"):
             _add(req.dislikes, [m.group("u").lower()])       # "nothing spicy"
             hit = True
             continue
-        if lx.NEGATED_MEAL.search(clause) or lx.NOTHING_EATEN.search(clause) or (
-                lx.ALLERGY_CUE.search(clause[m.start():]) and not lx.NO_ALLERGY.search(clause)):
+        if lx.NEGATED_MEAL.search(clause) or lx.NOTHING_EATEN.search(clause) or lx.ALLERGY_CUE.search(text[m.start():]):
             continue        # "no lobster, I'm allergic": the allergy reads it ("allergic to X, also hate Y" does not)
         if m.group("v") and req.clauses and req.clauses[-1].kind == "intake":
             continue        # "a hamburger for dinner, plain, no cheese" describes what was eaten
@@ -448,6 +473,7 @@ def parse_request(text: str) -> ParsedRequest:
     if len(text) > lx.MAX_REQUEST_CHARS:
         raise ValueError(f"Request too long ({len(text)} characters; at most {lx.MAX_REQUEST_CHARS}).")
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
+    clean = re.sub(r"[ \t]+", " ", clean)       # one space between words
     req = ParsedRequest(text=text, language=detect_language(clean))
     if req.language != "en":
         _foreign(clean, req)

@@ -300,3 +300,34 @@ def test_foods_the_home_has_are_what_to_cook_with_and_snacking_is_a_snack():
     assert parse_request("we have 20 minutes, dinner?").intake == []
     req = parse_request("snacked on grapes and cheese sticks")
     assert {m.meal for m in req.intake} == {"snack"}
+
+
+# An allergy is never lost to a denial of another, a dislike beside it, a diet said with an eating verb or a typo.
+@pytest.mark.parametrize("text, allergies", [
+    ("no allergies except shellfish", ["shellfish"]),
+    ("I am not allergic to anything except peanuts", ["peanuts"]),
+    ("No known allergies apart from sesame", ["sesame"]),
+    ("no food allergies, but lactose intolerant", ["milk"]),
+    ("It's not an allergy, it's celiac", ["gluten"]),
+    ("not allergic, but shellfish makes me sick", ["shellfish"]),
+    ("I'm allergic to peanuts not allergic to anything else", ["peanuts"]),
+    ("I'm not allergic to milk but allergic to eggs", ["egg"]),
+    ("I don't like spicy food and am allergic to peanuts", ["peanuts"]),
+    ("I hate that I'm allergic to peanuts", ["peanuts"]),
+    ("I eat gluten free", ["gluten"]),
+    ("I have to eat dairy free", ["milk"]),
+    ("allergic to egss and sesmae", ["egg", "sesame"]),
+    ("I carry an epipen daily", []),                     # "daily" is not "dairy"
+    ("had a nut-free granola bar this morning", []),
+])
+def test_allergies_survive_denials_dislikes_and_typos(text, allergies):
+    assert sorted(parse_request(text).allergies) == sorted(allergies)
+
+
+def test_a_wish_for_today_is_a_dislike_and_long_inputs_parse_fast():
+    import time
+    assert parse_request("No dairy today please").dislikes == ["dairy"]
+    for text in ["I had toast" + " " * 60 + "x", "sandwich with ham " * 110, "no soda " * 240 + "today"]:
+        t0 = time.perf_counter()
+        parse_request(text[:2000])
+        assert time.perf_counter() - t0 < 5.0, text[:40]      # was unbounded (exponential) for runs of spaces

@@ -98,12 +98,18 @@ def state_penalty(phrase: str, name: str) -> float:
     return units
 
 
+NOT_BRANDS = {"NFS", "NS", "USDA", "FDA", "TM", "II", "III"}    # capitals in USDA names that are not a brand
+
+
 def brand_penalty(phrase: str, name: str) -> float:
     """1 when candidate ``name`` is a branded product (KELLOGG'S, McDONALD'S) whose brand the mention does not
     name: "McDONALD'S, Bacon Ranch Salad with Grilled Chicken" for "a big salad w grilled chicken"."""
-    brand = BRAND.search(name)
-    pw = set(_WORD.findall(phrase.lower()))
-    return 1.0 if brand and not any(w in pw for w in _WORD.findall(brand.group(0).lower()) if len(w) > 2) else 0.0
+    brands = [b.group(0) for b in BRAND.finditer(name) if b.group(0).upper() not in NOT_BRANDS]
+    if not brands:
+        return 0.0
+    said = {w.rstrip("s") for w in _WORD.findall(phrase.lower().replace("'", ""))}
+    named = {w.rstrip("s") for b in brands for w in _WORD.findall(b.lower().replace("'", "")) if len(w) > 2}
+    return 0.0 if said & named else 1.0
 
 
 def _stem(w: str) -> str:
