@@ -50,6 +50,14 @@ SIZES = ["extra small", "extra large", "small", "medium", "large", "regular", "j
          "thick", "individual", "snack-size", "fun size", "king size", "standard", "huge", "massive", "giant",
          "tall", "tiny", "little", "generous", "hefty", "venti", "grande"]
 
+def singular(word: str) -> str:
+    """A word's singular by its ending ("berries" -> "berry", "tomatoes" -> "tomato", "cakes" -> "cake"); the one
+    stemmer the parsers, portions and Stage 1's re-ranking share."""
+    w = word.lower().strip()
+    return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
+        w[:-1] if w.endswith("s") and not w.endswith("ss") else w
+
+
 _NUM = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?|[½⅓⅔¼¾⅛⅕]|\d+\s*[½⅓⅔¼¾⅛⅕])"
 _WORDNUM = "|".join(sorted((re.escape(w) for w in NUMBER_WORDS), key=len, reverse=True))
 _UNIT = "|".join(sorted((re.escape(u) for u in list(UNITS) + COUNT_UNITS), key=len, reverse=True))

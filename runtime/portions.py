@@ -18,7 +18,7 @@ from __future__ import annotations
 import re
 
 from runtime.kb import Portion
-from runtime.meal_parser import UNITS, Mention
+from runtime.meal_parser import UNITS, Mention, singular
 
 DEFAULT_GRAMS = 100.0
 ML_PER = {name: factor for _, (kind, factor, name) in UNITS.items() if kind == "volume"}
@@ -111,9 +111,7 @@ def head_noun(phrase: str) -> str:
     """The noun a mention counts: its last word before "of", "with", a comma … ("ear" of "ear of corn", "cake"
     of "rice cakes", "patty" of "sausage patty"), singular."""
     words = re.findall(r"[a-z]+", _HEAD_END.split(phrase.lower())[0])
-    w = words[-1] if words else ""
-    return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
-        w[:-1] if w.endswith("s") and not w.endswith("ss") else w
+    return singular(words[-1]) if words else ""
 
 
 def _names_item(measure: str, head: str) -> bool:
@@ -154,6 +152,16 @@ HOT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:coffee|tea|chai|cocoa|hot chocola
                        r"liqueur|cake|substitute))(?!.*\b(?:latte|mocha|cappuccino|frappuccino|espresso|macchiato|cortado|ristretto|iced|"
                        r"powder|instant|dry|"
                        r"ready to drink|bottled)\b)", re.IGNORECASE)
+
+
+def _drink_serving(name: str) -> tuple[float, str] | None:
+    """The millilitres of one drink named without a unit, by what it is: a cup of a hot drink, a can of a soft
+    drink; ``None`` for anything else."""
+    if HOT_DRINK.search(name):
+        return ML_PER["cup"], "1 cup"
+    if SOFT_DRINK.search(name):
+        return CONTAINER_ML["can"], f"can = {CONTAINER_ML['can']:g} ml"
+    return None
 
 
 def _handful(portions: list[Portion], category: str, name: str) -> float:
@@ -206,17 +214,13 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
     if m.unit in MOUTHFUL_G:
         return q * MOUTHFUL_G[m.unit], f"{m.unit} = {MOUTHFUL_G[m.unit]:g} g"
     if m.unit in HANDFUL_UNITS:
-        return q * _handful(portions, category, name), f"handful ({_handful(portions, category, name):.0f} g)"
-    if m.unit_kind == "count" and m.unit is None and HOT_DRINK.search(name or "") and not size:
-        vp = _volume_portion(portions)
-        if vp:           # "a coffee", "a cuppa": a cup of it, not a café's medium (16 fl oz)
-            p, unit = vp
-            return q * ML_PER["cup"] / ML_PER[unit] * _per_unit(p), f"1 cup via '{p.measure}'"
-    if m.unit_kind == "count" and m.unit is None and SOFT_DRINK.search(name or "") and not size:
-        vp = _volume_portion(portions)    # "a diet coke": a can of it, not a fast-food medium (16.9 fl oz)
-        if vp:
-            p, unit = vp
-            return q * CONTAINER_ML["can"] / ML_PER[unit] * _per_unit(p), f"can = {CONTAINER_ML['can']:g} ml via '{p.measure}'"
+        g = _handful(portions, category, name)
+        return q * g, f"handful ({g:.0f} g)"
+    drink = (m.unit_kind == "count" and m.unit is None and not size and _volume_portion(portions)
+             and _drink_serving(name or ""))
+    if drink:   # "a coffee" is a cup and "a diet coke" a can, not a café's or a fast-food chain's medium
+        (p, unit), (ml, how) = _volume_portion(portions), drink
+        return q * ml / ML_PER[unit] * _per_unit(p), f"{how} via '{p.measure}'"
     if m.unit_kind == "count" and m.unit:
         cands = []
         for word in UNIT_ALIASES.get(m.unit, [m.unit]):

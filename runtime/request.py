@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 from runtime import lexicon as lx
 from runtime.allergens import normalize_allergies
-from runtime.meal_parser import DESCRIPTORS, Mention, parse_meal
+from runtime.meal_parser import DESCRIPTORS, Mention, parse_meal, singular
 
 
 @dataclass
@@ -222,17 +222,11 @@ def _limit(n: float, unit: str, what: str) -> tuple[str | None, float]:
 
 def _add(values: list[str], new: list[str]) -> None:
     """Append the new items, skipping ones already there as singular or plural."""
-    stems = {_stem(v) for v in values}
+    stems = {singular(v) for v in values}
     for x in new:
-        if _stem(x) not in stems:
+        if singular(x) not in stems:
             values.append(x)
-            stems.add(_stem(x))
-
-
-def _stem(word: str) -> str:
-    w = word.lower().strip()
-    return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
-        w[:-1] if w.endswith("s") and not w.endswith("ss") else w
+            stems.add(singular(x))
 
 
 def _group(m: re.Match) -> str:
@@ -247,12 +241,13 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
     text = lx.NO_ALLERGY.sub(" ", clause) if denied else clause
     hit = denied
     reopen = lx.ALLERGY_REOPEN.search(text) if denied else None
+    reopened = _allergies(text[reopen.end():]) if reopen else []
     cued = bool(lx.ALLERGY_CUE.search(text)) or bool(lx.FREE_OF.search(text) and not lx.FREE_OF_EATEN.search(text))
-    if cued or (reopen and _allergies(text[reopen.end():])):
+    if cued or reopened:
         if cued:
             found = _allergies(text) or ([] if denied else _allergies(req.previous_clause))  # "no lobster, I'm allergic"
         else:
-            found = _allergies(text[reopen.end():])
+            found = reopened
         req.notes += [f"read '{w}' as '{n}'" for w, n in _allergen_typos(text)]
         if found:
             _add(req.allergies, found)

@@ -23,7 +23,7 @@ import numpy as np
 from runtime.catalog import BRAND, NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
 from runtime.cuisine import Dish, alias_phrase, match_dish
-from runtime.meal_parser import Mention
+from runtime.meal_parser import Mention, singular
 from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
 from runtime.text_encoder import TextEncoder, get_encoder
@@ -112,17 +112,12 @@ def brand_penalty(phrase: str, name: str) -> float:
     return 0.0 if said & named else 1.0
 
 
-def _stem(w: str) -> str:
-    return w[:-3] + "y" if w.endswith("ies") else w[:-2] if w.endswith(("oes", "ches", "shes")) else \
-        w[:-1] if w.endswith("s") and not w.endswith("ss") else w
-
-
 def family_mismatch(phrase: str, name: str) -> float:
     """Share of the candidate's family words (before its first comma) that the mention does not contain."""
-    fam = {_stem(w) for w in _WORD.findall(name.split(",")[0].lower()) if w not in _STOP}
+    fam = {singular(w) for w in _WORD.findall(name.split(",")[0].lower()) if w not in _STOP}
     if not fam:
         return 0.0
-    pw = {_stem(w) for w in _WORD.findall(phrase.lower())}
+    pw = {singular(w) for w in _WORD.findall(phrase.lower())}
     return len(fam - pw) / len(fam)
 
 
@@ -152,8 +147,8 @@ def unweighed_echo(item: "GroundedItem") -> bool:
 
 def names_dish(name: str, dish: Dish) -> bool:
     """Whether a food's name names the dish itself (all content words of the dish's name are in it)."""
-    words = {_stem(w) for w in _WORD.findall(dish.name.lower()) if w not in _STOP}
-    nw = {_stem(w) for w in _WORD.findall(name.lower())}
+    words = {singular(w) for w in _WORD.findall(dish.name.lower()) if w not in _STOP}
+    nw = {singular(w) for w in _WORD.findall(name.lower())}
     return words <= nw
 
 
@@ -170,10 +165,10 @@ def grounding_verdict(query: str, name: str, score: float, kb_setting: str,
 
 def lexical_overlap(phrase: str, name: str) -> float:
     """Share of the mention's content words found in the candidate name (plural-insensitive)."""
-    pw = {_stem(w) for w in _WORD.findall(phrase.lower()) if w not in _STOP}
+    pw = {singular(w) for w in _WORD.findall(phrase.lower()) if w not in _STOP}
     if not pw:
         return 0.0
-    nw = {_stem(w) for w in _WORD.findall(name.lower())}
+    nw = {singular(w) for w in _WORD.findall(name.lower())}
     return len(pw & nw) / len(pw)
 
 

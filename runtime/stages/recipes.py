@@ -57,7 +57,6 @@ def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
         + ~protein
 
 
-
 def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
     dressing, desserts only for a snack."""
