@@ -48,6 +48,47 @@ def test_package_size_and_prep():
     assert parse_line("1 (12 fluid ounce) can beer").ml_as_written == pytest.approx(12 * 29.5735)
 
 
+LB, OZ = 453.592, 28.3495
+
+
+@pytest.mark.parametrize("raw,grams,food", [
+    # a size per item, times the count
+    ("1 (2 to 3 pound) whole chicken, cut into pieces", 2.5 * LB, "whole chicken"),
+    ("1 5-to 6-pound leg of lamb, boned, rolled, tied", 5.5 * LB, "leg of lamb"),
+    ("1 4 1/2-pound chicken, fat and giblets removed", 4.5 * LB, "chicken"),
+    ("4 x 6oz boned duck breast", 24 * OZ, "boned duck breast"),
+    ("4 boneless chicken breast halves (about 8 ounces each)", 32 * OZ, "boneless chicken breast halves"),
+    ("2 15-ounce cans cannellini, drained", 30 * OZ, "cannellini"),
+    ("5 long slender 10-ounce sweet potatoes", 50 * OZ, "long slender sweet potatoes"),
+    ("1 1/4-ounce envelope active dry yeast", 0.25 * OZ, "active dry yeast"),       # one quarter-ounce envelope
+    ("1 1/2-pound flank steak", 1.5 * LB, "flank steak"),                          # one steak of 1.5 lb
+    ("1 (3- to 31/2-lb) boneless chuck roast", 3.25 * LB, "boneless chuck roast"),  # "31/2": a lost space
+    ("1 (.25 ounce) package unflavored gelatin", 0.25 * OZ, "unflavored gelatin"),
+    # the whole line's mass
+    ("3 medium eggplants (2 pounds total), trimmed", 2 * LB, "eggplants"),
+    ("12 large figs (about 1 1/2 pounds)", 1.5 * LB, "figs"),
+    ("2 racks pork spareribs (about 6 1/2 pounds)", 6.5 * LB, "racks pork spareribs"),
+    ("1 beef tenderloin, 2 1/2 to 3 lb.", 2.75 * LB, "beef tenderloin"),
+    ("2 cups walnuts (about 8 ounces)", 8 * OZ, "walnuts"),
+    ("14 ounces/400 g spaghetti", 14 * OZ, "spaghetti"),
+    # not this food's mass
+    ("1 refrigerated pie crust (from 15 ounce package), softened", None, "refrigerated pie crust"),
+    ("1 qt carrot juice (from about 3 1/2 lb carrots)", None, "carrot juice"),
+    ("1 bottle (12 fl oz) beer", None, "beer"),
+])
+def test_mass_stated_beside_the_count(raw, grams, food):
+    """A mass printed beside a count or volume is the line's grams, and leaves the food phrase (the main
+    ingredient of a roast had been 100 g by default, or one 14 g portion of 'chicken')."""
+    p = parse_line(raw)
+    assert (p.grams_as_written == pytest.approx(grams, rel=1e-3)) if grams else p.grams_as_written is None
+    assert p.food == food
+
+
+def test_metric_twin_of_a_volume():
+    p = parse_line("1/2 cup/120 ml apple cider")
+    assert p.ml_as_written == pytest.approx(120) and p.food == "apple cider"
+
+
 def test_stated_servings():
     assert stated_servings("Preheat. Serves 4.") == 4
     assert stated_servings("Makes 12 cookies") == 12
@@ -163,3 +204,36 @@ def test_recipe_assets_materialize(mini_home, tmp_path, monkeypatch):
         assert model_tags >= 2      # the untagged Allrecipes recipes got a predicted meal type
     assert main(["recipes", "show", "b/banana-milk-shake", "--json"]) == 0
     assert main(["recipes", "show", "no/such-recipe"]) == 2
+
+
+def test_frequent_ingredient_phrases_skip_the_ranking():
+    """'milk' in a recipe is cow's milk (the ranking had given 'Milk, human' to 7,163 lines), and a name the
+    catalog lacks leaves its phrase to the ranking."""
+    import numpy as np
+    import pandas as pd
+
+    from assets.recipes.grounding import NAMED_SCORE, ground_lines, ingredient_rows
+
+    class Catalog:
+        names = ["Milk, human", "Milk, whole", "Flour, barley"]
+        ids = ["h", "w", "b"]
+        categories = ["Human milk", "Dairy and Egg Products", "Cereal Grains and Pasta"]
+        portions: dict = {}
+
+    class Grounder:
+        catalog = Catalog()
+        ranked: list[str] = []
+
+        def match_phrases(self, phrases, batch=4096):
+            self.ranked += phrases
+            return np.zeros(len(phrases), dtype=np.int64), np.full(len(phrases), 0.9, dtype=np.float32)
+
+    assert ingredient_rows(Catalog()) == {p: 1 for p in ("milk", "cold milk", "warm milk", "hot milk")}
+    g = Grounder()
+    lines = pd.DataFrame({"recipe_id": ["r", "r"], "kind": ["food", "food"], "food": ["Milk", "flour"],
+                          "quantity": [None, None], "unit": [None, None], "grams_as_written": [None, None],
+                          "ml_as_written": [None, None]})
+    out = ground_lines(lines, g, progress=False)
+    assert g.ranked == ["flour"]                       # "Flour, wheat, all-purpose ..." is not in this catalog
+    assert out.food_name.tolist() == ["Milk, whole", "Milk, human"]
+    assert out.confidence.iloc[0] == NAMED_SCORE and out.grounded.all()

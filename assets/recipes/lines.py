@@ -33,7 +33,7 @@ NON_FOOD = re.compile(r"^(?:cooking spray|nonstick cooking spray|non-stick cooki
                       r"toothpicks?|skewers?|wooden skewers?|parchment paper|aluminum foil|kitchen twine|"
                       r"cheesecloth|paper towels?|special equipment.*|equipment.*|garnish.*)$", re.IGNORECASE)
 HEADING = re.compile(r"^(?:for (?:the )?[\w\s,&'-]+:?|[A-Z][\w\s,&'-]{0,40}:|[\w\s]+ ingredients:?|-+|#.*)$", re.IGNORECASE)
-_NUM = r"(?:\d+\s*[½⅓⅔¼¾⅛⅕]|[½⅓⅔¼¾⅛⅕]|\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?)"
+_NUM = r"(?:\d+\s*[½⅓⅔¼¾⅛⅕]|[½⅓⅔¼¾⅛⅕]|\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?|\.\d+)"
 _ALL_UNITS = {**{u: UNITS[u][2] for u in UNITS}, **{u: u.rstrip("s") if u.endswith("s") and u[:-1] in COUNT_UNITS else u
                                                     for u in COUNT_UNITS}, **EXTRA_UNITS}
 _UNIT_RE = "|".join(sorted((re.escape(u) for u in _ALL_UNITS), key=len, reverse=True))
@@ -43,6 +43,77 @@ LINE_RE = re.compile(
     rf"(?:(?P<size>{'|'.join(SIZES)})\s+)?(?:(?P<unit>{_UNIT_RE})\b\.?\s+(?:of\s+)?)?(?P<rest>.*)$",
     re.IGNORECASE)
 WORDS = {"a": 1, "an": 1, "one": 1, "two": 2, "three": 3, "four": 4, "six": 6, "twelve": 12, "a few": 3, "a couple": 2}
+
+
+_MASS_FACTOR = {"g": 1.0, "gram": 1.0, "grams": 1.0, "kg": 1000.0, "kilogram": 1000.0, "kilograms": 1000.0,
+                "kilo": 1000.0, "kilos": 1000.0, "oz": 28.3495, "ounce": 28.3495, "ounces": 28.3495,
+                "lb": 453.592, "lbs": 453.592, "pound": 453.592, "pounds": 453.592}
+_QTY = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d*\.\d+|\d+|[½⅓⅔¼¾⅛])"
+# a mass anywhere in the line: "(about 8 ounces each)", "5- to 6-pound", "(2 to 3 pound)", ", 2 1/2 to 3 lb."
+STATED_MASS = re.compile(
+    rf"(?<![\w/.])(?P<a>{_QTY})(?:\s*-?\s*(?:-|–|to|or)\s*(?P<b>{_QTY}))?\s*-?\s*"
+    r"(?P<u>kilograms?|kilos?|kg|grams?|g|ounces?|oz|pounds?|lbs?)\.?(?!\w)"
+    r"(?P<tail>\s*(?:each|apiece|total|in all|altogether)\b)?", re.IGNORECASE)
+_FLUID_OZ = re.compile(r"\bfl(?:uid)?\.?\s*(?:oz|ounces?)\b", re.IGNORECASE)
+_NOT_THIS_FOOD = re.compile(r"\b(?:from|of an?|plus|makes|yields?)\s+(?:an?\s+|about\s+|one\s+)*$", re.IGNORECASE)
+_PER_ITEM_LEAD = re.compile(rf"^\s*(?:{_NUM}|a|an|one|two|three|four|six|twelve)\s*(?:x\s*|\(\s*(?:about\s+)?)?$",
+                            re.IGNORECASE)
+_CONTAINER = re.compile(r"^(?:cans?|packages?|pkgs?|box(?:es)?|jars?|bags?|bottles?|containers?|cartons?|tubs?|"
+                        r"envelopes?|packets?|blocks?|bars?|pieces?|bunch(?:es)?|heads?|logs?|wheels?)\s+(?:of\s+)?",
+                        re.IGNORECASE)
+_METRIC_TWIN = re.compile(r"^(?:cups?|ounces?|oz|pounds?|lbs?|tablespoons?|tbsp|teaspoons?|tsp)?\s*/\s*\d+(?:\.\d+)?"
+                          r"\s*(?:g|ml|kg|l)\b\.?\s*", re.IGNORECASE)
+MAX_LINE_GRAMS = 15_000.0       # a stated mass above this (a 33-pound turkey) is read as a typo, not used
+
+
+def _mass_number(s: str) -> float:
+    """A quantity of :data:`STATED_MASS`; "31/2" (a lost space) reads as 3 1/2."""
+    s = re.sub(r"^(\d)(\d)/(\d)$", lambda m: f"{m[1]} {m[2]}/{m[3]}" if int(m[2]) < int(m[3]) else m[0], s.strip())
+    return _num(s)
+
+
+def _without_sizes(food: str) -> str:
+    """The food phrase without the sizes a line prints before it: "15-ounce can cannellini" -> "cannellini",
+    "ounces/400 g spaghetti" -> "spaghetti", "6- to 8-ounce filet mignon steaks" -> "filet mignon steaks"."""
+    t = re.sub(r"^x\s*", "", _METRIC_TWIN.sub("", food), flags=re.IGNORECASE)     # "4 x 6oz duck breasts"
+    m = STATED_MASS.match(t) or re.match(r"-?\s*(?:kilograms?|kg|grams?|ounces?|oz|pounds?|lbs?)\.?(?=\s)", t, re.I)
+    if m:                                     # "1 1/2-pound flank steak": the count's parse left "-pound"
+        t = _CONTAINER.sub("", t[m.end():].lstrip(" -"))
+    t = " ".join(STATED_MASS.sub(" ", t).split())
+    return t.strip(" ,.;:-") or food
+
+
+def stated_mass(line: str, quantity: float | None) -> float | None:
+    """Grams of the food that a line states beside its count or volume, or None.
+
+    "1 (2 to 3 pound) whole chicken", "1 5-to 6-pound leg of lamb", "4 x 6oz duck breasts" and "4 chicken breast
+    halves (about 8 ounces each)" give a mass per item, times the count; "3 medium eggplants (2 pounds total)",
+    "12 large figs (about 1 1/2 pounds)" and "1 beef tenderloin, 2 1/2 to 3 lb." the whole line's mass. A
+    leading "1 1/4-ounce envelope" is one quarter-ounce envelope, a leading "1 1/2-pound steak" one steak of a
+    pound and a half. Masses of something else ("(from a 15-ounce package)", "from about 3 1/2 lb carrots") and
+    fluid ounces are not the food's mass."""
+    text = _FLUID_OZ.sub(" ", line)
+    for m in STATED_MASS.finditer(text):
+        pre = text[:m.start()]
+        if _NOT_THIS_FOOD.search(pre):
+            continue
+        factor = _MASS_FACTOR[m["u"].lower()]
+        a = m["a"]
+        if not pre.strip():                   # the line opens with the size: "1 1/2-pound flank steak"
+            whole, _, frac = a.partition(" ")
+            count = 1.0
+            if frac and "/" in frac and factor < 100 and not m["b"]:   # "1 1/4-ounce envelope": one 1/4 oz
+                count, a = float(whole), frac
+            size = _mass_number(a) if not m["b"] else (_mass_number(a) + _mass_number(m["b"])) / 2
+            grams = count * size * factor
+        else:
+            size = _mass_number(a) if not m["b"] else (_mass_number(a) + _mass_number(m["b"])) / 2
+            tail = (m["tail"] or "").strip().lower()
+            sized = re.search(r"-\s*$", text[:m.start("u")]) is not None and "(" not in pre   # "5 long 10-ounce yams"
+            per_item = tail in ("each", "apiece") or (not tail and (sized or _PER_ITEM_LEAD.match(pre) is not None))
+            grams = size * factor * ((quantity or 1.0) if per_item else 1.0)
+        return grams if 0 < grams <= MAX_LINE_GRAMS else None
+    return None
 
 
 @dataclass
@@ -130,6 +201,19 @@ def parse_line(raw: str) -> ParsedLine:
             p.unit_kind, p.grams_as_written = "mass", q * TINY_UNITS_G[unit]
         elif m.group("size") and not unit:
             p.unit = m.group("size").lower()
+        if p.grams_as_written is None:        # a mass stated beside the count or volume is the cook's own
+            g = stated_mass(line, q)
+            if g is not None:
+                p.grams_as_written, p.unit_kind = g, "mass"
+        twin = _METRIC_TWIN.match(food)          # "1/2 cup/120 ml apple cider": the metric amount is printed too
+        if twin and p.grams_as_written is None and p.ml_as_written is None:
+            amount, unit_m = re.search(r"(\d+(?:\.\d+)?)\s*(g|ml|kg|l)\b", twin.group(0), re.I).groups()
+            factor = {"g": 1.0, "kg": 1000.0, "ml": 1.0, "l": 1000.0}[unit_m.lower()]
+            if unit_m.lower() in ("g", "kg"):
+                p.grams_as_written, p.unit_kind = float(amount) * factor, "mass"
+            else:
+                p.ml_as_written, p.unit_kind = float(amount) * factor, "volume"
+        p.food = food = _without_sizes(food)
         if NON_FOOD.match(food):
             p.kind = "non_food"
         return p if p.food else ParsedLine(raw, "unparsed")
