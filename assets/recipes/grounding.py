@@ -20,6 +20,55 @@ from runtime.kb import kb_checksum
 from runtime.meal_parser import Mention
 from runtime.portions import grams_for
 
+# The most frequent ingredient phrases of the corpus whose ranked match was another food, each to the knowledge
+# base's plain raw ingredient (read from the 300 most frequent phrases of the whole-graph build and checked by
+# hand; what the ranking gave before is in the comment). Phrases here skip the ranking; a name the knowledge
+# base of this build lacks (the paper setting) leaves its phrase to the ranking.
+INGREDIENT_NAMES = {
+    **dict.fromkeys(["milk", "cold milk", "warm milk", "hot milk"], "Milk, whole"),          # "Milk, human"
+    **dict.fromkeys(["egg", "eggs", "large eggs", "large egg"], "Eggs, Grade A, Large, egg whole"),  # "Egg, creamed"
+    "flour": "Flour, wheat, all-purpose, enriched, unbleached",                                # "Flour, barley"
+    **dict.fromkeys(["kosher salt", "coarse salt", "coarse kosher salt", "sea salt", "salt and pepper",
+                     "salt and ground black pepper", "salt and freshly ground black pepper",
+                     "kosher salt and ground black pepper", "kosher salt and freshly ground black pepper"],
+                    "Salt, table"),                                        # "Salt pork, cooked", sweet red peppers
+    **dict.fromkeys(["chicken broth", "chicken stock", "low-sodium chicken broth", "reduced-sodium chicken broth"],
+                    "Soup, chicken broth, ready-to-serve"),    # "Chicken, canned, no broth", a Mexican soup stock
+    **dict.fromkeys(["beef broth", "beef stock"], "Soup, beef broth or bouillon canned, ready-to-serve"),
+    **dict.fromkeys(["red onion", "red onions"], "Onions, raw"),                             # "Onions, green, cooked"
+    **dict.fromkeys(["scallions", "scallion"], "Onions, spring or scallions (includes tops and bulb), raw"),  # veal
+    **dict.fromkeys(["fresh mint", "fresh mint leaves", "mint leaves", "mint"], "Spearmint, fresh"),  # "Mint julep"
+    **dict.fromkeys(["nutmeg", "freshly grated nutmeg", "grated nutmeg"], "Spices, nutmeg, ground"),  # nutmeg butter
+    "cinnamon": "Spices, cinnamon, ground",                                                    # "Sugar, cinnamon"
+    "cream of tartar": "Leavening agents, cream of tartar",                                    # "Tartar sauce"
+    "baking powder": "Leavening agents, baking powder, double-acting, sodium aluminum sulfate",  # the low-sodium one
+    "zucchini": "Squash, summer, zucchini, includes skin, raw",                                # "Zucchini, pickled"
+    "potatoes": "Potatoes, flesh and skin, raw",                                               # "Stewed potatoes"
+    **dict.fromkeys(["mushrooms", "fresh mushrooms"], "Mushrooms, white, raw"),                # "Fried mushrooms"
+    "sweet potatoes": "Sweet potato, raw, unprepared",                                         # "Sweet potato chips"
+    "chicken": "Chicken, broilers or fryers, meat and skin, raw",                              # "Chicken, back"
+    "black beans": "Beans, black, mature seeds, cooked, boiled, without salt",                 # "with meat"
+    "kidney beans": "Beans, kidney, all types, mature seeds, cooked, boiled, without salt",    # "with meat"
+    "apples": "Apples, raw, with skin",                                                        # "Apple, baked"
+    "banana": "Bananas, raw",                                                                  # "Banana, baked"
+    "strawberries": "Strawberries, raw",                                                       # canned
+    "shrimp": "Crustaceans, shrimp, raw (not previously frozen)",                             # "Shrimp, fried"
+    "cornmeal": "Cornmeal, degermed, enriched, yellow",                                        # "Cornmeal beverage"
+    "green beans": "Beans, snap, green, raw",                                                  # "Fried green beans"
+    "mozzarella cheese": "Cheese, mozzarella, whole milk",                    # "Cheese substitute, mozzarella"
+    "walnuts": "Nuts, walnuts, english",                                                       # honey roasted
+    "almonds": "Nuts, almonds",                                                                # salted
+    "pecans": "Nuts, pecans",
+    "garlic": "Garlic, raw",                                                                   # "Garlic, cooked"
+    "celery": "Celery, raw",                                                                   # "Celery, cooked"
+    "sour cream": "Cream, sour, cultured",                                                     # "Sour cream, light"
+    "tomato": "Tomatoes, red, ripe, raw, year round average",                                  # "Tomato, roma"
+    "eggplant": "Eggplant, raw",                                                  # "Eggplant, cooked, as ingredient"
+    "quinoa": "Quinoa, uncooked",                                                              # "Quinoa, cooked"
+    "fresh ginger": "Ginger root, raw",                                                        # "Tea, ginger"
+    "red pepper flakes": "Spices, pepper, red or cayenne",                    # "Red pepper, cooked, as ingredient"
+    "white wine vinegar": "Vinegar, distilled",                                                # "Vinegar, red wine"
+}
 GROUNDING_THRESHOLD = 0.55      # re-ranked text score above which a food line counts as grounded
 GROUNDING_BATCH = 4096          # phrases per ranking call: the grounder's own batch, so results do not change
 SIZES = ("small", "medium", "large", "extra large", "jumbo")
@@ -35,14 +84,31 @@ def ground_lines(lines: pd.DataFrame, grounder, progress: bool = True, log: Log 
     food = lines.kind == "food"
     phrases = lines.loc[food, "food"].str.lower().str.strip()
     uniq = sorted(set(phrases))
+    named = ingredient_rows(grounder.catalog)
+    ranked = [p for p in uniq if p not in named]
     if cache is None:
-        best, score = match_unique_phrases(uniq, grounder, progress, log)
+        best_r, score_r = match_unique_phrases(ranked, grounder, progress, log)
     else:
-        best, score = match_cached_phrases(uniq, grounder, cache, progress, log)
+        best_r, score_r = match_cached_phrases(ranked, grounder, cache, progress, log)
+    found = dict(zip(ranked, zip(best_r, score_r))) | {p: (named[p], NAMED_SCORE) for p in uniq if p in named}
+    best = np.array([found[p][0] for p in uniq], dtype=np.int64)
+    score = np.array([found[p][1] for p in uniq], dtype=np.float32)
     idx = phrases.map({p: i for i, p in enumerate(uniq)}).to_numpy()
     out = _attach_matches(lines, food, best[idx], score[idx], grounder.catalog)
     out["grams"], out["grams_method"] = line_grams(out, grounder.catalog, log)
     return out
+
+
+NAMED_SCORE = 1.0       # the confidence of a phrase of INGREDIENT_NAMES: an exact name, above every threshold
+
+
+def ingredient_rows(catalog) -> dict[str, int]:
+    """Rows of :data:`INGREDIENT_NAMES` in ``catalog`` (the first food of that exact name); a name the catalog
+    lacks is left out, so its phrase is ranked as any other."""
+    first: dict[str, int] = {}
+    for i, n in enumerate(catalog.names):
+        first.setdefault(n, i)
+    return {p: first[n] for p, n in INGREDIENT_NAMES.items() if n in first}
 
 
 def match_unique_phrases(phrases: list[str], grounder, progress: bool = True,
