@@ -12,11 +12,14 @@ The corpus has no servings field and only ~1 % of recipes state them. The estima
 * **total mass and energy** of the grounded lines.
 
 A gradient-boosted regressor (scikit-learn's ``HistGradientBoostingRegressor``, squared loss) maps these
-features, with the recipe's meal-type tags and macro energy shares, to log servings. Its target, on Epicurious
-recipes with stated nutrition, is log(our total energy / Epicurious' energy per serving): the servings that would make our per-serving
-energy equal theirs. Recipes are split 80 / 20 by a hash of their id (:func:`held_out`); the model is fitted on the
-80 % only and every reported figure is on the 20 % it never saw. The same model then gives every recipe its
-servings (clipped to 1-48); a recipe that states its servings keeps them, and one with no usable energy keeps the
+features, with the recipe's meal-type tags and macro energy shares, to the log of Epicurious' energy per serving
+(on the Epicurious recipes with stated nutrition); a recipe's servings are then our total energy over that
+estimate. (The first version regressed log(our total / their per serving), the servings themselves; on a 5-fold
+split of the training part the per-serving target correlated better, 0.569 against 0.551, and so did leaves of
+20 recipes instead of 40, at 300 boosting rounds; the held-out part was not used to choose.) Recipes are split
+80 / 20 by a hash of their id (:func:`held_out`); the model is fitted on the 80 % only and every reported figure
+is on the 20 % it never saw. The same model then gives every recipe its servings (clipped to 1-48); a recipe
+that states its servings keeps them, and one with no usable energy keeps the
 300 g-per-serving rule.
 """
 from __future__ import annotations
@@ -243,8 +246,10 @@ class ServingsModel:
     metrics: dict[str, float] = field(default_factory=dict)
 
     def predict(self, features: pd.DataFrame) -> np.ndarray:
-        """Servings per recipe (integers in [MIN_SERVINGS, MAX_SERVINGS])."""
-        s = np.exp(self.model.predict(_matrix(features)))
+        """Servings per recipe (integers in [MIN_SERVINGS, MAX_SERVINGS]): the total energy over the estimated
+        energy per serving."""
+        per_serving = np.exp(self.model.predict(_matrix(features)))
+        s = np.expm1(features["log_energy"].to_numpy(dtype=float)) / per_serving
         return np.clip(np.round(s), MIN_SERVINGS, MAX_SERVINGS).astype(int)
 
 
@@ -266,10 +271,9 @@ def fit_servings(features: pd.DataFrame, energy_total: pd.Series, epicurious: pd
     if (~test).sum() < MIN_TRAIN or test.sum() < 3:
         return None
     x = _matrix(features.loc[epi.recipe_id])
-    # the servings that make our per-serving energy equal Epicurious', within the range we ever output
-    y = np.clip(np.log(e / epi.calories.to_numpy(dtype=float)), np.log(MIN_SERVINGS), np.log(MAX_SERVINGS))
-    model = HistGradientBoostingRegressor(loss="squared_error", max_iter=600, learning_rate=0.05,
-                                          max_leaf_nodes=31, min_samples_leaf=40, l2_regularization=1.0,
+    y = np.log(epi.calories.to_numpy(dtype=float))          # their energy per serving
+    model = HistGradientBoostingRegressor(loss="squared_error", max_iter=300, learning_rate=0.05,
+                                          max_leaf_nodes=31, min_samples_leaf=20, l2_regularization=1.0,
                                           random_state=SEED)
     model.fit(x[~test], y[~test])
     fitted = ServingsModel(model)
@@ -293,8 +297,13 @@ def _matrix(features: pd.DataFrame) -> np.ndarray:
 
 
 def _errors(tag: str, ours: np.ndarray, truth: np.ndarray) -> dict[str, float]:
-    ok = np.isfinite(ours)
+    """Pearson (in kcal and in log kcal), median absolute error, Spearman, and the share of the squared error
+    that the worst 1 % of recipes make (Pearson in kcal is mostly theirs)."""
+    ok = np.isfinite(ours) & (ours > 0)
+    se = np.sort((ours[ok] - truth[ok]) ** 2)[::-1]
     return {f"servings_{tag}_pearson": float(np.corrcoef(ours[ok], truth[ok])[0, 1]),
+            f"servings_{tag}_log_pearson": float(np.corrcoef(np.log(ours[ok]), np.log(truth[ok]))[0, 1]),
+            f"servings_{tag}_worst_1pct_sq_err_share": float(se[:max(len(se) // 100, 1)].sum() / max(se.sum(), 1e-9)),
             f"servings_{tag}_median_abs_err_kcal": float(np.median(np.abs(ours[ok] - truth[ok]))),
             f"servings_{tag}_spearman": float(pd.Series(ours[ok]).corr(pd.Series(truth[ok]), method="spearman"))}
 
