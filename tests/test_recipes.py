@@ -33,6 +33,11 @@ from runtime.artifacts import EmbeddingIndex
     ("salt and pepper to taste", "food", None, None, "salt and pepper"),
     ("For the sauce:", "heading", None, None, ""),
     ("cooking spray", "non_food", None, None, "cooking spray"),
+    # "a"/"one" are counts only as whole words ("Asparagus" had been 1 x "sparagus"), and "about" is not a food
+    ("Asparagus spears", "food", None, None, "Asparagus spears"),
+    ("All-purpose flour, for dredging", "food", None, None, "All-purpose flour"),
+    ("About 2 tablespoons olive oil", "food", 2, "tbsp", "olive oil"),
+    ("Accompaniment: lime wedges", "food", None, None, "lime wedges"),
 ])
 def test_parse_line_cases(raw, kind, qty, unit, food):
     p = parse_line(raw)

@@ -38,7 +38,7 @@ _ALL_UNITS = {**{u: UNITS[u][2] for u in UNITS}, **{u: u.rstrip("s") if u.endswi
                                                     for u in COUNT_UNITS}, **EXTRA_UNITS}
 _UNIT_RE = "|".join(sorted((re.escape(u) for u in _ALL_UNITS), key=len, reverse=True))
 LINE_RE = re.compile(
-    rf"^\s*(?:(?P<num>{_NUM})(?:\s*(?:-|–|to|or)\s*(?P<num2>{_NUM}))?|(?P<word>a|an|one|two|three|four|six|twelve|a few|a couple))"
+    rf"^\s*(?:(?P<num>{_NUM})(?:\s*(?:-|–|to|or)\s*(?P<num2>{_NUM}))?|(?P<word>(?:a few|a couple|an|a|one|two|three|four|six|twelve)\b))"
     rf"\s*(?:\(\s*(?P<pnum>{_NUM})\s*-?\s*(?P<punit>{_UNIT_RE})\.?\s*\)\s*)?"
     rf"(?:(?P<size>{'|'.join(SIZES)})\s+)?(?:(?P<unit>{_UNIT_RE})\b\.?\s+(?:of\s+)?)?(?P<rest>.*)$",
     re.IGNORECASE)
@@ -63,6 +63,8 @@ _CONTAINER = re.compile(r"^(?:cans?|packages?|pkgs?|box(?:es)?|jars?|bags?|bottl
                         re.IGNORECASE)
 _METRIC_TWIN = re.compile(r"^(?:cups?|ounces?|oz|pounds?|lbs?|tablespoons?|tbsp|teaspoons?|tsp)?\s*/\s*\d+(?:\.\d+)?"
                           r"\s*(?:g|ml|kg|l)\b\.?\s*", re.IGNORECASE)
+_LEAD = re.compile(r"^(?:(?:about|approximately|roughly|around|scant|generous)\s+(?=[\d½⅓⅔¼¾⅛]|a\b|an\b|one\b)|"
+                   r"accompaniments?\s*:\s*|to serve\s*:\s*|serving suggestions?\s*:\s*)", re.IGNORECASE)
 MAX_LINE_GRAMS = 15_000.0       # a stated mass above this (a 33-pound turkey) is read as a typo, not used
 
 
@@ -164,6 +166,7 @@ def split_prep(text: str) -> tuple[str, str]:
 def parse_line(raw: str) -> ParsedLine:
     """Parse one printed ingredient line."""
     line = " ".join(str(raw).replace("\u2009", " ").split())
+    line = _LEAD.sub("", line) or line        # "About 2 tablespoons olive oil", "Accompaniment: lime wedges"
     if not line:
         return ParsedLine(raw, "unparsed")
     if HEADING.match(line) and not re.match(rf"^{_NUM}", line):
