@@ -11,7 +11,7 @@ MAX_REQUEST_CHARS = 2000
 MEAL_WORDS = {"breakfast": "breakfast", "brekkie": "breakfast", "brekky": "breakfast", "brunch": "lunch",
               "lunch": "lunch", "lunchtime": "lunch", "luncheon": "lunch", "midday meal": "lunch", "dinner": "dinner",
               "supper": "dinner", "dinnertime": "dinner", "evening meal": "dinner", "snack": "snack", "snacks": "snack",
-              "afternoon snack": "snack", "evening snack": "snack"}
+              "afternoon snack": "snack", "evening snack": "snack", "munchies": "snack"}
 _MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
 TIME_MEALS = {"this morning": "breakfast", "in the morning": "breakfast", "at noon": "lunch", "at midday": "lunch",
               "last night": "dinner", "this evening": "dinner", "tonight": "dinner", "this afternoon": "snack",
@@ -23,7 +23,8 @@ FOREIGN_MEALS = {"desayuno": "breakfast", "almuerzo": "lunch", "mediodía": "lun
                  "mittag": "lunch", "abendessen": "dinner", "abendbrot": "dinner", "colazione": "breakfast",
                  "pranzo": "lunch", "café da manhã": "breakfast", "almoço": "lunch", "jantar": "dinner",
                  "lanche": "snack", "spuntino": "snack", "merendar": "snack", "stasera": "dinner", "ce soir": "dinner",
-                 "heute abend": "dinner", "esta noche": "dinner", "hoje à noite": "dinner"}
+                 "heute abend": "dinner", "esta noche": "dinner", "hoje à noite": "dinner", "ceno": "dinner",
+                 "cenar": "dinner", "cenamos": "dinner", "desayunar": "breakfast", "almorzar": "lunch"}
 FOREIGN_WORDS = {
     "es": {"de", "la", "el", "y", "para", "que", "una", "un", "comí", "tomé", "desayuno", "almuerzo", "cena", "qué",
            "por", "con", "me", "puedes", "recomienda", "recomiendas", "sugiere", "soy", "alérgico", "alérgica", "nada",
@@ -59,7 +60,19 @@ FOREIGN_FACTS = [
     (r"intoll?eran\w*\s+(?:al\s+|à\s+|a\s+|gegen\s+)?(?:lattosio|lactosa|lactose|laktose)", "allergies", "milk"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:mariscos|fruits de mer|meeresfrüchte|"
      r"frutti di mare|frutos do mar)", "allergies", "shellfish"),
-    (r"diab[eé]t\w*", "conditions", "diabetes"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:crevettes?|camarones?|gambas?|"
+     r"garnelen|gamberi|gamberetti|camar[õo]es|crabes?|cangrejos?|krabben|granchi|homards?|langostas?|hummer)",
+     "allergies", "crustacean_shellfish"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:œufs?|oeufs?|huevos?|eiern?|uova|"
+     r"uovo|ovos?)", "allergies", "egg"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:poissons?|pescados?|fisch\w*|pesce|"
+     r"peixes?)", "allergies", "fish"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:soja|soia)", "allergies", "soybeans"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:bl[ée]|trigo|weizen|frumento)",
+     "allergies", "wheat"),
+    (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:s[ée]samo|s[ée]same|sesam)",
+     "allergies", "sesame"),
+    (r"(?<!pr[ée]-)(?<!pre)diab[eé]t\w*", "conditions", "diabetes"),
     (r"hipertens\w*|hypertens\w*|ipertens\w*|bluthochdruck|hoher blutdruck|press[ãa]o alta|presi[oó]n alta|"
      r"tensi[oó]n alta|pressione alta", "conditions", "hypertension"),
     (r"liger[oa]|l[ée]g[eè]re?|leicht\w*|legger[oa]|leve", "emphasis", "light"),
@@ -270,7 +283,7 @@ ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we)
                  r"something (?:for|to|light|healthy|quick|with|high|low|filling)|make me|"
                  r"looking for|need (?:a|an|some)|want (?:a|an|some)|ideas|what should|what can|what could|"
                  r"what do you|tell me)\b", re.IGNORECASE)
-NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|didn'?t have|did not have|didn'?t eat|did not eat|haven'?t had|"
+NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|pass on|passing on|didn'?t have|did not have|didn'?t eat|did not eat|haven'?t had|"
                           r"never got|didn'?t get|did not get|never ate|never had|"
                           r"not eating|not having|no time for|"
                           r"have not had|no|without|forgot|never had)\s+(?:my\s+|any\s+|a\s+|the\s+)?"
@@ -298,7 +311,8 @@ CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "
               "light", "heavy", "small", "filling", "greasy", "so", "was", "were",
               "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops",
               "classic", "lmao", "rn", "em", "them", "tbh"}
-NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
+NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bnot (?:really |very |that )?hungry"
+                        r"(?: (?:tonight|today|this morning|this evening|right now|now|yet))?(?=\s*(?:,|\.|$|and\b|so\b))|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
                         re.IGNORECASE)
 
 # the words that change what the parser reads; a request word one typo away from one of them (a letter missing,
@@ -351,6 +365,13 @@ ALLERGY_REOPEN = re.compile(r"\b(?:except(?: for)?|apart from|other than|besides
 # where an allergy clause goes on to a dislike ("allergic to shellfish and also hate fish")
 DISLIKE_TURN = re.compile(r"\s*(?:,|\band\b|\bbut\b)?\s*(?:also\s+|i\s+)?(?:hate|hates|dislike|dislikes|don'?t like|"
                           r"can'?t stand|not a fan of)\b.*$", re.IGNORECASE)
+# an allergen the person says they can have ("tree nut allergy (peanuts are fine though)", "I can eat eggs"): not
+# an allergy, even where a broader word ("nuts") would have covered it
+_OK_WORDS = r"(?:(?:(?!(?:but|and|or|to|except|though|tho|not|no|only|anything|everything)\b)[a-z]+\s+){0,2}" \
+            r"(?!(?:but|and|or|to|except|though|tho|not|no|only|anything|everything|else)\b)[a-z]+)"
+ALLERGEN_OK = re.compile(rf"\b(?P<x>{_OK_WORDS})\s+(?:are|is|'re|'s)\s+(?:totally\s+|perfectly\s+|all\s+)?"
+                         rf"(?:fine|ok|okay|safe|no problem|not a problem)\b|(?:\bi\s+|^|,\s*|\bbut\s+)can\s+(?:eat|have)\s+(?P<y>{_OK_WORDS})\b"
+                         rf"(?!\s+(?:except|but|apart|other|besides|save))", re.IGNORECASE)
 # allergen nouns a misspelling of which is read as the noun inside an allergy clause ("allergic to egss")
 ALLERGEN_NOUNS = ["eggs", "peanuts", "peanut", "dairy", "wheat", "shellfish", "sesame", "almonds", "walnuts",
                   "cashews", "shrimp", "gluten", "lactose", "salmon", "lobster", "pecans", "soybeans"]
@@ -370,7 +391,7 @@ ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
     (r"sesame|tahini", "sesame"),
 ]
 ALLERGEN_RX = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), k) for p, k in ALLERGEN_WORDS]
-CONDITION_RX = {"diabetes": re.compile(r"\bdiabet(?:es|ic)\b|\bprediabet|\bblood sugar\b|\bt2d\b", re.IGNORECASE),
+CONDITION_RX = {"diabetes": re.compile(r"(?<!pre-)(?<!pre )\bdiabet(?:es|ic)\b|\bblood sugar\b|\bt2d\b", re.IGNORECASE),
                 "hypertension": re.compile(r"\bhypertensi(?:on|ve)\b|\bhigh blood pressure\b|\bhigh bp\b|\bhbp\b|"
                                            r"\b(?:blood pressure|bp)(?:'s| is| has been| was| been| runs| tends to run| is running| running)*\s+(?:been\s+)?"
                                            r"(?:high|up|elevated|through the roof)\b", re.IGNORECASE),
@@ -379,14 +400,17 @@ DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal produc
            "vegetarian": re.compile(r"\bvegetarian\b|\bveggie\b(?!\s+(?:burger|wrap|pizza|sandwich|omelet|stir))|"
                                     r"\bno meat\b|\bdon'?t eat meat\b|\bmeat-free\b|\bmeatless\b", re.IGNORECASE),
            "pescatarian": re.compile(r"\bpesc[ae]tarian\b|\b(?:eat|have|do) fish but (?:no|not) (?:other |any other )?meat\b|"
-                                     r"\bno meat (?:but|except|other than) (?:fish|seafood)\b|\bfish but no meat\b",
+                                     r"\bno meat (?:but|except|other than) (?:fish|seafood)\b|\bfish but no meat\b|"
+                                     r"\b(?:i\s+)?(?:don'?t|do not|never) eat meat\b[^.!?]{0,25}?\b(?:only|but|except|just|"
+                                     r"apart from|other than)\b[^.!?]{0,15}?\b(?:fish|seafood)\b",
                                      re.IGNORECASE),
-           "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\bless (?:salt|sodium)\b|\b(?:cut|cutting|reduce|"
+           "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\blow in (?:sodium|salt)\b|\bless (?:salt|sodium)\b|"
+                                    r"\b(?:sodium|salt)[- ]restrict(?:ed|ion)\b|\brestrict(?:ed|ing)? (?:my )?(?:sodium|salt)\b|\b(?:cut|cutting|reduce|"
                                     r"reducing|watch|watching|limit|limiting|avoid|avoiding) (?:back on |down on )?"
                                     r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b", re.IGNORECASE),
-           "low_sugar": re.compile(r"\blow[- ]sugar\b|\bless sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
+           "low_sugar": re.compile(r"\blow[- ]sugar\b|\blow in sugar\b|\bless sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
                                    r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
-                                   r"quit|quitting) (?:back on |down on )?(?:my )?sugar\b", re.IGNORECASE)}
+                                   r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b", re.IGNORECASE)}
 NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without)\s+(?:\w+\s+){0,2}$",
                              re.IGNORECASE)
 LIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+|\bi\s+(?:really\s+|do\s+|also\s+|just\s+|absolutely\s+)?)(?:love|adore|enjoy)\s+"
@@ -412,20 +436,26 @@ FREE_OF = re.compile(r"\b(?:gluten|dairy|nut|peanut|egg|soy|wheat|lactose|shellf
 SOMEONE_ELSE = re.compile(r"\bruns in (?:my|the) family|\bfamily history|\bmy (?:mom|mum|mother|dad|father|wife|husband|"
                           r"son|daughter|brother|sister|friend|grandma|grandpa|grandmother|grandfather|parents?|kids?|"
                           r"partner|boss|aunt|uncle|roommate)(?:'s)?\s+(?:has|have|is|had|was)\b", re.IGNORECASE)
+# a meal for the household: what others have counts for it ("my husband has diabetes ... dinner for both of us")
+SHARED_MEAL = re.compile(r"\bfor (?:both of us|the two of us|us both|us all|all of us|the (?:whole )?family|everyone|"
+                         r"the household)\b|\bwe both\b|\bboth of us\b", re.IGNORECASE)
+PREDIABETES = re.compile(r"\bpre-?\s?diabet\w*", re.IGNORECASE)
 ENERGY_UNIT = r"(?:kilocalories|kilocalorie|calories|calorie|k?cals?)"   # longest first: "calorie" is not "cal"
 _UNIT = rf"(?:{ENERGY_UNIT}|grams?|g|milligrams?|mg)\b"
 _NUTRIENT = r"(?:carbs?|carbohydrates?|sodium|salt|fat|sugars?|protein|calories|kcal)"
-_BELOW = (r"(?:under|below|less than|fewer than|at most|no more than|max(?:imum)?(?: of)?|up to|not more than|within|<|"
+_BELOW = (r"(?:under|below|less than|less then|fewer than|at most|no more than|max(?:imum)?(?: of)?|up to|not more than|within|<|"
           r"≤|tops|lower than|not over|under about|around|about)")
 LIMIT_MAX = re.compile(rf"{_BELOW}\s*(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})?\s*(?:of\s+)?(?P<what>{_NUTRIENT})?",
                        re.IGNORECASE)
 LIMIT_PRE = re.compile(rf"(?P<what>{_NUTRIENT})\s+(?:intake\s+|content\s+)?(?:to\s+|at\s+|is\s+)?{_BELOW}\s*"
                        rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})?", re.IGNORECASE)
 LIMIT_POST = re.compile(rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})\s*(?:of\s+)?(?P<what>{_NUTRIENT})?\s*(?:or less|max(?:imum)?|"
-                        rf"tops|or under|or fewer|at most|limit)\b", re.IGNORECASE)
+                        rf"tops|or under|or fewer|at most|limit|total|in total|a day|per day|for the day|daily)\b", re.IGNORECASE)
 CALORIE_MEAL = re.compile(rf"\b(?P<n>\d{{3,4}})[- ]?{ENERGY_UNIT}\s+(?:lunch|dinner|breakfast|snack|meal)", re.IGNORECASE)
 PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no less than|>)\s*(?P<n>\d+(?:\.\d+)?)\s*"
-                         r"(?:g|grams?)\s*(?:of\s+)?protein", re.IGNORECASE)
+                         r"(?:g|grams?)\s*(?:of\s+)?protein|"
+                         r"\b(?P<n2>\d+(?:\.\d+)?)\s*(?:g|grams?)\s*(?:\+\s*(?:of\s+)?protein|(?:of\s+)?protein\s*"
+                         r"(?:\+|minimum|min\b|or more|at least|at minimum))", re.IGNORECASE)
 EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|more protein|lots of protein|"
                             r"high in protein|plenty of protein|protein[- ]heavy",
             "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in carbs|low[- ]carbohydrate|light on (?:the )?carbs",
@@ -462,7 +492,8 @@ HAVE_FOODS = re.compile(r"^(?:so\s+|and\s+|but\s+)?(?:we|i)(?:'ve| have)(?:\s+go
 # words a short clause may hold besides meal words and still be an ask ("high fiber dinner?", "lunch ideas")
 ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "good", "big", "small", "tonight", "today",
                   "later", "tomorrow", "next", "now", "please", "suggestions", "suggestion", "options", "option", "then",
-                  "nice", "tasty", "simple", "filling", "hearty", "decent", "proper", "real", "meal", "food", "eat"}
+                  "nice", "tasty", "simple", "filling", "hearty", "decent", "proper", "real", "meal", "food", "eat",
+                  "pls", "plz", "thx", "thanks"}
 FOREIGN_ASK = re.compile(r"\?|\b(?:id[ée]es?|ideas?|idee|ideias?|vorschlag|sugerencias?|suggestions?|consigli\w*|"
                          r"sugest\w*|sugir\w*|recomiend\w*|recomend\w*|recommand\w*|empfiehl\w*|empfehl\w*|"
                          r"propos\w*|qu[ée]|quoi|was|cosa|o que|quiero|puedo|preparo)\b", re.IGNORECASE)

@@ -104,6 +104,18 @@ def detect_language(text: str) -> str:
     return best if hits >= 2 and hits > en else "en"
 
 
+def _language_pieces(text: str) -> list[tuple[str, str]]:
+    """The text cut at its commas and sentence ends into runs of one language: [(code, text), ...]."""
+    groups: list[tuple[str, list[str]]] = []
+    for part in (p.strip() for p in re.split(r"(?<=[,;.!?])\s+", text) if p.strip()):
+        lang = detect_language(part)
+        if groups and groups[-1][0] == lang:
+            groups[-1][1].append(part)
+        else:
+            groups.append((lang, [part]))
+    return [(lang, " ".join(parts).strip(" ,;")) for lang, parts in groups] or [("en", text)]
+
+
 def split_clauses(text: str) -> list[str]:
     """Sentences, then conjunction-led statements, then the ask verb: each clause carries one intent."""
     out = []
@@ -123,6 +135,8 @@ def _meal_words(text: str) -> list[str]:
     found = []
     for m in re.finditer(r"\b(" + "|".join(sorted(map(re.escape, lx.MEAL_WORDS), key=len, reverse=True)) + r")\b", text,
                          re.IGNORECASE):
+        if re.search(r"\b(?:after|before|post)[- ](?:my |the |a )?$", text[:m.start()], re.IGNORECASE):
+            continue            # "something sweet for after dinner": a time, not the meal
         found.append((m.start(), lx.MEAL_WORDS[m.group(1).lower()]))
     return [meal for _, meal in sorted(found)]
 
@@ -140,6 +154,8 @@ def _allergies(clause: str) -> list[str]:
         turn = lx.DISLIKE_TURN.search(clause, cue.end())
         clause = clause[: turn.start()] if turn else clause
     keys, taken = [], []
+    for ok in lx.ALLERGEN_OK.finditer(clause):     # "peanuts are fine though": not an allergy here
+        taken.append((ok.start(), ok.end()))
     for rx, key in lx.ALLERGEN_RX:
         for m in rx.finditer(clause):
             if any(a <= m.start() < b for a, b in taken):
@@ -199,7 +215,7 @@ def _limits(clause: str) -> dict[str, float]:
         out["energy_kcal_max"] = float(m.group("n"))
     m = lx.PROTEIN_MIN.search(clause)
     if m:
-        out["protein_g_min"] = float(m.group("n"))
+        out["protein_g_min"] = float(m.group("n") or m.group("n2"))
     return out
 
 
@@ -258,9 +274,18 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
             hit = True
     for cond, rx in lx.CONDITION_RX.items():
         m = rx.search(clause)
-        if m and _not_negated(clause, m.start()) and not lx.SOMEONE_ELSE.search(clause):
+        # someone else's condition counts when the meal is for them too ("dinner for both of us")
+        if m and _not_negated(clause, m.start()) and (not lx.SOMEONE_ELSE.search(clause)
+                                                      or lx.SHARED_MEAL.search(req.text)):
             _add(req.conditions, [cond])
         hit = hit or bool(m)          # understood either way ("diabetes runs in my family")
+    ok = lx.ALLERGEN_OK.search(clause)
+    if ok and any(rx.search(ok.group(0)) for rx, _ in lx.ALLERGEN_RX):     # "eggs are fine": understood, no allergy
+        req.notes.append(f"'{ok.group(0)}': not read as an allergy")
+        hit = True
+    if lx.PREDIABETES.search(clause):
+        req.notes.append("prediabetes noted (not read as diabetes)")
+        hit = True
     if lx.GOALS.search(clause):
         req.notes.append(f"goal noted: '{lx.GOALS.search(clause).group(0)}' (no diet is inferred from it)")
         hit = True
@@ -470,15 +495,17 @@ def parse_request(text: str) -> ParsedRequest:
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     clean = re.sub(r"[ \t]+", " ", clean)       # one space between words
     req = ParsedRequest(text=text, language=detect_language(clean))
-    if req.language != "en":
+    if req.language != "en" and not any(lang == "en" and (_meal_words(t) or lx.ASK.search(t))
+                                        for lang, t in _language_pieces(clean)):
         _foreign(clean, req)
         req.clauses.append(Clause(clean, "not_understood"))
         return req
+    req.language = "en"           # English, or English with a phrase of another language ("dinner idea pls, ich habe ...")
     clean = _respell(clean, req)
     # "I eat fish but no other meat" is one statement, though its "but no" would start a clause of its own
     clean = lx.DIET_RX["pescatarian"].sub("pescatarian", clean)
     pos = 0
-    for clause in split_clauses(clean):
+    for clause in (piece for c in split_clauses(clean) for _, piece in _language_pieces(c)):
         if detect_language(clause) != "en":      # a sentence in another language inside an English request
             _foreign(clause, req)
             req.clauses.append(Clause(clause, "not_understood"))
@@ -603,7 +630,9 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         if _content(rest):                        # "skipped my snack, dinner ideas from the fridge?"
             _ask(rest, req, intake_clause=False)
         return "negation"
-    intake_clause = bool(lx.EAT_VERB.search(clause)) and not lx.ASK.search(clause)
+    # "dinner from what we've got": the home's "got" is not an eating verb
+    home_free = lx.FROM_HOME.sub(" ", re.sub(r"\bwhat (?:we|i)(?:'ve| have)?\s*got\b", " ", clause, flags=re.IGNORECASE))
+    intake_clause = bool(lx.EAT_VERB.search(home_free)) and not lx.ASK.search(clause)
     if _ask(clause, req, intake_clause, question or _continues_ask(clause, req)):
         return "ask"
     if req.clauses and req.clauses[-1].kind in ("negation", "statement") and lx.ONLY_LEAD.match(clause) and \

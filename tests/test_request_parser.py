@@ -331,3 +331,44 @@ def test_a_wish_for_today_is_a_dislike_and_long_inputs_parse_fast():
         t0 = time.perf_counter()
         parse_request(text[:2000])
         assert time.perf_counter() - t0 < 5.0, text[:40]      # was unbounded (exponential) for runs of spaces
+
+
+# An allergen the person says they can have is not an allergy, and never takes a stated one with it.
+@pytest.mark.parametrize("text, allergies", [
+    ("tree nut allergy (peanuts are fine though). breakfast?", ["tree_nuts"]),
+    ("allergic to eggs but dairy is fine. lunch?", ["egg"]),
+    ("allergic to peanuts, everything else is fine", ["peanuts"]),
+    ("I can eat anything except peanuts, allergic", ["peanuts"]),
+    ("allergic to sesame, can eat soy", ["sesame"]),
+    ("nut allergy but i can eat almonds", ["tree_nuts", "peanuts"]),    # the broad word still covers both
+    ("Je suis allergique aux crevettes. Une idée de dîner ?", ["crustacean_shellfish"]),
+])
+def test_allergens_said_to_be_fine(text, allergies):
+    assert sorted(parse_request(text).allergies) == sorted(allergies)
+
+
+def test_conditions_diets_and_limits_in_other_words():
+    assert parse_request("I'm prediabetic, not diabetic yet. had two slices of pizza").conditions == []
+    both = parse_request("my husband has type 2 diabetes and I have high blood pressure, dinner for both of us?")
+    assert sorted(both.conditions) == ["diabetes", "hypertension"]
+    assert parse_request("my mom has diabetes. what should I eat for lunch").conditions == []
+    assert parse_request("I don't eat meat, only fish and eggs. lunch?").diets == ["pescatarian"]
+    salt = parse_request("sodium restricted, 1500 mg a day. had ham and eggs this morning")
+    assert salt.diets == ["low_sodium"] and salt.limits == {"sodium_mg_max": 1500}
+    assert parse_request("breakfast that's high in fiber and low in sugar").diets == ["low_sugar"]
+    assert parse_request("dinner pls: 25g+ protein, max 500 kcal").limits == {"energy_kcal_max": 500,
+                                                                            "protein_g_min": 25}
+    assert parse_request("a snack with 10 g protein or more").limits == {"protein_g_min": 10}
+    assert parse_request("a lunch under 450 calories and less then 700mg sodium").limits == {
+        "energy_kcal_max": 450, "sodium_mg_max": 700}
+
+
+def test_meals_asked_in_other_words_and_code_mixed_requests():
+    assert parse_request("I can't stand bell peppers. dinner from what we've got?").meals == ["dinner"]
+    assert parse_request("not hungry tonight, I'll pass on dinner").meals == []
+    assert parse_request("something sweet but low cal for after dinner").meals == []
+    assert parse_request("midnight munchies, what's a low fat option").meals == ["snack"]
+    mixed = parse_request("dinner idea pls, ich habe Diabetes")
+    assert (mixed.language, mixed.meals, mixed.conditions, mixed.not_understood) == \
+        ("en", ["dinner"], ["diabetes"], ["ich habe Diabetes"])
+    assert parse_request("Almorcé una hamburguesa. ¿Qué ceno hoy?").meals == ["dinner"]
