@@ -408,3 +408,19 @@ def test_query_cache_returns_the_same_vectors_as_fresh_encoding(encoder):
     assert enc.cache_stats["hits"] == 3 and enc.cache_stats["misses"] == 2
     enc.encode(["bread"], query=True)
     assert len(enc._cache) == 2                       # bounded
+
+
+def test_anchor_foods_keep_the_strict_tier_and_shown_foods_lead_it(assistant):
+    """The draw among near-tie foods must not push a meal out of the strict tier: recipes using a food the
+    plain ranking would have shown (``anchor_rows``) qualify too, after the ones using a food shown."""
+    foods = assistant.foods
+    chicken, rice = foods.pos["sr:05064"], foods.pos["sr:20037"]
+    t = meal_target(Profile(daily_energy_kcal=1300), meal="lunch")
+    assert rank_recipes(_ctx(assistant), [chicken, rice], t, k=1)["tier"] == "strict"
+    drawn = [r for r in range(len(foods.ids)) if rank_recipes(_ctx(assistant), [r], t, k=1)["tier"] != "strict"]
+    assert drawn                                       # foods alone with no strict recipe exist in the fixture
+    for r in drawn:
+        assert rank_recipes(_ctx(assistant), [r], t, k=1, anchor_rows=[chicken, rice])["tier"] == "strict"
+    both = rank_recipes(_ctx(assistant), [chicken, rice], t, k=3, anchor_rows=drawn)
+    shown = [rec["overlap"] > 0 for rec in both["recipes"] if rec["tier"] == "strict"]
+    assert shown == sorted(shown, reverse=True)       # recipes using a shown food before anchor-only ones

@@ -87,15 +87,19 @@ def query_scores(foods, recipes, rows: np.ndarray, prose: np.ndarray, alpha: flo
     return hybrid_scores(q_text / max(np.linalg.norm(q_text), 1e-9), recipes.text, q_gat, recipes.gat, alpha, pool=pool)
 
 
-def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: MealTarget, s: np.ndarray) -> dict:
+def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: MealTarget, s: np.ndarray,
+            anchors: np.ndarray | None = None) -> dict:
     """The re-scoring terms over ``pool`` for the recommended food ``rows``; returns the score and the terms the
-    cascade's tiers read."""
+    cascade's tiers read. ``anchors``: the foods a recipe may share to count as overlapping in the tiers (the
+    recommended ones by default); the overlap score counts the recommended ones only."""
     f, r = ctx.foods, ctx.recipes
     ing = r.ing[pool]
+    anchors = rows if anchors is None else anchors
     # overlap counts ingredients of the same food family as a recommended food ("yogurt", "chicken"); the
     # loosened overlap accepts any ingredient of a recommended food's category
-    overlap = ing @ np.isin(f.family, f.family[rows]).astype(np.float32)
-    loose_overlap = ing @ np.isin(f.category_code, f.category_code[rows]).astype(np.float32)
+    shown = ing @ np.isin(f.family, f.family[rows]).astype(np.float32)
+    overlap = ing @ np.isin(f.family, f.family[anchors]).astype(np.float32)
+    loose_overlap = ing @ np.isin(f.category_code, f.category_code[anchors]).astype(np.float32)
     n_ing = np.maximum(r.n_ing[pool], 1)
     pantry, missing = np.zeros(len(pool)), np.zeros(len(pool))
     if ctx.available:
@@ -103,7 +107,7 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
         pantry, missing = have / n_ing, (r.n_ing[pool] - have) / n_ing
     if ctx.from_home and ctx.available:
         # "from what we have": a recipe counts as overlapping only when it uses something the home has
-        overlap, loose_overlap = overlap * (pantry > 0), loose_overlap * (pantry > 0)
+        overlap, loose_overlap, shown = overlap * (pantry > 0), loose_overlap * (pantry > 0), shown * (pantry > 0)
     mm = macro_match(r.nut["protein_g"][pool], r.nut["fat_g"][pool], r.nut["carb_g"][pool], target.macro_fractions())
     liked = {CUISINES[x] for x in ctx.cons.likes if x in CUISINES}
     cuisine = np.array([W_CUISINE if liked & r.cuisine.get(int(i), set()) else 0.0 for i in pool]) if liked \
@@ -116,13 +120,19 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
     wanted = 0.0
     if ctx.wanted:
         wanted = W_WANTED * (1.0 - without_words([r.ingredient_text[i] for i in pool], set(ctx.wanted)))
-    score = (s + W_OVERLAP * overlap / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
+    score = (s + W_OVERLAP * shown / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
              + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat + wanted)
-    return {"score": score, "overlap": overlap, "loose_overlap": loose_overlap, "pantry": pantry}
+    return {"score": score, "overlap": overlap, "shown": shown, "loose_overlap": loose_overlap, "pantry": pantry}
 
 
-def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, k: int = 3) -> dict:
-    """Stage 4: up to ``k`` recipes for the recommended foods, the tier that gave them and what was relaxed."""
+def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, k: int = 3,
+                 anchor_rows: list[int] | None = None) -> dict:
+    """Stage 4: up to ``k`` recipes for the recommended foods, the tier that gave them and what was relaxed.
+
+    ``anchor_rows`` (besides ``food_rows``): more foods a recipe may use to count as overlapping in the tiers.
+    The assistant passes the foods Stage 2 ranks best without its draw among near-ties, so the draw varies the
+    foods shown but not which recipes qualify for the strict tier (with the drawn foods alone, 18 of 227 dev
+    meals fell to a macro-relaxed tier that the plain order had filled strictly)."""
     r = ctx.recipes
     pool = recipe_pool(ctx, target)
     if not len(food_rows):
@@ -132,7 +142,8 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     rows = np.array(food_rows, dtype=np.int64)
     prose = target_prose(target, ctx.emphasis, ctx.wanted, ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
     s = query_scores(ctx.foods, r, rows, ctx.encoder.encode([prose], query=True)[0], ctx.alpha, pool)
-    t = rescore(ctx, pool, rows, target, s)
+    anchors = rows if not anchor_rows else np.unique(np.concatenate([rows, np.asarray(anchor_rows, dtype=np.int64)]))
+    t = rescore(ctx, pool, rows, target, s, anchors)
     no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes)
     misses = macro_misses(ctx, target)[pool]
     macro = misses == 0
@@ -152,6 +163,9 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
         # its best, which is most often the one nearest the target
         margin, temp = (RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE) if name == "strict" else RELAXED_DITHER
         order = cand[dithered_order(t["score"][cand], seed, margin, temp)]
+        if len(anchors) > len(np.unique(rows)):
+            # recipes that use a food shown come first; those that overlap only an anchor fill what they leave
+            order = order[np.argsort(t["shown"][order] <= 0, kind="stable")]
         if name != "strict":
             # a relaxed tier relaxes as little as it can: recipes missing fewer of the nutrition conditions
             # (energy, carbohydrate band, sodium, protein) come first, each group in its score order
@@ -160,7 +174,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
         if len(chosen) >= k:
             break
     last = chosen[-1][1] if chosen else TIERS[-1]
-    return {"recipes": [recipe_dict(ctx, int(pool[j]), float(t["score"][j]), float(s[j]), int(t["overlap"][j]),
+    return {"recipes": [recipe_dict(ctx, int(pool[j]), float(t["score"][j]), float(s[j]), int(t["shown"][j]),
                                     float(t["pantry"][j]), bool(macro[j])) | {"tier": name} for j, name in chosen],
             "tier": last, "tier_index": TIERS.index(last) + 1, "relaxed": TIER_RELAXES[last],
             "candidates": counts[TIERS.index(last)], "tier_counts": dict(zip(TIERS, counts))}
