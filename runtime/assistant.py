@@ -271,8 +271,9 @@ def explain(answer: dict) -> str:
         parts.append("Noted: " + "; ".join(said) + ".")
     for m in answer["meals"]:
         t = m["target"]
+        plan = ", ".join([t["diet"].replace("_", "-"), *parsed.get("emphasis", [])])     # "balanced, high-protein"
         parts.append(f"For {t['meal']} the target is about {t['energy_kcal']:.0f} kcal with {t['protein_g']:.0f} g "
-                     f"protein and {t['carb_g']:.0f} g carbohydrate ({t['diet'].replace('_', '-')}; sodium at most "
+                     f"protein and {t['carb_g']:.0f} g carbohydrate ({plan}; sodium at most "
                      f"{t['sodium_mg_max']:.0f} mg).")
         if m["foods"]:
             parts.append("Good fits: " + ", ".join(f["name"] for f in m["foods"][:3]) + ".")

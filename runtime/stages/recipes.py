@@ -36,8 +36,9 @@ PROTEIN_FLOOR = 0.8    # strict tier of a high-protein ask: per-serving protein 
 ENERGY_WINDOW = 0.20   # strict tier: per-serving energy within ±20 % of the meal's target
 # the draw among near-equal recipes inside a tier (see runtime/stages/foods.py for the foods' own): every recipe
 # of the strict tier meets the meal's constraints, so its wider draw costs relevance, not compliance; a relaxed
-# tier keeps the narrow one
-RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE = 0.20, 0.05
+# tier keeps the narrow one. Temperature 0.08 (was 0.05), chosen on the three dev sets once the anchors below
+# kept more meals strict: distinct top recipes 0.608 / 0.654 / 0.567 -> 0.626 / 0.659 / 0.611, compliance unchanged
+RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE = 0.20, 0.08
 RELAXED_DITHER = (0.04, 0.02)
 NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe satisfies the hard constraints"}
 
