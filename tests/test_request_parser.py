@@ -372,3 +372,17 @@ def test_meals_asked_in_other_words_and_code_mixed_requests():
     assert (mixed.language, mixed.meals, mixed.conditions, mixed.not_understood) == \
         ("en", ["dinner"], ["diabetes"], ["ich habe Diabetes"])
     assert parse_request("Almorcé una hamburguesa. ¿Qué ceno hoy?").meals == ["dinner"]
+
+
+def test_a_persons_words_name_their_head_noun_and_no_unsaid_qualifier():
+    """Stage 1 for a person's words orders candidates by what the words name: a blueberry scone is a scone, not
+    blueberry juice; a carrot cake is not the diet one; the gate's scores are left as they were."""
+    from runtime.stages.ground import head_missing, unasked_qualifiers
+
+    assert head_missing("blueberry scone", "Blueberry juice") == 1.0
+    assert head_missing("blueberry scone", "Scone, with fruit") == 0.0
+    assert head_missing("sourdough toast", "Bread, sour dough, toasted") == 0.0       # toast in toasted
+    assert head_missing("turkey sandwhich", "Turkey sandwich") == 0.0                 # one letter off
+    assert unasked_qualifiers("carrot cake", "Cake, carrot, diet") == 1.0
+    assert unasked_qualifiers("diet coke", "Soft drink, cola, diet") == 0.0
+    assert unasked_qualifiers("ginger ale", "Whiskey and ginger ale") == 1.0

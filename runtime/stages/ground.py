@@ -56,6 +56,13 @@ DRY_WORDS = {"flour", "powder", "powdered", "dry", "dried", "raw", "uncooked", "
              "bread", "crackers", "cookies", "biscuits", "cake", "chips", "roasted", "toasted", "fried", "baked",
              "bar", "bars", "granola"}
 DRY_NAME_WORDS = {"raw", "dry", "uncooked", "unprepared", "mix", "powder", "dehydrated", "instant"}
+# A person's own words only (``ground_plain``): the food a mention names is its last word ("blueberry scone" is a
+# scone, "garlic naan" a naan); a candidate without it is pushed down by HEAD_PENALTY, and one whose name adds a
+# qualifier the person did not say ("Cake, carrot, diet", "Whiskey and ginger ale") by QUALIFIER_PENALTY each.
+HEAD_PENALTY = 0.08
+QUALIFIER_PENALTY = 0.06
+UNASKED_QUALIFIERS = {"diet", "juice", "sandwich", "sandwiches", "french", "whiskey", "honey", "tail", "substitute",
+                      "imitation", "dietetic", "babyfood", "toddler", "fried", "candied", "chocolate", "light", "lite"}
 WET_MAX_CARB = 45.0
 WET_PENALTY = 0.15
 # a food's name that is only its family and plain-state words ("Peaches, yellow, raw", "Egg, whole, raw, fresh")
@@ -110,6 +117,33 @@ def brand_penalty(phrase: str, name: str) -> float:
     said = {w.rstrip("s") for w in _WORD.findall(phrase.lower().replace("'", ""))}
     named = {w.rstrip("s") for b in brands for w in _WORD.findall(b.lower().replace("'", "")) if len(w) > 2}
     return 0.0 if said & named else 1.0
+
+
+def head_missing(phrase: str, name: str) -> float:
+    """1 when the mention's last content word (its head noun, singular, or one letter off) is not in ``name``."""
+    words = [singular(w) for w in _WORD.findall(phrase.lower()) if w not in _STOP]
+    if not words:
+        return 0.0
+    head = words[-1]
+    nw = {singular(w) for w in _WORD.findall(name.lower())}
+    # "toast" is in "toasted", "sandwhich" one letter from "sandwich"
+    return 0.0 if any(w.startswith(head) or (len(head) > 4 and _one_off(head, w)) for w in nw) else 1.0
+
+
+def unasked_qualifiers(phrase: str, name: str) -> float:
+    """How many of :data:`UNASKED_QUALIFIERS` the candidate's name has and the mention does not."""
+    pw = set(_WORD.findall(phrase.lower()))
+    return float(len((set(_WORD.findall(name.lower())) & UNASKED_QUALIFIERS) - pw))
+
+
+def _one_off(a: str, b: str) -> bool:
+    """One letter added, dropped or changed ("sandwhich" ~ "sandwich")."""
+    if abs(len(a) - len(b)) > 1 or a == b:
+        return a == b
+    if len(a) == len(b):
+        return sum(x != y for x, y in zip(a, b)) == 1
+    short, long_ = (a, b) if len(a) < len(b) else (b, a)
+    return any(long_[:i] + long_[i + 1:] == short for i in range(len(long_)))
 
 
 def family_mismatch(phrase: str, name: str) -> float:
@@ -245,7 +279,7 @@ class Grounder:
         return rows, scores
 
     def rerank(self, phrases: list[str], rows: np.ndarray, scores: np.ndarray,
-               wet_check: bool = False) -> tuple[np.ndarray, np.ndarray]:
+               wet_check: bool = False, person: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Re-score the hybrid top-k: plus ``LEXICAL_WEIGHT`` × word overlap, minus ``STATE_PENALTY`` per food-state
         conflict and ``FAMILY_PENALTY`` × family mismatch; with ``wet_check`` (meal descriptions from any country),
         ``WET_PENALTY`` for a dry, carbohydrate-dense food named for a drink or a cooked dish, and without it (a
@@ -259,16 +293,22 @@ class Grounder:
                                   - (WET_PENALTY * wet_conflict(p, names[i], carb[i]) if wet_check
                                      else STATE_PENALTY * brand_penalty(p, names[i]))
                                   for i in r] for p, r in zip(phrases, rows)])
-        order = np.argsort(-adj, axis=1, kind="stable")
+        # a person's words: the head-noun and qualifier checks order the candidates but leave their scores, which
+        # the food-ness gate reads, as they were
+        pen = np.array([[HEAD_PENALTY * head_missing(p, names[i]) + QUALIFIER_PENALTY * unasked_qualifiers(p, names[i])
+                         for i in r] for p, r in zip(phrases, rows)]) if person else np.zeros_like(adj)
+        order = np.argsort(-(adj - pen), axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 
-    def rank_phrases(self, phrases: list[str], k: int = 10, cuisine: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def rank_phrases(self, phrases: list[str], k: int = 10, cuisine: bool = False,
+                     person: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Encode ``phrases`` as queries, rank (hybrid primitive) and re-rank. With ``cuisine``, the words of other
-        cuisines are first put in USDA's words (``runtime/cuisine.py``) and the wet-state check is on."""
+        cuisines are first put in USDA's words (``runtime/cuisine.py``) and the wet-state check is on; with
+        ``person`` (a person's own words) the head-noun and unasked-qualifier checks are on."""
         if cuisine:
             phrases = [alias_phrase(p) for p in phrases]
         q = self.encoder.encode(phrases, query=True)
-        return self.rerank(phrases, *self.rank(q, k), wet_check=cuisine)
+        return self.rerank(phrases, *self.rank(q, k), wet_check=cuisine, person=person)
 
     def candidates_for(self, rows: np.ndarray, scores: np.ndarray, min_score: float = 0.60) -> list[Candidate]:
         cat = self.catalog
@@ -294,7 +334,7 @@ class Grounder:
                             grounded=ok, reason=reason, part_of=part_of)
 
     def ground(self, mentions_per_meal: list[list[Mention]], k: int = 10, min_candidate_score: float = 0.60,
-               cuisine: bool = False) -> list[list[GroundedItem]]:
+               cuisine: bool = False, person: bool = False) -> list[list[GroundedItem]]:
         """Ground every mention of every meal (batched encoder calls).
 
         With ``cuisine`` (meal descriptions from any country): aliases and the wet-state check in the ranking, and
@@ -306,7 +346,7 @@ class Grounder:
             return [[] for _ in mentions_per_meal]
         queries = [alias_phrase(m.phrase) if cuisine else m.phrase for m in flat]
         k = max(k, CUISINE_K) if cuisine else k
-        rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine)
+        rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine, person=person)
         if cuisine:
             # a plain name goes to its plain food ("peach" → "Peaches, yellow, raw", not peach pie), as for a
             # person's own words in ``ground_plain``
@@ -384,7 +424,7 @@ class Grounder:
         """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
         through the ranking; the same grams and nutrients either way."""
         rows = [self.plain_row(m.phrase) for m in mentions]
-        ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]], cuisine=False)[0])
+        ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]], person=True)[0])
         cat = self.catalog
         out = []
         for m, r in zip(mentions, rows):
