@@ -153,12 +153,12 @@ class Assistant:
             target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None
                       else meal_target(profile, intake, eaten, wanted, hour))                   # gap analysis
             target = asked_target(target, req.emphasis, req.limits)
-            foods = rank_foods(ctx, target, k_foods)                                          # Stage 2
-            plain = plain_foods(ctx, target, k_foods) if ctx.variety_seed is not None else foods
+            plain: list[int] = []                  # what Stage 2 shows without its draw: Stage 4's anchors
+            foods = rank_foods(ctx, target, k_foods, plain_out=plain)                          # Stage 2
             subs, scope = (find_substitutes(ctx, foods[0]["food_id"], 3, edible_only=True) if foods
                            else ([], "none"))                                                  # Stage 3
             comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes,  # Stage 4
-                                anchor_rows=[self.foods.pos[f["food_id"]] for f in plain])
+                                anchor_rows=plain)
             meals.append({"meal": target.meal, "target": target.to_dict(), "foods": foods,
                           "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
                           **{k: comp.get(k) for k in ("recipes", "tier", "tier_index", "relaxed", "reason")}})
@@ -220,15 +220,6 @@ class Assistant:
             self.memory.record_intake(user, meal, items)
         for m in meals:
             self.memory.record_offers(user, [f["food_id"] for f in m["foods"]])
-
-
-def plain_foods(ctx, target, k: int) -> list[dict]:
-    """Stage 2 without its draw among near-ties: the foods the recipes' strict tier may also overlap."""
-    seed, ctx.variety_seed = ctx.variety_seed, None
-    try:
-        return rank_foods(ctx, target, k)
-    finally:
-        ctx.variety_seed = seed
 
 
 def _hour_now() -> float:

@@ -101,9 +101,10 @@ def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     return np.flatnonzero(base)
 
 
-def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict]:
+def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: list[int] | None = None) -> list[dict]:
     """Stage 2: the top-k foods for ``target``: one per food family, none of a family already eaten today,
-    chosen by maximal marginal relevance so the list is varied."""
+    chosen by maximal marginal relevance so the list is varied. ``plain_out`` receives the rows the same
+    ranking chooses without the request's draw among near-ties (Stage 4's anchors), from the same scores."""
     f = ctx.foods
     pool = food_pool(ctx, target)
     if len(pool) == 0:
@@ -125,6 +126,12 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5) -> list[dict
         eaten = W_EATEN * np.clip((f.text[pool] @ f.text[ctx.eaten_rows].T).max(axis=1) - 0.5, 0.0, None)
     total = s + GAMMA * mm + BETA * (pref - 0.5) + like + prior - eaten
     chosen = mmr_select(ctx, pool, total, k, need)
+    if plain_out is not None:
+        seed, ctx.variety_seed = ctx.variety_seed, None
+        try:
+            plain_out += [int(pool[j]) for j in (mmr_select(ctx, pool, total, k, need) if seed is not None else chosen)]
+        finally:
+            ctx.variety_seed = seed
     groups = f.groups[pool]
     return [f.food_dict(int(pool[j])) | {"score": round(float(total[j]), 4), "hybrid": round(float(s[j]), 4),
                                          "macro_match": round(float(mm[j]), 4), "preference": round(float(pref[j]), 3),
