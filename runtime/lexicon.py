@@ -367,11 +367,14 @@ DISLIKE_TURN = re.compile(r"\s*(?:,|\band\b|\bbut\b)?\s*(?:also\s+|i\s+)?(?:hate
                           r"can'?t stand|not a fan of)\b.*$", re.IGNORECASE)
 # an allergen the person says they can have ("tree nut allergy (peanuts are fine though)", "I can eat eggs"): not
 # an allergy, even where a broader word ("nuts") would have covered it
-_OK_WORDS = r"(?:(?:(?!(?:but|and|or|to|except|though|tho|not|no|only|anything|everything)\b)[a-z]+\s+){0,2}" \
-            r"(?!(?:but|and|or|to|except|though|tho|not|no|only|anything|everything|else)\b)[a-z]+)"
-ALLERGEN_OK = re.compile(rf"\b(?P<x>{_OK_WORDS})\s+(?:are|is|'re|'s)\s+(?:totally\s+|perfectly\s+|all\s+)?"
-                         rf"(?:fine|ok|okay|safe|no problem|not a problem)\b|(?:\bi\s+|^|,\s*|\bbut\s+)can\s+(?:eat|have)\s+(?P<y>{_OK_WORDS})\b"
-                         rf"(?!\s+(?:except|but|apart|other|besides|save))", re.IGNORECASE)
+# Only a short noun phrase right after a comma, a bracket or "but/though", never one holding "allergy" or a
+# relative pronoun, and never in a question; "can eat/have" must be followed by the allergen itself.
+ALLERGEN_OK = re.compile(r"(?:^|[,;(]\s*|\b(?:but|though|tho)\s+)(?P<x>(?:[a-z]+\s+)?[a-z]+)\s+(?:are|is|'re|'s)\s+"
+                         r"(?:totally\s+|perfectly\s+|all\s+)?(?:fine|ok|okay|safe|no problem|not a problem)\b|"
+                         r"(?:\bi\s+|^|,\s*|\bbut\s+)can\s+(?:eat|have)\s+(?P<y>[a-z]+)\b"
+                         r"(?!\s+(?:except|but|apart|other|besides|save|and get|and end))", re.IGNORECASE)
+NOT_OK_WORDS = re.compile(r"\b(?:allerg\w*|which|that|who|my|his|her|their|nothing|zero|none|no|hives|anaphyla\w*|"
+                          r"reactions?)\b", re.IGNORECASE)
 # allergen nouns a misspelling of which is read as the noun inside an allergy clause ("allergic to egss")
 ALLERGEN_NOUNS = ["eggs", "peanuts", "peanut", "dairy", "wheat", "shellfish", "sesame", "almonds", "walnuts",
                   "cashews", "shrimp", "gluten", "lactose", "salmon", "lobster", "pecans", "soybeans"]
@@ -437,8 +440,10 @@ SOMEONE_ELSE = re.compile(r"\bruns in (?:my|the) family|\bfamily history|\bmy (?
                           r"son|daughter|brother|sister|friend|grandma|grandpa|grandmother|grandfather|parents?|kids?|"
                           r"partner|boss|aunt|uncle|roommate)(?:'s)?\s+(?:has|have|is|had|was)\b", re.IGNORECASE)
 # a meal for the household: what others have counts for it ("my husband has diabetes ... dinner for both of us")
-SHARED_MEAL = re.compile(r"\bfor (?:both of us|the two of us|us both|us all|all of us|the (?:whole )?family|everyone|"
-                         r"the household)\b|\bwe both\b|\bboth of us\b", re.IGNORECASE)
+SHARED_MEAL = re.compile(r"\bfor (?:both of us|the two of us|us both|us all|all of us)\b", re.IGNORECASE)
+# someone else's condition said in the present ("my husband has diabetes"), not a family history or a past one
+OTHERS_NOW = re.compile(r"\bmy (?:mom|mum|mother|dad|father|wife|husband|son|daughter|brother|sister|partner|"
+                        r"boyfriend|girlfriend|roommate)(?:'s)?\s+(?:has|have|is)\b", re.IGNORECASE)
 PREDIABETES = re.compile(r"\bpre-?\s?diabet\w*", re.IGNORECASE)
 ENERGY_UNIT = r"(?:kilocalories|kilocalorie|calories|calorie|k?cals?)"   # longest first: "calorie" is not "cal"
 _UNIT = rf"(?:{ENERGY_UNIT}|grams?|g|milligrams?|mg)\b"

@@ -94,6 +94,11 @@ def _words(text: str) -> list[str]:
 
 def detect_language(text: str) -> str:
     """``en`` or the code of a language whose function words dominate the request."""
+    return _language_signal(text)[0]
+
+
+def _language_signal(text: str) -> tuple[str, int]:
+    """(language, how many of its words the text has): ``en`` with 0 when no language's words are there."""
     words = _words(text)
     en = sum(w in lx.ENGLISH_WORDS for w in words)
     best, hits = "en", 0
@@ -101,15 +106,16 @@ def detect_language(text: str) -> str:
         n = sum(w in vocab for w in words) + sum(2 for k in lx.FOREIGN_MEALS if k in text.lower() and k not in lx.MEAL_WORDS)
         if n > hits:
             best, hits = code, n
-    return best if hits >= 2 and hits > en else "en"
+    return (best, hits) if hits >= 2 and hits > en else ("en", en)
 
 
 def _language_pieces(text: str) -> list[tuple[str, str]]:
     """The text cut at its commas and sentence ends into runs of one language: [(code, text), ...]."""
     groups: list[tuple[str, list[str]]] = []
     for part in (p.strip() for p in re.split(r"(?<=[,;.!?])\s+", text) if p.strip()):
-        lang = detect_language(part)
-        if groups and groups[-1][0] == lang:
+        lang, strength = _language_signal(part)
+        if groups and (groups[-1][0] == lang or strength == 0):     # "huevos, maní, ...": a list goes on
+            lang = groups[-1][0]
             groups[-1][1].append(part)
         else:
             groups.append((lang, [part]))
@@ -145,7 +151,7 @@ def _not_negated(text: str, start: int) -> bool:
     return not lx.NEGATION_BEFORE.search(text[:start])
 
 
-def _allergies(clause: str) -> list[str]:
+def _allergies(clause: str, ok: bool = True) -> list[str]:
     """Allergens named in an allergy clause (user-level keys; "nuts" alone covers tree nuts and peanuts), up to
     where it turns to a dislike ("allergic to shellfish and also hate fish": shellfish only); an allergen noun with
     one typo counts as the noun ("allergic to egss")."""
@@ -154,8 +160,12 @@ def _allergies(clause: str) -> list[str]:
         turn = lx.DISLIKE_TURN.search(clause, cue.end())
         clause = clause[: turn.start()] if turn else clause
     keys, taken = [], []
-    for ok in lx.ALLERGEN_OK.finditer(clause):     # "peanuts are fine though": not an allergy here
-        taken.append((ok.start(), ok.end()))
+    for m in lx.ALLERGEN_OK.finditer(clause) if ok else ():    # "peanuts are fine though": not an allergy
+        said = m.group("x") or m.group("y")
+        if not lx.NOT_OK_WORDS.search(m.group(0)) and any(rx.fullmatch(w) for w in said.lower().split()[-1:]
+                                                          for rx, _ in lx.ALLERGEN_RX) \
+                and not lx.ALLERGY_CUE.search(clause[m.end():m.end() + 40] if m.group("y") else ""):
+            taken.append((m.start(m.lastgroup), m.end(m.lastgroup)))
     for rx, key in lx.ALLERGEN_RX:
         for m in rx.finditer(clause):
             if any(a <= m.start() < b for a, b in taken):
@@ -249,7 +259,7 @@ def _group(m: re.Match) -> str:
     return next(g for g in m.groups() if g)
 
 
-def _statement(clause: str, req: ParsedRequest) -> bool:
+def _statement(clause: str, req: ParsedRequest, question: bool = False) -> bool:
     """Allergies, conditions, diets, likes and dislikes; ``True`` when the clause says any of them."""
     # a denied allergy ("no allergies", "not an allergy tho") is taken out; what is left is read as usual, and an
     # allergen after "except" / "apart from" / "but" is an allergy ("no allergies except shellfish")
@@ -261,7 +271,8 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
     cued = bool(lx.ALLERGY_CUE.search(text)) or bool(lx.FREE_OF.search(text) and not lx.FREE_OF_EATEN.search(text))
     if cued or reopened:
         if cued:
-            found = _allergies(text) or ([] if denied else _allergies(req.previous_clause))  # "no lobster, I'm allergic"
+            # "no lobster, I'm allergic"; an allergen said to be fine counts only in a statement, not in a question
+            found = _allergies(text, ok=not question) or ([] if denied else _allergies(req.previous_clause, ok=False))
         else:
             found = reopened
         req.notes += [f"read '{w}' as '{n}'" for w, n in _allergen_typos(text)]
@@ -275,8 +286,8 @@ def _statement(clause: str, req: ParsedRequest) -> bool:
     for cond, rx in lx.CONDITION_RX.items():
         m = rx.search(clause)
         # someone else's condition counts when the meal is for them too ("dinner for both of us")
-        if m and _not_negated(clause, m.start()) and (not lx.SOMEONE_ELSE.search(clause)
-                                                      or lx.SHARED_MEAL.search(req.text)):
+        if m and _not_negated(clause, m.start()) and (not lx.SOMEONE_ELSE.search(clause) or (
+                lx.OTHERS_NOW.search(clause) and lx.SHARED_MEAL.search(req.text))):
             _add(req.conditions, [cond])
         hit = hit or bool(m)          # understood either way ("diabetes runs in my family")
     ok = lx.ALLERGEN_OK.search(clause)
@@ -501,6 +512,7 @@ def parse_request(text: str) -> ParsedRequest:
         req.clauses.append(Clause(clean, "not_understood"))
         return req
     req.language = "en"           # English, or English with a phrase of another language ("dinner idea pls, ich habe ...")
+    mixed = any(lang != "en" for lang, _ in _language_pieces(clean))
     clean = _respell(clean, req)
     # "I eat fish but no other meat" is one statement, though its "but no" would start a clause of its own
     clean = lx.DIET_RX["pescatarian"].sub("pescatarian", clean)
@@ -514,6 +526,8 @@ def parse_request(text: str) -> ParsedRequest:
         pos = at + len(clause) if at >= 0 else pos
         question = at >= 0 and clean[pos:].lstrip(" )").startswith("?")
         req.clauses.append(Clause(clause, _classify(clause, req, question)))
+    if mixed:      # the other language's allergies and conditions, read over the whole text as typed (no respelling)
+        _foreign_facts(text.replace("’", "'"), req, keys=("allergies", "conditions", "diets"))
     if all(c.kind in ("filler", "not_understood") for c in req.clauses) and not req.not_understood:
         req.not_understood.append(clean)      # nothing in it to act on: say so rather than guess a meal
     return req
@@ -563,12 +577,7 @@ def _foreign(text: str, req: ParsedRequest) -> None:
                 _add(req.meals, [meal])
                 break
     _foreign_intake(text, req)
-    for pattern, key, value in lx.FOREIGN_FACTS:
-        if re.search(rf"\b(?:{pattern})\b", text, re.IGNORECASE):
-            if key == "from_home":
-                req.from_home = True
-            else:
-                _add(getattr(req, key), [value])
+    _foreign_facts(text, req)
     for m in lx.FOREIGN_LIMIT.finditer(text):
         what = lx.FOREIGN_NUTRIENT.get((m.group("what") or "").lower(), "")
         unit = m.group("u").lower()
@@ -577,6 +586,19 @@ def _foreign(text: str, req: ParsedRequest) -> None:
             req.limits[key] = value
     req.not_understood.append(text)
     req.notes.append(f"part of the request seems to be in {lang}; only its meal words and stated constraints were read")
+
+
+def _foreign_facts(text: str, req: ParsedRequest, keys: tuple[str, ...] | None = None) -> None:
+    """Allergies, conditions, diets, emphasis and the home flag of :data:`runtime.lexicon.FOREIGN_FACTS` in ``text``
+    (only the fields in ``keys`` when given)."""
+    for pattern, key, value in lx.FOREIGN_FACTS:
+        if keys is not None and key not in keys:
+            continue
+        if re.search(rf"\b(?:{pattern})\b", text, re.IGNORECASE):
+            if key == "from_home":
+                req.from_home = True
+            else:
+                _add(getattr(req, key), [value])
 
 
 def _foreign_intake(text: str, req: ParsedRequest) -> None:
@@ -617,7 +639,7 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
     if req.clauses and req.clauses[-1].kind == "intake" and re.match(r"(?:no|without|with|plain|extra)\b", clause,
                                                                        re.IGNORECASE) and not lx.ASK.search(clause):
         return "intake"               # "a hamburger for dinner, plain, no cheese": it describes the food
-    if _statement(clause, req):
+    if _statement(clause, req, question):
         _ask(clause, req, intake_clause=bool(lx.EAT_VERB.search(clause)))   # "low sodium, under 800 mg"
         return "statement"
     skipped = [meal for m in lx.NEGATED_MEAL.finditer(clause) for meal in _meal_words(m.group(0))]

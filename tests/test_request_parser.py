@@ -386,3 +386,29 @@ def test_a_persons_words_name_their_head_noun_and_no_unsaid_qualifier():
     assert unasked_qualifiers("carrot cake", "Cake, carrot, diet") == 1.0
     assert unasked_qualifiers("diet coke", "Soft drink, cola, diet") == 0.0
     assert unasked_qualifiers("ginger ale", "Whiskey and ginger ale") == 1.0
+
+
+# Found by a review of the first version: "X is fine" and "I can eat X" took stated allergies with them, a list
+# in another language lost its items, and "for the whole family" counted a family history.
+@pytest.mark.parametrize("text, allergies", [
+    ("allergic to eggs milk is fine", ["egg", "milk"]),                    # no comma: over-read, never lost
+    ("I'm allergic to shellfish which is not a problem for my wife", ["shellfish"]),
+    ("my peanut allergy is fine as long as I avoid them, dinner?", ["peanuts"]),
+    ("I can eat nothing with peanuts, severe allergy", ["peanuts"]),
+    ("I can have hives from eggs so keep them out", ["egg"]),
+    ("I can eat sesame and get hives", ["sesame"]),
+    ("nuts are safe? I'm allergic", ["tree_nuts", "peanuts"]),
+    ("Soy alérgico a los huevos, maní, dinner ideas?", ["egg", "peanuts"]),
+    ("Ich bin allergisch gegen Erdnüsse, Milch, Eier. lunch ideas?", ["peanuts", "milk", "egg"]),
+    ("Sono allergico al latte. dinner?", ["milk"]),
+])
+def test_stated_allergies_are_never_taken_by_the_fine_rule_or_a_language_switch(text, allergies):
+    assert sorted(parse_request(text).allergies) == sorted(allergies)
+
+
+def test_a_family_history_or_anothers_condition_is_not_the_persons():
+    assert parse_request("diabetes runs in my family, dinner for the whole family").conditions == []
+    assert parse_request("my husband was diabetic years ago, cured now. dinner for the two of us").conditions == []
+    assert parse_request("my dad has high blood pressure. something for everyone to eat tonight").conditions == []
+    assert "hypertension" in parse_request("Tengo hipertensión. Soy alérgica a los huevos. Qué ceno hoy? "
+                                           "something light").conditions
