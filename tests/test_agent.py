@@ -282,7 +282,9 @@ def test_navigation_failure_is_retried_then_the_planner_goes_on(assistant, home,
     assert navs[0].error.code == "navigation_failed" and navs[0].result["ok"] is False
     assert episode.answer.observed and episode.notes == []
 
-    stuck = session(assistant, faulty(home, navigation_failure=1.0), memory, request=AVAILABLE)
+    # graded against TASK, so the request must say what TASK says (its peanut allergy): with AVAILABLE, which
+    # states none, a peanut recipe was a "violation" the request never asked to avoid
+    stuck = session(assistant, faulty(home, navigation_failure=1.0), memory, request=TASK["request"])
     episode = DeterministicPlanner().run(stuck)
     navs = [st for st in episode.trace if st.skill == NAVIGATE]
     assert len(navs) == 6 and not any(st.ok for st in navs)                # kitchen and pantry, three tries each
