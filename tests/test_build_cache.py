@@ -108,9 +108,10 @@ def test_grounding_cache_matches_each_phrase_once_per_context(mini_home, encoder
     assert len(calls) == 2                                                   # nothing left to match
     for df in (first, again):
         assert df.food_id.tolist() == plain.food_id.tolist() and df.grams.equals(plain.grams)
-    more = pd.concat([lines, lines.iloc[[1]].assign(food="apples")], ignore_index=True)
+    # ("apples" would not do: it is one of INGREDIENT_NAMES, named exactly without the ranking)
+    more = pd.concat([lines, lines.iloc[[1]].assign(food="pears")], ignore_index=True)
     grounding.ground_lines(more, grounder, progress=False, cache=cache)
-    assert calls[-1] == ["apples"]                                           # only the new phrase
+    assert calls[-1] == ["pears"]                                            # only the new phrase
     # another knowledge base (or food index, encoder, grounder code): another context, everything re-matched
     monkeypatch.setattr(grounding, "kb_checksum", lambda _p: "another knowledge base")
     grounding.ground_lines(lines, grounder, progress=False, cache=cache)
