@@ -45,9 +45,8 @@ LINE_RE = re.compile(
 WORDS = {"a": 1, "an": 1, "one": 1, "two": 2, "three": 3, "four": 4, "six": 6, "twelve": 12, "a few": 3, "a couple": 2}
 
 
-_MASS_FACTOR = {"g": 1.0, "gram": 1.0, "grams": 1.0, "kg": 1000.0, "kilogram": 1000.0, "kilograms": 1000.0,
-                "kilo": 1000.0, "kilos": 1000.0, "oz": 28.3495, "ounce": 28.3495, "ounces": 28.3495,
-                "lb": 453.592, "lbs": 453.592, "pound": 453.592, "pounds": 453.592}
+# grams per mass unit: the meal parser's own units, and "kilo(s)"
+_MASS_FACTOR = {u: factor for u, (kind, factor, _) in UNITS.items() if kind == "mass"} | {"kilo": 1000.0, "kilos": 1000.0}
 _QTY = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d*\.\d+|\d+|[½⅓⅔¼¾⅛])"
 # a mass anywhere in the line: "(about 8 ounces each)", "5- to 6-pound", "(2 to 3 pound)", ", 2 1/2 to 3 lb."
 STATED_MASS = re.compile(
@@ -100,16 +99,14 @@ def stated_mass(line: str, quantity: float | None) -> float | None:
         if _NOT_THIS_FOOD.search(pre):
             continue
         factor = _MASS_FACTOR[m["u"].lower()]
-        a = m["a"]
+        a, count = m["a"], 1.0
+        whole, _, frac = a.partition(" ")
+        if not pre.strip() and frac and "/" in frac and factor < 100 and not m["b"]:
+            count, a = float(whole), frac     # a leading "1 1/4-ounce envelope": one 1/4 oz envelope
+        size = _mass_number(a) if not m["b"] else (_mass_number(a) + _mass_number(m["b"])) / 2
         if not pre.strip():                   # the line opens with the size: "1 1/2-pound flank steak"
-            whole, _, frac = a.partition(" ")
-            count = 1.0
-            if frac and "/" in frac and factor < 100 and not m["b"]:   # "1 1/4-ounce envelope": one 1/4 oz
-                count, a = float(whole), frac
-            size = _mass_number(a) if not m["b"] else (_mass_number(a) + _mass_number(m["b"])) / 2
             grams = count * size * factor
         else:
-            size = _mass_number(a) if not m["b"] else (_mass_number(a) + _mass_number(m["b"])) / 2
             tail = (m["tail"] or "").strip().lower()
             sized = re.search(r"-\s*$", text[:m.start("u")]) is not None and "(" not in pre   # "5 long 10-ounce yams"
             per_item = tail in ("each", "apiece") or (not tail and (sized or _PER_ITEM_LEAD.match(pre) is not None))
