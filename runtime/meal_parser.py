@@ -58,6 +58,20 @@ def singular(word: str) -> str:
         w[:-1] if w.endswith("s") and not w.endswith("ss") else w
 
 
+def one_typo(a: str, b: str, swaps: bool = True) -> bool:
+    """``a`` and ``b`` differ by one letter missing, added or changed, or (with ``swaps``) two neighbours swapped;
+    the request parser's cue words and allergen nouns, and Stage 1's head nouns (without swaps), share it."""
+    if a == b or abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+        return len(diff) == 1 or (swaps and len(diff) == 2 and diff[1] == diff[0] + 1
+                                  and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
+    short, long_ = (a, b) if len(a) < len(b) else (b, a)
+    i = next((k for k, (x, y) in enumerate(zip(short, long_)) if x != y), len(short))
+    return short[i:] == long_[i + 1:]
+
+
 _NUM = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?|[½⅓⅔¼¾⅛⅕]|\d+\s*[½⅓⅔¼¾⅛⅕])"
 _WORDNUM = "|".join(sorted((re.escape(w) for w in NUMBER_WORDS), key=len, reverse=True))
 _UNIT = "|".join(sorted((re.escape(u) for u in list(UNITS) + COUNT_UNITS), key=len, reverse=True))

@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 from runtime import lexicon as lx
 from runtime.allergens import normalize_allergies
-from runtime.meal_parser import DESCRIPTORS, Mention, parse_meal, singular
+from runtime.meal_parser import DESCRIPTORS, Mention, one_typo, parse_meal, singular
 
 
 @dataclass
@@ -191,7 +191,7 @@ def _allergen_typos(clause: str, taken: list[tuple[int, int]] | None = None) -> 
         if len(w) < 4 or w in lx.NOT_ALLERGEN_TYPO or any(a <= at < b for a, b in taken or []) or \
                 any(rx.fullmatch(w) for rx, _ in lx.ALLERGEN_RX):
             continue
-        right = next((n for n in lx.ALLERGEN_NOUNS if _one_typo(w, n)), None)
+        right = next((n for n in lx.ALLERGEN_NOUNS if one_typo(w, n)), None)
         if right:
             out.append((m.group(0), right))
     return out
@@ -506,13 +506,13 @@ def parse_request(text: str) -> ParsedRequest:
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     clean = re.sub(r"[ \t]+", " ", clean)       # one space between words
     req = ParsedRequest(text=text, language=detect_language(clean))
-    if req.language != "en" and not any(lang == "en" and (_meal_words(t) or lx.ASK.search(t))
-                                        for lang, t in _language_pieces(clean)):
+    pieces = _language_pieces(clean)
+    if req.language != "en" and not any(lang == "en" and (_meal_words(t) or lx.ASK.search(t)) for lang, t in pieces):
         _foreign(clean, req)
         req.clauses.append(Clause(clean, "not_understood"))
         return req
     req.language = "en"           # English, or English with a phrase of another language ("dinner idea pls, ich habe ...")
-    mixed = any(lang != "en" for lang, _ in _language_pieces(clean))
+    mixed = any(lang != "en" for lang, _ in pieces)
     clean = _respell(clean, req)
     # "I eat fish but no other meat" is one statement, though its "but no" would start a clause of its own
     clean = lx.DIET_RX["pescatarian"].sub("pescatarian", clean)
@@ -533,19 +533,6 @@ def parse_request(text: str) -> ParsedRequest:
     return req
 
 
-def _one_typo(a: str, b: str) -> bool:
-    """``a`` and ``b`` differ by one letter missing, added or changed, or two neighbours swapped."""
-    if a == b or abs(len(a) - len(b)) > 1:
-        return False
-    if len(a) == len(b):
-        diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
-        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1
-                                  and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
-    short, long_ = (a, b) if len(a) < len(b) else (b, a)
-    i = next((k for k, (x, y) in enumerate(zip(short, long_)) if x != y), len(short))
-    return short[i:] == long_[i + 1:]
-
-
 _CUES = set(lx.CUE_WORDS)
 
 
@@ -557,7 +544,7 @@ def _respell(text: str, req: ParsedRequest) -> str:
         low = word.lower()
         if len(low) < lx.RESPELL_MIN_CHARS or low in _CUES:
             return word
-        right = next((c for c in lx.CUE_WORDS if _one_typo(low, c)), None)
+        right = next((c for c in lx.CUE_WORDS if one_typo(low, c)), None)
         if right is None:
             return word
         req.notes.append(f"read '{word}' as '{right}'")

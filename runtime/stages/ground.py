@@ -23,7 +23,7 @@ import numpy as np
 from runtime.catalog import BRAND, NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
 from runtime.cuisine import Dish, alias_phrase, match_dish
-from runtime.meal_parser import Mention, singular
+from runtime.meal_parser import Mention, one_typo, singular
 from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
 from runtime.text_encoder import TextEncoder, get_encoder
@@ -127,23 +127,13 @@ def head_missing(phrase: str, name: str) -> float:
     head = words[-1]
     nw = {singular(w) for w in _WORD.findall(name.lower())}
     # "toast" is in "toasted", "sandwhich" one letter from "sandwich"
-    return 0.0 if any(w.startswith(head) or (len(head) > 4 and _one_off(head, w)) for w in nw) else 1.0
+    return 0.0 if any(w.startswith(head) or (len(head) > 4 and one_typo(head, w, swaps=False)) for w in nw) else 1.0
 
 
 def unasked_qualifiers(phrase: str, name: str) -> float:
     """How many of :data:`UNASKED_QUALIFIERS` the candidate's name has and the mention does not."""
     pw = set(_WORD.findall(phrase.lower()))
     return float(len((set(_WORD.findall(name.lower())) & UNASKED_QUALIFIERS) - pw))
-
-
-def _one_off(a: str, b: str) -> bool:
-    """One letter added, dropped or changed ("sandwhich" ~ "sandwich")."""
-    if abs(len(a) - len(b)) > 1 or a == b:
-        return a == b
-    if len(a) == len(b):
-        return sum(x != y for x, y in zip(a, b)) == 1
-    short, long_ = (a, b) if len(a) < len(b) else (b, a)
-    return any(long_[:i] + long_[i + 1:] == short for i in range(len(long_)))
 
 
 def family_mismatch(phrase: str, name: str) -> float:

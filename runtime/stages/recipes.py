@@ -144,6 +144,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     prose = target_prose(target, ctx.emphasis, ctx.wanted, ctx.cons.restrictions & {"vegan", "vegetarian", "pescatarian"})
     s = query_scores(ctx.foods, r, rows, ctx.encoder.encode([prose], query=True)[0], ctx.alpha, pool)
     anchors = rows if not anchor_rows else np.unique(np.concatenate([rows, np.asarray(anchor_rows, dtype=np.int64)]))
+    widened = len(anchors) > len(np.unique(rows))      # the anchors add foods beyond the ones shown
     t = rescore(ctx, pool, rows, target, s, anchors)
     no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes)
     misses = macro_misses(ctx, target)[pool]
@@ -164,7 +165,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
         # its best, which is most often the one nearest the target
         margin, temp = (RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE) if name == "strict" else RELAXED_DITHER
         order = cand[dithered_order(t["score"][cand], seed, margin, temp)]
-        if len(anchors) > len(np.unique(rows)):
+        if widened:
             # recipes that use a food shown come first; those that overlap only an anchor fill what they leave
             order = order[np.argsort(t["shown"][order] <= 0, kind="stable")]
         if name != "strict":
