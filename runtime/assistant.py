@@ -81,12 +81,15 @@ class Assistant:
 
     def ground_intake(self, req: ParsedRequest) -> tuple[list[GroundedItem], list[str]]:
         """Stage 1 over the parsed intake, behind the food-ness gate: a mention grounded below
-        ``MIN_FOOD_CONFIDENCE`` is reported as not understood instead of being logged as a random food."""
+        ``MIN_FOOD_CONFIDENCE`` is reported as not understood instead of being logged as a random food, unless
+        the food's name holds every content word of the mention ("chapatis" -> "Bread, chapati or roti"), which
+        the encoder may score low for a word it rarely saw."""
         items = self.grounder.ground_plain(req.mentions)
         for it, im in zip(items, req.intake):
             it.mention.phrase, it.meal = im.mention.phrase, im.meal      # report what the person wrote
-        kept = [it for it in items if it.confidence >= MIN_FOOD_CONFIDENCE]
-        return kept, [it.mention.phrase for it in items if it.confidence < MIN_FOOD_CONFIDENCE]
+        passed = [it.confidence >= MIN_FOOD_CONFIDENCE or it.named for it in items]
+        return ([it for it, ok in zip(items, passed) if ok],
+                [it.mention.phrase for it, ok in zip(items, passed) if not ok])
 
     def ground(self, text: str) -> list[dict]:
         """Stage 1 for a free-text food list."""

@@ -202,6 +202,23 @@ ALIASES = {
     "hotdog": "Hot dog sandwich, NFS, on white bun", "club sandwich": "Club sandwich on white",
     "turkey club": "Club sandwich on white", "macchiato": "Coffee, macchiato",
     "caramel macchiato": "Coffee, macchiato, sweetened",
+    # teas and beers by their kind, spreads and sandwiches by their everyday names
+    "sweet tea": "Tea, iced, brewed, black, pre-sweetened with sugar",
+    "iced tea": "Tea, iced, brewed, black, unsweetened", "green tea": "Tea, hot, leaf, green",
+    "earl grey": "Tea, hot, leaf, black", "english breakfast": "Tea, hot, leaf, black",
+    "english breakfast tea": "Tea, hot, leaf, black", "earl grey tea": "Tea, hot, leaf, black",
+    "oolong": "Tea, hot, leaf, oolong", "herbal tea": "Tea, hot, herbal", "chamomile tea": "Tea, hot, chamomile",
+    "beer": "Beer", "lager": "Beer", "ale": "Beer", "stout": "Beer", "ipa": "Beer", "pilsner": "Beer",
+    "pint": "Beer", "a pint": "Beer", "pint of beer": "Beer", "pint of lager": "Beer", "light beer": "Beer, light",
+    "nutella": "Chocolate-flavored hazelnut spread", "hazelnut spread": "Chocolate-flavored hazelnut spread",
+    "tuna melt": "Tuna salad sandwich, on bread, with cheese",
+    "cheesesteak": "Cheese steak sandwich or sub on white", "philly cheesesteak": "Cheese steak sandwich or sub on white",
+    "cheese steak": "Cheese steak sandwich or sub on white",
+    "margherita": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
+    "margherita pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
+    "cheese pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
+    "egg whites": "Egg white omelet, scrambled, or fried, NS as to fat",
+    "scrambled egg whites": "Egg white omelet, scrambled, or fried, NS as to fat",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -210,11 +227,23 @@ SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "p
 WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+(?:a\s+|my\s+|the\s+)?(?:\w+\s+)?(?:run|workout|gym|"
                         r"game|training|practice|class|ride|swim|hike|lift|session)\s*$|"
                         r"\s+(?:(?:right|just|straight)\s+)?(?:at|before|after|on the way to|during|around|in|till|"
-                        r"until)[\s-]+(?:\d{1,2}(?::\d\d)?\s*(?:ish|am|pm)?|my desk|work|home|bed|school|the office|"
+                        r"until)[\s-]+(?:(?:like|about|around|maybe)\s+)?(?:\d{1,2}(?::\d\d)?\s*(?:ish|am|pm)?|my desk|work|home|bed|school|the office|"
                         r"the gym|night|noon|midnight|lunchtime|the \w+|(?:my\s+|a\s+|the\s+)?(?:\w+\s+)?(?:run|workout|"
                         r"day|gym|practice|training|class|breakfast|brunch|lunch|dinner|supper|hike|swim|ride|game|shift|"
                         r"meeting|party|movie))\b.*$|\s+(?:to break (?:the|my) fast|all (?:day|morning|afternoon|evening|night)|this am|this pm|lol|lmao|haha|"
-                        r"oops|rn|instead|for once|so far|for now|earlier)\b.*$", re.IGNORECASE)
+                        r"oops|rn|instead|for once|so far|for now|earlier)\b.*$|"
+                        # where it came from ("peanuts from the vending machine", "nutella straight from the jar")
+                        r"\s+(?:(?:straight|right|fresh)\s+)?(?:from|out of|at)\s+(?:the|a|an|my|our)\s+(?:vending machine|"
+                        r"jar|bag|box|tub|tin|carton|bottle|packet|pot|pan|fridge|freezer|store|shop|corner shop|"
+                        r"bakery|deli|cafe|café|coffee shop|cafeteria|canteen|gas station|juice bar|food truck|"
+                        r"drive[- ]?thru|market|farmers market|pub|bar|restaurant|diner|vendor|stand|cart|kiosk|"
+                        r"office|break room|airport|cinema|movies|stadium)\b.*$", re.IGNORECASE)
+# the part of a food that was eaten, said after it ("a burger but only ate half of it", "pizza, had a third")
+PART_SHARES = {"half": 0.5, "a half": 0.5, "a third": 1 / 3, "a quarter": 0.25, "two thirds": 2 / 3,
+               "three quarters": 0.75, "most": 0.75}
+PART_EATEN = re.compile(r"[\s,]*\b(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:ate|had|finished|eaten|managed)\s+"
+                        r"(?:like\s+|about\s+|maybe\s+)?(?P<share>half|a half|a third|a quarter|two thirds|three quarters|"
+                        r"most)(?:\s+of)?(?:\s+(?:it|them|that|the \w+))?\b", re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
@@ -502,7 +531,7 @@ ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "goo
 FOREIGN_ASK = re.compile(r"\?|\b(?:id[ée]es?|ideas?|idee|ideias?|vorschlag|sugerencias?|suggestions?|consigli\w*|"
                          r"sugest\w*|sugir\w*|recomiend\w*|recomend\w*|recommand\w*|empfiehl\w*|empfehl\w*|"
                          r"propos\w*|qu[ée]|quoi|was|cosa|o que|quiero|puedo|preparo)\b", re.IGNORECASE)
-STOPWORDS = {"a", "an", "the", "and", "or", "of", "for", "to", "with", "i", "me", "my", "we", "our", "is", "am", "are",
+STOPWORDS = {"except", "besides", "a", "an", "the", "and", "or", "of", "for", "to", "with", "i", "me", "my", "we", "our", "is", "am", "are",
              "was", "it", "some", "this", "that", "today", "now", "just", "also", "so", "then", "please", "thanks",
              "you", "can", "could", "would", "should", "what", "in", "on", "at", "but", "too", "really", "very",
              "be", "do", "did", "have", "had", "has", "i'm", "im", "i've", "ive", "oh", "well", "yeah", "ok", "okay",

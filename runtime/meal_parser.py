@@ -45,7 +45,7 @@ COUNT_UNITS = ["slice", "slices", "piece", "pieces", "can", "cans", "bottle", "b
                "pat", "pats", "sprig", "sprigs", "clove", "cloves", "leaf", "leaves", "square", "squares",
                "pouch", "pouches", "order", "orders", "spoonful", "spoonfuls", "dollop", "drizzle", "pinch",
                "dash", "splash", "sprinkle", "cube", "cubes", "bag", "bags", "tub", "carafe", "pitcher", "drumstick",
-               "bite", "bites", "sip", "sips", "forkful", "forkfuls"]
+               "bite", "bites", "sip", "sips", "forkful", "forkfuls", "pot", "pots", "punnet", "tray", "stack", "stacks"]
 SIZES = ["extra small", "extra large", "small", "medium", "large", "regular", "jumbo", "mini", "big", "thin",
          "thick", "individual", "snack-size", "fun size", "king size", "standard", "huge", "massive", "giant",
          "tall", "tiny", "little", "generous", "hefty", "venti", "grande"]

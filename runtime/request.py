@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 from runtime import lexicon as lx
 from runtime.allergens import normalize_allergies
-from runtime.meal_parser import DESCRIPTORS, Mention, one_typo, parse_meal, singular
+from runtime.meal_parser import DESCRIPTORS, SIZES, Mention, one_typo, parse_meal, singular
 
 
 @dataclass
@@ -406,6 +406,11 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
     found = False
     for span, span_meal in _meal_spans(clause):
         span_meal = span_meal or meal or ("snack" if re.search(r"\bsnack(?:ed|ing) on\b", span, re.IGNORECASE) else None)
+        # "a burger but only ate half of it": the part eaten scales the food before it
+        part = lx.PART_EATEN.search(span)
+        if part:
+            span = span[:part.start()] + span[part.end():]
+        first = len(req.intake)
         body = lx.EAT_LEAD.sub(" ", span)
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
@@ -439,11 +444,23 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
             for m in mentions:
                 if not [w for w in _words(m.phrase) if w not in lx.STOPWORDS]:
                     continue
-                query = lx.ALIASES.get(m.phrase.lower().strip(), m.phrase)
+                key = m.phrase.lower().strip()
+                # "medium fries", "a large coffee": the size says how much, not which food
+                bare = re.sub(rf"^(?:{_SIZE_WORDS})\s+", "", key)
+                query = lx.ALIASES.get(key, lx.ALIASES.get(bare, m.phrase))
                 if query:
                     req.intake.append(IntakeMention(m, query, span_meal))
                     found = True
+        if part and len(req.intake) > first:
+            share = lx.PART_SHARES[part.group("share").lower()]
+            m = req.intake[-1].mention
+            m.quantity = (m.quantity or 1.0) * share
+            if m.grams_as_written is not None:
+                m.grams_as_written *= share
     return found
+
+
+_SIZE_WORDS = "|".join(sorted(map(re.escape, SIZES), key=len, reverse=True))
 
 
 def _drink_additions(m: re.Match) -> str:
@@ -470,7 +487,9 @@ def _descriptors_only(words: list[str]) -> bool:
 def _describes_previous(piece: str) -> bool:
     """A list piece that only describes the food before it: descriptor words, or "<food word> only"."""
     words = _words(piece)
-    return bool(words) and (_descriptors_only(words) or (len(words) <= 3 and words[-1] == "only"))
+    return bool(words) and (_descriptors_only(words) or (len(words) <= 3 and words[-1] == "only")
+                            or bool(re.fullmatch(r"(?:the\s+)?whole\s+(?:thing|lot|one|packet|pack|bag|box|jar|tub|"
+                                                 r"bowl|plate|pot|can|bottle)", " ".join(words))))
 
 
 def _split_list(text: str) -> list[str]:

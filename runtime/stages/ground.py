@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from runtime import lexicon as lx
 from runtime.catalog import BRAND, NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
 from runtime.cuisine import Dish, alias_phrase, match_dish
 from runtime.meal_parser import Mention, one_typo, singular
 from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
+from runtime.stages.person_terms import FoodVocabulary, extra_words, name_head_missing, unasked_additions
 from runtime.text_encoder import TextEncoder, get_encoder
 
 DEFAULT_ALPHA = 0.5   # the one default α of the hybrid primitive (the paper's setting)
@@ -62,7 +64,20 @@ DRY_NAME_WORDS = {"raw", "dry", "uncooked", "unprepared", "mix", "powder", "dehy
 HEAD_PENALTY = 0.08
 QUALIFIER_PENALTY = 0.06
 UNASKED_QUALIFIERS = {"diet", "juice", "sandwich", "sandwiches", "french", "whiskey", "honey", "tail", "substitute",
-                      "imitation", "dietetic", "babyfood", "toddler", "fried", "candied", "chocolate", "light", "lite"}
+                      "imitation", "dietetic", "babyfood", "toddler", "fried", "candied", "chocolate", "light", "lite",
+                      # baby foods, school lunches, an ingredient form, a meatless or reduced version: never what a
+                      # person means by the plain name
+                      "baby", "junior", "strained", "infant", "school", "cafeteria", "ingredient", "vegetarian",
+                      "reduced", "lowfat", "nonfat", "low"}
+# the further person-mode terms (``runtime/stages/person_terms.py``): per added food the person did not name, a
+# compound name whose own head noun they did not say, and per unsaid word of the name
+ADDITION_PENALTY = 0.06
+NAME_HEAD_PENALTY = 0.08
+EXTRA_WORD_PENALTY = 0.01
+# foods whose names contain every content word of the mention join the person-mode candidates (the best of them
+# by score, up to this many), so the plain form is reached where the encoder's top-k missed it
+CONTAINING_K = 20
+PERSON_K = 20
 WET_MAX_CARB = 45.0
 WET_PENALTY = 0.15
 # a food's name that is only its family and plain-state words ("Peaches, yellow, raw", "Egg, whole, raw, fresh")
@@ -79,7 +94,7 @@ _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some"
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
 
 
-_GENERIC_REST = re.compile(r"^[^,]+(?:,\s*(?:nfs|ns as to [^,]+|cooked|raw|plain|fresh|excluding [^,]+|"
+_GENERIC_REST = re.compile(r"^[^,]+(?:,\s*(?:nfs|ns as to [^,]+|cooked|raw|plain|fresh|regular|excluding [^,]+|"
                            r"lean and fat eaten))+$", re.IGNORECASE)
 
 
@@ -130,9 +145,17 @@ def head_missing(phrase: str, name: str) -> float:
     return 0.0 if any(w.startswith(head) or (len(head) > 4 and one_typo(head, w, swaps=False)) for w in nw) else 1.0
 
 
+# a fat level the mention states ("2% milk", "skim", "low-fat yogurt") allows the reduced-fat names
+FAT_LEVEL = re.compile(r"\d\s*%|\b(?:skim|skimmed|semi-skimmed|nonfat|non-fat|fat[- ]free|low[- ]?fat|lowfat|light|lite|"
+                       r"reduced|lean)\b", re.IGNORECASE)
+FAT_QUALIFIERS = {"reduced", "lowfat", "nonfat", "low", "light", "lite"}
+
+
 def unasked_qualifiers(phrase: str, name: str) -> float:
     """How many of :data:`UNASKED_QUALIFIERS` the candidate's name has and the mention does not."""
     pw = set(_WORD.findall(phrase.lower()))
+    if FAT_LEVEL.search(phrase):
+        pw |= FAT_QUALIFIERS
     return float(len((set(_WORD.findall(name.lower())) & UNASKED_QUALIFIERS) - pw))
 
 
@@ -224,6 +247,7 @@ class GroundedItem:
     grounded: bool = True              # False: the best food is only a guess (``reason`` says why)
     reason: str = ""
     part_of: str | None = None         # the dish this ingredient was decomposed from ("ugali"), if any
+    named: bool = False                # a person's words: the food's name has every content word of the mention
 
     def to_dict(self) -> dict:
         return {"mention": self.mention.to_dict(), "food_id": self.food_id, "name": self.name, "source": self.source,
@@ -255,15 +279,36 @@ class Grounder:
     def mode(self) -> str:
         return self.catalog.mode
 
-    def rank(self, q_text: np.ndarray, k: int = 10) -> tuple[np.ndarray, np.ndarray]:
-        """Top-k food rows for a batch of text queries (pseudo-anchored hybrid when GAT vectors exist)."""
+    @property
+    def vocabulary(self) -> FoodVocabulary:
+        """The words of the pool's food names (spelling correction, containment lookup), built on first use."""
+        if not hasattr(self, "_vocab"):
+            rows = range(len(self.catalog.names)) if self.pool is None else self.pool.tolist()
+            self._vocab = FoodVocabulary(self.catalog.names, list(rows),
+                                         keep=lx.STOPWORDS | lx.CHAT_WORDS | lx.ENGLISH_WORDS)
+        return self._vocab
+
+    def rank(self, q_text: np.ndarray, k: int = 10,
+             extra: list[set[int]] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Top-k food rows for a batch of text queries (pseudo-anchored hybrid when GAT vectors exist); with
+        ``extra`` (catalog rows per query), the best ``CONTAINING_K`` of those rows not already in the top-k
+        are appended to it, each with its own hybrid score."""
         cat = self.catalog
         text = hybrid_scores(q_text, cat.text, pool=self.pool)
         if cat.gat is not None:
             anchor = top_k(text, 1)[:, 0]
             pool_rows = anchor if self.pool is None else self.pool[anchor]
             text = hybrid_scores(q_text, cat.text, cat.gat[pool_rows], cat.gat, self.alpha, pool=self.pool)
-        idx = top_k(text, k)
+        if extra is None:
+            idx = top_k(text, k)
+        else:
+            idx = top_k(text, k + CONTAINING_K)
+            pos = None if self.pool is None else {int(r): j for j, r in enumerate(self.pool)}
+            for j, rows_j in enumerate(extra):
+                have = set(idx[j, :k].tolist())
+                cols = [c for c in ((r if pos is None else pos.get(r)) for r in rows_j) if c is not None and c not in have]
+                best = sorted(cols, key=lambda c: -text[j, c])[:CONTAINING_K]
+                idx[j, k:k + len(best)] = best
         scores = np.take_along_axis(text, idx, axis=1)
         rows = idx if self.pool is None else self.pool[idx]
         return rows, scores
@@ -286,6 +331,9 @@ class Grounder:
         # a person's words: the head-noun and qualifier checks order the candidates but leave their scores, which
         # the food-ness gate reads, as they were
         pen = np.array([[HEAD_PENALTY * head_missing(p, names[i]) + QUALIFIER_PENALTY * unasked_qualifiers(p, names[i])
+                         + ADDITION_PENALTY * unasked_additions(p, names[i])
+                         + NAME_HEAD_PENALTY * name_head_missing(p, names[i])
+                         + EXTRA_WORD_PENALTY * extra_words(p, names[i])
                          for i in r] for p, r in zip(phrases, rows)]) if person else np.zeros_like(adj)
         order = np.argsort(-(adj - pen), axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
@@ -297,8 +345,15 @@ class Grounder:
         ``person`` (a person's own words) the head-noun and unasked-qualifier checks are on."""
         if cuisine:
             phrases = [alias_phrase(p) for p in phrases]
+        extra = None
+        if person:
+            # a person's words: misspellings read as the knowledge base's words, and the foods that contain every
+            # word of the mention reached even where the encoder's top-k missed them
+            phrases = [self.vocabulary.correct(p) for p in phrases]
+            extra = [self.vocabulary.containing(p, partial=True) for p in phrases]
+            k = max(k, PERSON_K)
         q = self.encoder.encode(phrases, query=True)
-        return self.rerank(phrases, *self.rank(q, k), wet_check=cuisine, person=person)
+        return self.rerank(phrases, *self.rank(q, k, extra), wet_check=cuisine, person=person)
 
     def candidates_for(self, rows: np.ndarray, scores: np.ndarray, min_score: float = 0.60) -> list[Candidate]:
         cat = self.catalog
@@ -413,13 +468,20 @@ class Grounder:
     def ground_plain(self, mentions: list[Mention]) -> list[GroundedItem]:
         """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
         through the ranking; the same grams and nutrients either way."""
-        rows = [self.plain_row(m.phrase) for m in mentions]
+        rows = [self.plain_row(self.vocabulary.correct(m.phrase)) for m in mentions]
+        # a plain form that adds a qualifier or a food the person did not say ("Ranch dip, light") is left to
+        # the ranking
+        rows = [None if r is not None and (unasked_qualifiers(m.phrase, self.catalog.names[r])
+                                           or unasked_additions(m.phrase, self.catalog.names[r])) else r
+                for m, r in zip(mentions, rows)]
         ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]], person=True)[0])
         cat = self.catalog
         out = []
         for m, r in zip(mentions, rows):
             if r is None:
-                out.append(next(ranked))
+                it = next(ranked)
+                it.named = self.vocabulary.names_all(self.vocabulary.correct(m.phrase), it.name)
+                out.append(it)
                 continue
             grams, method = grams_for(m, self.portions.get(r, []), cat.categories[r], cat.names[r])
             nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[r])}

@@ -1,0 +1,66 @@
+"""Stage 1's terms for a person's own words (``runtime/stages/person_terms.py``) and the parser's amount and
+place rules they rely on: pure functions over small name lists, no build needed."""
+from __future__ import annotations
+
+from runtime.request import parse_request
+from runtime.stages.person_terms import FoodVocabulary, extra_words, name_head_missing, unasked_additions
+
+NAMES = ["Apples, raw", "Apple juice, 100%", "Apple pie", "Turkey submarine sandwich", "Meat loaf made with beef",
+         "Meat loaf, NS as to type of meat", "Meat loaf made with ham", "Meatloaf sandwich", "Asparagus, raw",
+         "Asparagus, NS as to form, cooked", "Bread, chapati or roti, plain", "Corn, sweet, kernels on cob",
+         "Nuts, mixed, all flavors except macadamia", "Pickles, dill", "Ale, pale", "Layer cake"]
+
+
+def vocab() -> FoodVocabulary:
+    return FoodVocabulary(NAMES, list(range(len(NAMES))), keep={"like", "half"})
+
+
+def test_spelling_is_read_as_the_knowledge_base_word():
+    v = vocab()
+    assert v.correct("aple juice") == "apple juice"
+    assert v.correct("pickel") == "pickle"           # two neighbours swapped
+    assert v.correct("like half") == "like half"     # the parser's own words are never "corrected"
+    assert v.correct("Apple juice") == "Apple juice"  # nothing to correct: the phrase as typed
+
+
+def test_a_compound_the_names_write_apart_is_split():
+    assert vocab().correct("meatloaf") == "meat loaf"
+
+
+def test_containment_reaches_the_plain_form_and_drops_state_words_only_when_needed():
+    v = vocab()
+    rows = v.containing("steamed asparagus")
+    assert {NAMES[r] for r in rows} == {"Asparagus, raw", "Asparagus, NS as to form, cooked"}
+    assert {NAMES[r] for r in v.containing("apple juice")} == {"Apple juice, 100%"}
+    assert v.containing("2 big") == set()
+
+
+def test_additions_heads_and_extra_words():
+    assert unasked_additions("pad thai", "Pad Thai with chicken") == 1
+    assert unasked_additions("pad thai with chicken", "Pad Thai with chicken") == 0
+    assert unasked_additions("rice", "Rice, white, cooked, made with oil") == 0     # how it was made
+    assert name_head_missing("meatloaf", "Meatloaf sandwich") == 1
+    assert name_head_missing("grilled cheese", "Grilled cheese sandwich, NFS") == 0  # the dish's short name
+    assert name_head_missing("ginger ale", "Soft drink, ginger ale") == 0           # a category, not a compound
+    assert name_head_missing("footlong turkey sub", "Turkey submarine sandwich") == 0
+    assert extra_words("hash browns", "Potato, hash brown, NFS") < \
+        extra_words("hash browns", "Potato, hash brown, from school lunch")
+    assert extra_words("rotisserie chicken", "Chicken, NS as to part, rotisserie, NS as to skin eaten") == 0
+
+
+def test_a_mention_named_in_full_passes_the_gate_only_where_the_name_names_a_food():
+    v = vocab()
+    assert v.names_all("chapatis", "Bread, chapati or roti, plain")
+    assert not v.names_all("cob", "Corn, sweet, kernels on cob")
+    assert not v.names_all("except", "Nuts, mixed, all flavors except macadamia")
+
+
+def test_part_eaten_sizes_and_places():
+    (m,) = parse_request("ordered a burger but only ate half of it, no fries").mentions
+    assert m.phrase == "burger" and m.quantity == 0.5
+    req = parse_request("ate a cheeseburger and medium fries at like 8pm")
+    assert [m.phrase for m in req.mentions] == ["cheeseburger", "Potato, french fries, NFS"]
+    req = parse_request("grabbed a bag of peanuts from the vending machine")
+    assert [m.phrase for m in req.mentions] == ["peanuts"]
+    (m,) = parse_request("a stack of 3 buttermilk pancakes").mentions     # three pancakes, not one stack
+    assert m.phrase == "buttermilk pancakes" and m.quantity == 3
