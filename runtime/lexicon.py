@@ -214,6 +214,12 @@ ALIASES = {
     "tuna melt": "Tuna salad sandwich, on bread, with cheese",
     "cheesesteak": "Cheese steak sandwich or sub on white", "philly cheesesteak": "Cheese steak sandwich or sub on white",
     "cheese steak": "Cheese steak sandwich or sub on white",
+    "rye": "Bread, rye", "rye bread": "Bread, rye", "rye toast": "Bread, rye, toasted",
+    "wholemeal toast": "Bread, whole wheat, toasted", "wholemeal bread": "Bread, whole wheat",
+    "whole grain toast": "Bread, whole wheat, toasted", "multigrain toast": "Bread, whole wheat, toasted",
+    "crusty bread": "Bread, French or Vienna", "baguette": "Bread, French or Vienna", "guac": "Guacamole, NFS",
+    "guacamole": "Guacamole, NFS", "mash": "Potato, mashed, NFS", "mashed potatoes": "Potato, mashed, NFS",
+    "mashed potato": "Potato, mashed, NFS", "chips": "Potato chips, plain", "honeydew": "Melons, honeydew, raw",
     "margherita": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "margherita pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "cheese pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
@@ -232,6 +238,10 @@ WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+
                         r"day|gym|practice|training|class|breakfast|brunch|lunch|dinner|supper|hike|swim|ride|game|shift|"
                         r"meeting|party|movie))\b.*$|\s+(?:to break (?:the|my) fast|all (?:day|morning|afternoon|evening|night)|this am|this pm|lol|lmao|haha|"
                         r"oops|rn|instead|for once|so far|for now|earlier)\b.*$|"
+                        # what the person was doing ("right after lifting weights", "on the way in", "on the train")
+                        r"\s+(?:right\s+|just\s+)?(?:after|before|while|during)\s+\w+ing\b.*$|"
+                        r"\s+on the (?:way|train|bus|go|run|plane|subway|tube|commute|couch|sofa)\b.*$|"
+                        r"\s+(?:dunked|dipped)\s+in\b.*$|"
                         # where it came from ("peanuts from the vending machine", "nutella straight from the jar")
                         r"\s+(?:(?:straight|right|fresh)\s+)?(?:from|out of|at)\s+(?:the|a|an|my|our)\s+(?:vending machine|"
                         r"jar|bag|box|tub|tin|carton|bottle|packet|pot|pan|fridge|freezer|store|shop|corner shop|"
@@ -273,7 +283,7 @@ DRINK_ADDITION = re.compile(rf"\b(?P<drink>coffee|coffees|tea|teas|latte|espress
 DRINK_ADDITION_ONE = re.compile(rf"(?P<sep>\s+(?:with|w/|and|&)\s+){_ADDITION_LEAD}(?P<what>{_ADDITION})\b",
                                 re.IGNORECASE)
 LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|\+|&|\balong with\b|\bas well as\b|"
-                        r"\bon\b(?! the side| the way| my way| the go| the run| top)|\bover\b|\bn\b|"
+                        r"\bon\b(?! the side| the way| my way| the go| the run| top| the (?:train|bus|plane|subway|tube|commute|couch|sofa))|\bover\b|\bn\b|"
                         r"\bin my\b(?!\s+(?:car|office|room|bed|kitchen|desk|lunch ?box|bag|house|apartment|break|"
                         r"hotel|dorm|sleep|dreams?))|\bpiled on\b)\s*", re.IGNORECASE)
 # whose food it was, not part of the food ("my friend's brownie", "my smoothie", "her fries")
@@ -339,7 +349,8 @@ CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "
               "ago", "hours", "hour", "bit", "little", "lot", "much", "more", "less", "though", "tho", "quite", "oops",
               "light", "heavy", "small", "filling", "greasy", "so", "was", "were",
               "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops",
-              "classic", "lmao", "rn", "em", "them", "tbh"}
+              "classic", "lmao", "rn", "em", "them", "tbh", "don't", "judge", "sorry", "starving", "now", "today",
+              "sometimes", "faves", "fave", "favorite", "favourite"}
 NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bnot (?:really |very |that )?hungry"
                         r"(?: (?:tonight|today|this morning|this evening|right now|now|yet))?(?=\s*(?:,|\.|$|and\b|so\b))|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
                         re.IGNORECASE)

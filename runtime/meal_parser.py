@@ -141,7 +141,8 @@ DESCRIPTORS = {"raw", "cooked", "boiled", "fresh", "fried", "baked", "roasted", 
                "sliced", "chopped", "diced", "mashed", "drained", "peeled", "skinless", "boneless", "lean",
                "low-fat", "nonfat", "fat-free", "reduced-fat", "homemade", "store-bought", "prepared", "heated",
                "toasted", "broiled", "sauteed", "sautéed", "stewed", "smoked", "organic", "bottled", "hot", "cold",
-               "iced", "warm", "large", "small", "medium", "regular", "shredded", "grated", "ground", "minced"}
+               "iced", "warm", "large", "small", "medium", "regular", "shredded", "grated", "ground", "minced",
+               "black", "neat", "pan-fried", "pan", "deep-fried", "air-fried", "poached", "scrambled"}
 
 
 @dataclass

@@ -415,6 +415,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
         body = re.sub(r"\bw/\s*", " with ", body, flags=re.IGNORECASE)
+        # "two eggs over easy" are fried eggs ("over" would split the list)
+        body = re.sub(r"\beggs?\s+over\s+(?:easy|medium|hard|well)\b", "fried eggs", body, flags=re.IGNORECASE)
         body = lx.ON_BREAD_KIND.sub("", body)
         body = lx.DRINK_ADDITION.sub(_drink_additions, body)
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
@@ -496,7 +498,7 @@ def _split_list(text: str) -> list[str]:
     """Split a food list on commas and list words, keeping dish names ("mac and cheese") whole."""
     protected, keep = text, {}
     for i, m in enumerate(list(lx.DISH_WITH.finditer(text)) + list(lx.COMPOUND_DISHES.finditer(text)) +
-                          list(re.finditer(rf"(?<!grilled )\b\w+ (?:and|&) (?!(?:a|an|the|some|my)\b)\w+ {lx.DISH_NOUNS}\b", text, re.IGNORECASE))):
+                          list(re.finditer(rf"(?<!grilled )\b\w+(?<!s) (?:and|&) (?!(?:a|an|the|some|my)\b)\w+ {lx.DISH_NOUNS}\b", text, re.IGNORECASE))):
         token = f"dish{i}x"
         keep[token] = m.group(0)
         protected = protected.replace(m.group(0), token, 1)

@@ -64,3 +64,17 @@ def test_part_eaten_sizes_and_places():
     assert [m.phrase for m in req.mentions] == ["peanuts"]
     (m,) = parse_request("a stack of 3 buttermilk pancakes").mentions     # three pancakes, not one stack
     assert m.phrase == "buttermilk pancakes" and m.quantity == 3
+
+
+def test_what_the_person_was_doing_is_not_a_food():
+    req = parse_request("two bananas and a protein shake right after lifting weights")
+    assert [m.phrase for m in req.mentions] == ["bananas", "protein shake"]
+    req = parse_request("sipped a chai latte on the train")
+    assert len(req.mentions) == 1
+    req = parse_request("two eggs over easy, hash browns & wheat toast")
+    assert len(req.mentions) == 3 and req.mentions[0].quantity == 2
+
+
+def test_a_typo_keeps_its_first_letter():
+    v = FoodVocabulary(["Rye grain", "Pike, raw"], [0, 1])
+    assert v.correct("train") == "train" and v.correct("like") == "like"

@@ -334,6 +334,7 @@ class Grounder:
                          + ADDITION_PENALTY * unasked_additions(p, names[i])
                          + NAME_HEAD_PENALTY * name_head_missing(p, names[i])
                          + EXTRA_WORD_PENALTY * extra_words(p, names[i])
+                         + WET_PENALTY * wet_conflict(p, names[i], carb[i])     # "wild rice" is eaten cooked
                          for i in r] for p, r in zip(phrases, rows)]) if person else np.zeros_like(adj)
         order = np.argsort(-(adj - pen), axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
