@@ -190,6 +190,11 @@ def _size_rank(measure: str) -> int:
     return 1
 
 
+PACKAGE_UNITS = {"bag", "bags", "packet", "packets", "package", "packages", "pouch", "pouches", "box", "boxes", "tub",
+                 "container", "containers"}
+PACKAGE_G = 50.0
+
+
 def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str = "") -> tuple[float, str]:
     """Grams for mention ``m`` given the matched food's portions (and its category and name, used for the
     density fallback), with the method used."""
@@ -241,6 +246,12 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
                     f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml via '{p.measure}'"
             d, how = category_density(category, name)
             return q * CONTAINER_ML[m.unit] * d, f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at {how}"
+        if m.unit in PACKAGE_UNITS:
+            # "a bag of peanuts" is a package, not one peanut: FNDDS's unspecified portion, else a snack package
+            qns = [p for p in portions if "quantity not specified" in p.measure.lower()]
+            if qns:
+                return q * _per_unit(qns[0]), f"{m.unit} as FNDDS 'Quantity not specified'"
+            return q * PACKAGE_G, f"{m.unit} = {PACKAGE_G:g} g (a snack package; no portion for it)"
     if m.unit_kind in ("count", "none") or (m.unit_kind == "count" and m.unit):
         count = _countlike(portions, m.phrase)
         if size:

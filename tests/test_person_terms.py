@@ -78,3 +78,13 @@ def test_what_the_person_was_doing_is_not_a_food():
 def test_a_typo_keeps_its_first_letter():
     v = FoodVocabulary(["Rye grain", "Pike, raw"], [0, 1])
     assert v.correct("train") == "train" and v.correct("like") == "like"
+
+
+def test_a_bag_is_a_package_not_one_piece():
+    from runtime.meal_parser import parse_meal
+    from runtime.portions import PACKAGE_G, Portion, grams_for
+
+    (m,) = parse_meal("a bag of peanuts")
+    one_peanut = [Portion("peanut, without shell", 1.0, 1.0, "fndds_2017_2018")]
+    grams, how = grams_for(m, one_peanut, "Legumes", "Peanuts, NFS")
+    assert grams == PACKAGE_G and "package" in how
