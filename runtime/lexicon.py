@@ -11,13 +11,17 @@ MAX_REQUEST_CHARS = 2000
 MEAL_WORDS = {"breakfast": "breakfast", "brekkie": "breakfast", "brekky": "breakfast", "brunch": "lunch",
               "lunch": "lunch", "lunchtime": "lunch", "luncheon": "lunch", "midday meal": "lunch", "dinner": "dinner",
               "supper": "dinner", "dinnertime": "dinner", "evening meal": "dinner", "snack": "snack", "snacks": "snack",
-              "afternoon snack": "snack", "evening snack": "snack", "munchies": "snack"}
+              "afternoon snack": "snack", "evening snack": "snack", "munchies": "snack", "lunchbox": "lunch",
+              "lunch box": "lunch", "packed lunch": "lunch"}
+# meal words that name a meal only when no other one is said ("snack ideas for his lunchbox" asks for a snack)
+WEAK_MEAL_WORDS = {"lunchbox", "lunch box"}
 _MEAL_ALT = "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
 TIME_MEALS = {"this morning": "breakfast", "in the morning": "breakfast", "at noon": "lunch", "at midday": "lunch",
               "last night": "dinner", "this evening": "dinner", "tonight": "dinner", "this afternoon": "snack",
               "this am": "breakfast"}
 # other languages: the meal words are understood, the rest is reported as not understood
-FOREIGN_MEALS = {"desayuno": "breakfast", "almuerzo": "lunch", "mediodía": "lunch", "cena": "dinner",
+FOREIGN_MEALS = {"desayuno": "breakfast", "almuerzo": "lunch", "mediodía": "lunch", "cena": "dinner", "ce midi": "lunch",
+                 "à midi": "lunch",
                  "merienda": "snack", "petit-déjeuner": "breakfast", "petit déjeuner": "breakfast", "déjeuner": "lunch",
                  "midi": "lunch", "dîner": "dinner", "goûter": "snack", "frühstück": "breakfast", "mittagessen": "lunch",
                  "mittag": "lunch", "abendessen": "dinner", "abendbrot": "dinner", "colazione": "breakfast",
@@ -81,7 +85,7 @@ FOREIGN_FACTS = [
     (r"prote(?:ic[oa]|in(?:é|ée)e?|inreich|ica)\b", "emphasis", "high-protein"),
     (r"(?:muita|mucha|rica? en|riche en|viel|molta|ricc[oa] di|alto en|alta em)\s+(?:fibras?|fibres?|ballaststoff\w*)",
      "emphasis", "high-fiber"),
-    (r"(?:viel|mucha|rica? en|riche en|molte|muita|ricco di|alto en|alta em)\s+(?:prote[ií]nas?|prot[ée]ines?|"
+    (r"(?:viel|mucha|rica? en|riche en|molte|muita|ricc[oa] di|alto en|alta em)\s+(?:prote[ií]nas?|prot[ée]ines?|"
      r"eiweiß|eiweiss|proteine?)", "emphasis", "high-protein"),
     (r"(?:pocos?|peu de|wenig|pochi|pouco|bajo en|baixo em)\s+(?:carbohidratos|glucides|kohlenhydrate\w*|"
      r"carboidrat\w*)", "emphasis", "low-carb"),
@@ -132,7 +136,7 @@ FOREIGN_NUMBERS = {"un": 1, "una": 1, "uno": 1, "une": 1, "ein": 1, "eine": 1, "
                    "dos": 2, "deux": 2, "zwei": 2, "due": 2, "dois": 2, "duas": 2, "tres": 3, "trois": 3, "drei": 3,
                    "tre": 3, "três": 3}
 FOREIGN_EAT = re.compile(r"\b(?:com[ií]|desayun[ée]|almorc[ée]|cen[ée]|tom[ée]i?|beb[ií]|hatte|habe|gegessen|getrunken|aß|"
-                         r"mang[ée]|bu|pris|mangiato|bevuto|preso|bebi|almocei|jantei)\b", re.IGNORECASE)
+                         r"mangé|(?<=ai )mange|bu|pris|mangiato|bevuto|preso|bebi|almocei|jantei)\b", re.IGNORECASE)
 LANGUAGE_NAMES = {"es": "Spanish", "fr": "French", "de": "German", "it": "Italian", "pt": "Portuguese"}
 ENGLISH_WORDS = {"i", "had", "a", "an", "the", "and", "for", "what", "should", "suggest", "lunch", "dinner",
                  "breakfast", "snack", "with", "some", "of", "my", "me", "ate", "have", "to", "is", "am", "i'm",
@@ -316,7 +320,8 @@ EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having
                       # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
                       rf"(?:{_MEAL_ALT})\s+(?:was|were))\b|\b(?:{_MEAL_ALT})\s*:", re.IGNORECASE)   # "Lunch: tuna salad"
 ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|pack|get|bring|order)|whats|what(?:'s| is) (?:a |an |the )?(?:good|best|safe|ok|okay|fine|healthy|quick|easy|decent|nice)|suggest|recommend|(?:i'm |i am |im )?(?:so |really |very )?(?:hungry|starving|famished)|what(?:'s| is)? (?:for|next)\b|what (?:should|can|could|shall|do) (?:i|we)\b|what (?:i|we) (?:could|can|should|might) (?:eat|have|make|cook)\b|what to|what (?:should|can|could|do|shall) (?:i|we) (?:eat|have|make|cook|get|do)|"
-                 r"what(?:'s| is) (?:good|best|a good|safe|ok|okay|fine|healthy)|give me|anything (?:for|to|good|light|healthy|quick|with|i can)|ideas? for|any ideas|plan|what about|what for|"
+                 r"what(?:'s| is) (?:good|best|a good|safe|ok|okay|fine|healthy)|give me|sort out|"
+                 r"(?:planning|cooking|making|prepping|fixing|throwing together)\s+(?:a|an|him|her|them|us|me)\s+(?:\w+\s+){0,2}?(?=(?:breakfast|lunch|dinner|supper|snack|brunch)\b)|anything (?:for|to|good|light|healthy|quick|with|i can)|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
                  r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"
                  r"something (?:for|to|light|healthy|quick|with|high|low|filling)|make me|"
@@ -434,7 +439,8 @@ ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
     (r"sesame|tahini", "sesame"),
 ]
 ALLERGEN_RX = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), k) for p, k in ALLERGEN_WORDS]
-CONDITION_RX = {"diabetes": re.compile(r"(?<!pre-)(?<!pre )\bdiabet(?:es|ic)\b|\bblood sugar\b|\bt2d\b", re.IGNORECASE),
+CONDITION_RX = {"diabetes": re.compile(r"(?<!pre-)(?<!pre )\bdiabet(?:es|ic)\b|\bblood sugar\b|\bt[12]d\b|"
+                                       r"\btype (?:1|2|one|two|i|ii)\b(?! (?:of|kind|sort|food|meal|fat))", re.IGNORECASE),
                 "hypertension": re.compile(r"\bhypertensi(?:on|ve)\b|\bhigh blood pressure\b|\bhigh bp\b|\bhbp\b|"
                                            r"\b(?:blood pressure|bp)(?:'s| is| has been| was| been| runs| tends to run| is running| running)*\s+(?:been\s+)?"
                                            r"(?:high|up|elevated|through the roof)\b", re.IGNORECASE),
@@ -444,17 +450,22 @@ DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal produc
                                     r"\bno meat\b|\bdon'?t eat meat\b|\bmeat-free\b|\bmeatless\b", re.IGNORECASE),
            "pescatarian": re.compile(r"\bpesc[ae]tarian\b|\b(?:eat|have|do) fish but (?:no|not) (?:other |any other )?meat\b|"
                                      r"\bno meat (?:but|except|other than) (?:fish|seafood)\b|\bfish but no meat\b|"
+                                     r"\bvegetarian\b[^.!?]{0,10}\b(?:but|except|though|plus)\b[^.!?]{0,20}\b(?:eat|have|do|"
+                                     r"allow)\s+(?:fish|seafood)\b|"
                                      r"\b(?:i\s+)?(?:don'?t|do not|never) eat meat\b[^.!?]{0,25}?\b(?:only|but|except|just|"
                                      r"apart from|other than)\b[^.!?]{0,15}?\b(?:fish|seafood)\b",
                                      re.IGNORECASE),
            "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\blow in (?:sodium|salt)\b|\bless (?:salt|sodium)\b|"
                                     r"\b(?:sodium|salt)[- ]restrict(?:ed|ion)\b|\brestrict(?:ed|ing)? (?:my )?(?:sodium|salt)\b|\b(?:cut|cutting|reduce|"
                                     r"reducing|watch|watching|limit|limiting|avoid|avoiding) (?:back on |down on )?"
-                                    r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b", re.IGNORECASE),
+                                    r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b|"
+                                    r"\bkeep(?:ing)? (?:my )?(?:salt|sodium)(?: intake)? (?:low|down)\b|"
+                                    r"\beat(?:ing)? less salt\b", re.IGNORECASE),
            "low_sugar": re.compile(r"\blow[- ]sugar\b|\blow in sugar\b|\bless sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
                                    r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
                                    r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b", re.IGNORECASE)}
-NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without)\s+(?:\w+\s+){0,2}$",
+NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without|used to be|no longer|"
+                             r"formerly|stopped being|gave up being|quit being)\s+(?:\w+\s+){0,2}$",
                              re.IGNORECASE)
 LIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+|\bi\s+(?:really\s+|do\s+|also\s+|just\s+|absolutely\s+)?)(?:love|adore|enjoy)\s+"
                      r"(?P<x>[^.,;!?]+)|\bi\s+(?:really\s+|do\s+|also\s+|just\s+)?(?:like|prefer|fancy|dig)\s+"
@@ -480,7 +491,8 @@ SOMEONE_ELSE = re.compile(r"\bruns in (?:my|the) family|\bfamily history|\bmy (?
                           r"son|daughter|brother|sister|friend|grandma|grandpa|grandmother|grandfather|parents?|kids?|"
                           r"partner|boss|aunt|uncle|roommate)(?:'s)?\s+(?:has|have|is|had|was)\b", re.IGNORECASE)
 # a meal for the household: what others have counts for it ("my husband has diabetes ... dinner for both of us")
-SHARED_MEAL = re.compile(r"\bfor (?:both of us|the two of us|us both|us all|all of us)\b", re.IGNORECASE)
+SHARED_MEAL = re.compile(r"\bfor (?:both of us|the two of us|us both|us all|all of us)\b|"
+                         r"\b(?:cooking|making|fixing|preparing|prepping|planning)\s+(?:him|her|them)\b", re.IGNORECASE)
 # someone else's condition said in the present ("my husband has diabetes"), not a family history or a past one
 OTHERS_NOW = re.compile(r"\bmy (?:mom|mum|mother|dad|father|wife|husband|son|daughter|brother|sister|partner|"
                         r"boyfriend|girlfriend|roommate)(?:'s)?\s+(?:has|have|is)\b", re.IGNORECASE)
@@ -499,14 +511,15 @@ LIMIT_POST = re.compile(rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})\s*(?:of\s+)?(
 CALORIE_MEAL = re.compile(rf"\b(?P<n>\d{{3,4}})[- ]?{ENERGY_UNIT}\s+(?:lunch|dinner|breakfast|snack|meal)", re.IGNORECASE)
 PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no less than|>)\s*(?P<n>\d+(?:\.\d+)?)\s*"
                          r"(?:g|grams?)\s*(?:of\s+)?protein|"
-                         r"\b(?P<n2>\d+(?:\.\d+)?)\s*(?:g|grams?)\s*(?:\+\s*(?:of\s+)?protein|(?:of\s+)?protein\s*"
-                         r"(?:\+|minimum|min\b|or more|at least|at minimum))", re.IGNORECASE)
+                         r"\b(?P<n2>\d+(?:\.\d+)?)\s*(?:\+\s*(?:g|grams?)\s*(?:of\s+)?protein|(?:g|grams?)\s*(?:\+\s*(?:of\s+)?protein|(?:of\s+)?protein\s*"
+                         r"(?:\+|minimum|min\b|or more|at least|at minimum)))", re.IGNORECASE)
 EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|more protein|lots of protein|"
                             r"high in protein|plenty of protein|protein[- ]heavy",
-            "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in carbs|low[- ]carbohydrate|light on (?:the )?carbs",
+            "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in (?:both )?carbs|low[- ]carbohydrate|light on (?:the )?carbs|"
+                        r"\b(?:cut|cutting|reduce|reducing|limit|limiting|watch|watching) (?:back on |down on |out )?(?:my |the )?carbs\b",
             "high-fiber": r"high[- ]fib(?:er|re)|fib(?:er|re)[- ](?:rich|packed|heavy)|more fib(?:er|re)|lots of fib(?:er|re)|"
                           r"high in fib(?:er|re)|full of fib(?:er|re)",
-            "low-fat": r"low[- ]fat|less fat|lean\b|low in fat",
+            "low-fat": r"low[- ]fat|less fat|lean\b|low in fat|low in (?:both )?carbs(?: and|,) fat|low in (?:both )?fat",
             "light": r"\blight\b(?! on)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
                      r"small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
@@ -523,7 +536,8 @@ WANTED = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?:some\s+
                     r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)
 NOT_WANTED = re.compile(r"^(?:what|whatever|less|more|lots|high|low|no|little|few|fewer|plenty|extra|it|that|this|them|"
                         r"my|our|me|us|food|something|anything|stuff|what's|whats)\b", re.IGNORECASE)
-FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|grab|"
+FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|"
+                       r"(?<!i'll )(?<!i will )(?<!probably )(?<!gonna )(?<!going to )grab(?! \w+ (?:later|on the way|out))|"
                        r"what (?:we|i)(?:'ve| have| got)|(?:we|i) have (?:here|at home|in)|we've got|on hand|in stock|"
                        r"we have (?!\d|no\b|not\b|to\b|been\b|had\b|got to\b|a\b|an\b|time\b|guests\b|people\b|company\b|"
                        r"plans?\b|kids\b|friends\b|family\b|dinner\b|lunch\b|breakfast\b|a party\b|party\b)|"

@@ -143,8 +143,9 @@ def _meal_words(text: str) -> list[str]:
                          re.IGNORECASE):
         if re.search(r"\b(?:after|before|post)[- ](?:my |the |a )?$", text[:m.start()], re.IGNORECASE):
             continue            # "something sweet for after dinner": a time, not the meal
-        found.append((m.start(), lx.MEAL_WORDS[m.group(1).lower()]))
-    return [meal for _, meal in sorted(found)]
+        found.append((m.start(), lx.MEAL_WORDS[m.group(1).lower()], m.group(1).lower() in lx.WEAK_MEAL_WORDS))
+    strong = [f for f in found if not f[2]]
+    return [meal for _, meal, _ in sorted(strong or found)]
 
 
 def _not_negated(text: str, start: int) -> bool:

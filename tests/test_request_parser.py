@@ -412,3 +412,27 @@ def test_a_family_history_or_anothers_condition_is_not_the_persons():
     assert parse_request("my dad has high blood pressure. something for everyone to eat tonight").conditions == []
     assert "hypertension" in parse_request("Tengo hipertensión. Soy alérgica a los huevos. Qué ceno hoy? "
                                            "something light").conditions
+
+
+def test_fourth_dev_set_statement_and_ask_phrasings():
+    """Phrasing classes of the fourth dev set: diabetes by its type, a diet given up, a vegetarian who eats
+    fish, sodium kept low, a meal cooked for someone with a condition, meals named by what is planned or packed,
+    "50+ grams of protein", both carbs and fat low, buying later is not cooking from home, other languages."""
+    assert parse_request("type 1 and vegetarian. snack ideas?").conditions == ["diabetes"]
+    assert parse_request("used to be vegan, now I eat everything. high protein breakfast?").diets == []
+    assert parse_request("vegetarian but I eat fish sometimes. dinner?").diets == ["pescatarian"]
+    assert "low_sodium" in parse_request("keeping my sodium low for my heart. lunch?").diets
+    req = parse_request("my dad has high blood pressure and diabetes, cooking him dinner tonight")
+    assert set(req.conditions) == {"hypertension", "diabetes"} and req.meals == ["dinner"]
+    assert parse_request("my girlfriend is allergic to shrimp, planning a date night dinner").meals == ["dinner"]
+    assert parse_request("planning tacos for dinner, haven't eaten since noon").meals == []
+    assert parse_request("my kid hates broccoli. lunchbox ideas?").meals == ["lunch"]
+    assert parse_request("need snack ideas for his lunchbox").meals == ["snack"]
+    assert parse_request("dinner with 50+ grams of protein").limits == {"protein_g_min": 50.0}
+    assert set(parse_request("need a dinner idea that's low in both carbs and fat").emphasis) == {"low-carb", "low-fat"}
+    assert "low-carb" in parse_request("I'm obese, doctor says cut carbs. lunch?").emphasis
+    assert not parse_request("nothing so far, I'll probably grab sushi later").from_home
+    assert parse_request("busy monday ahead: sort out breakfast, lunch and dinner for me").meals == \
+        ["breakfast", "lunch", "dinner"]
+    assert parse_request("Je suis végétalienne, qu'est-ce que je mange de léger ce midi ?").meals == ["lunch"]
+    assert "high-protein" in parse_request("Sono celiaca. Idee per una cena ricca di proteine?").emphasis
