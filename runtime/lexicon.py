@@ -265,6 +265,9 @@ COMPOUND_DISHES = re.compile(
     r"spaghetti and meatballs|bangers and mash|cookies and cream|salt and (?:vinegar|pepper)|half and half|"
     r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
+PASTA_WITH = re.compile(r"\b(?:spaghetti|pasta|linguine|linguini|fettuccine|penne|noodles|macaroni|rigatoni|ziti|"
+                        r"tortellini|ravioli|gnocchi)\s+(?:with|w/?|in)\s+(?:\w+\s+){0,2}?(?:sauce|meatballs|pesto|"
+                        r"marinara|bolognese|alfredo|carbonara|clams)\b", re.IGNORECASE)
 DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|bagel|burrito|quesadilla|roll|casserole|stew|curry|bowl)"
 # a dish described with its own ingredients is one food ("a spinach omelette with feta", "a croissant sandwich w
 # ham n cheese"), up to the next list item that has its own article or number ("..., and a coffee")
@@ -295,6 +298,8 @@ POSSESSIVE = re.compile(r"\b(?:my|his|her|their|our|your)\s+(?:(?:\w+\s+)?\w+'s\
 # "a pb&j on wheat", "turkey on rye": the bread a sandwich is on, said by its kind alone, is not a food of its own
 ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough|multigrain|multi-grain|grain|"
                            r"pumpernickel)\b(?=\s*(?:$|[,;.!?+&]|\band\b|\bwith\b|\bw\b|\bplus\b))", re.IGNORECASE)
+SANDWICH_WORDS = (r"\b(?:sandwich\w*|subs?|wraps?|pb\s*(?:&|and|n)\s*j|pbj|blt|burgers?|bagels?|toast|melt|club|panini|hoagie|"
+                  r"hero|roll|bun|pitas?|tacos?|burritos?|quesadillas?)\b")
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
                    r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
                    r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b|\b(?:drop|lose|losing|shed|dropping) "
@@ -342,6 +347,7 @@ NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didn
 NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|"
                          r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
                          r"cooked|order|ordered)\b|\b(?:passed on|turned down|said no to|resisted|skipped)\b|"
+                         r"\bgave up (?:on )?\w+|\bleft (?:the|my) \w+(?: \w+)? (?:on the plate|uneaten|behind)\b|"
                          r"^\s*no\s+(?:\w+\s+){1,3}(?:today|yet|so far|all day)\b(?!\s*(?:please|pls|plz|for me|thanks|thx))|"
                          r"\bgoing to have\b.*\bbut (?:didn'?t|did not)\b", re.IGNORECASE)
 EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for)\b\s+"
@@ -393,6 +399,12 @@ TODAY_ONLY = re.compile(r"\b(?:today|yet|so far|all day|this morning|since break
                         r"(?!\s*(?:please|pls|plz|for me|thanks|thx))", re.IGNORECASE)
 # "only water all day", "just a salad": after a negation, what was eaten after all
 ONLY_LEAD = re.compile(r"^\s*(?:but\s+)?(?:only|just)\s+(?:had\s+|ate\s+|drank\s+)?", re.IGNORECASE)
+# a clause after a skipped meal that opens with when it was eaten ("skipped dinner; this morning only a coffee")
+TIME_LEAD = re.compile(r"^\s*(?:but\s+|and\s+)?(?:this morning|in the morning|at noon|at lunch(?:time)?|last night|this "
+                       r"evening|this afternoon|earlier(?: today)?|today|for (?:breakfast|lunch|dinner|a snack))\s*[,:-]?\s*"
+                       r"(?:i\s+)?(?:only|just)?\s*(?:had|ate|drank|grabbed)?\s+", re.IGNORECASE)
+# what was eaten after a fast or a skipped meal, in the same clause ("fasting till 2, then a bowl of soup")
+THEN_ATE = re.compile(r"(?:,|;)?\s*\b(?:and\s+)?then\s+(?:i\s+)?(?:had\s+|ate\s+|grabbed\s+|drank\s+)?", re.IGNORECASE)
 # who or what a meal is for, in an ask ("dinner for two", "snacks for a long hike")
 ASK_PURPOSE = re.compile(r"\bfor (?:a |the |my |our )?(?:\w+\s+)?(?:two|three|four|\d+|us|family|kids|hike|trip|road|work|"
                          r"school|office|gym|flight|drive|week|night|party|game|crowd|people|guests)\b|"

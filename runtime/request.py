@@ -415,10 +415,12 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = lx.EAT_LEAD.sub(" ", span)
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
-        body = re.sub(r"\bw/\s*", " with ", body, flags=re.IGNORECASE)
+        body = re.sub(r"\s*\bw/\s*", " with ", body, flags=re.IGNORECASE)
         # "two eggs over easy" are fried eggs ("over" would split the list)
         body = re.sub(r"\beggs?\s+over\s+(?:easy|medium|hard|well)\b", "fried eggs", body, flags=re.IGNORECASE)
-        body = lx.ON_BREAD_KIND.sub("", body)
+        # "turkey and swiss on rye" is a sandwich; "a pb&j on wheat" already says so
+        body = lx.ON_BREAD_KIND.sub(lambda m: "" if re.search(lx.SANDWICH_WORDS, body[max(0, m.start() - 40):m.start()],
+                                                              re.IGNORECASE) else " sandwich", body)
         body = lx.DRINK_ADDITION.sub(_drink_additions, body)
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
@@ -499,6 +501,7 @@ def _split_list(text: str) -> list[str]:
     """Split a food list on commas and list words, keeping dish names ("mac and cheese") whole."""
     protected, keep = text, {}
     for i, m in enumerate(list(lx.DISH_WITH.finditer(text)) + list(lx.COMPOUND_DISHES.finditer(text)) +
+                          list(lx.PASTA_WITH.finditer(text)) +
                           list(re.finditer(rf"(?<!grilled )\b\w+(?<!s) (?:and|&) (?!(?:a|an|the|some|my)\b)\w+ {lx.DISH_NOUNS}\b", text, re.IGNORECASE))):
         token = f"dish{i}x"
         keep[token] = m.group(0)
@@ -653,9 +656,9 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         return "statement"
     skipped = [meal for m in lx.NEGATED_MEAL.finditer(clause) for meal in _meal_words(m.group(0))]
     if skipped or lx.NOTHING_EATEN.search(clause) or lx.NOT_HUNGRY.search(clause) or lx.NEGATED_EAT.search(clause):
-        ex = lx.EXCEPT.search(clause)
+        ex = lx.EXCEPT.search(clause) or lx.THEN_ATE.search(clause)
         if ex and _intake(clause[ex.end():], req, meal=(skipped or _meal_words(clause) or [None])[0]):
-            return "intake"                       # "nothing for breakfast except black coffee"
+            return "intake"                       # "nothing for breakfast except black coffee", "…, then soup"
         req.skipped_meals += [m for m in skipped if m not in req.skipped_meals]
         rest = lx.NOT_HUNGRY.sub(" ", lx.NOTHING_EATEN.sub(" ", lx.NEGATED_MEAL.sub(" ", clause)))
         if _content(rest):                        # "skipped my snack, dinner ideas from the fridge?"
@@ -669,6 +672,11 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
     if req.clauses and req.clauses[-1].kind in ("negation", "statement") and lx.ONLY_LEAD.match(clause) and \
             _intake(lx.ONLY_LEAD.sub("", clause), req):
         return "intake"                         # "no snacks today! only water and a salad for lunch"
+    lead = lx.TIME_LEAD.match(clause)
+    if req.clauses and req.clauses[-1].kind in ("negation", "statement") and lead and \
+            _intake(clause[lead.end():], req, meal=(_meal_words(clause) or [lx.TIME_MEALS.get(
+                lead.group(0).strip(" ,:-").lower().split(" only")[0].split(" just")[0].strip())])[0]):
+        return "intake"                         # "skipped dinner last night; this morning only a coffee"
 
     chat = set(_words(_content(clause))) - set(lx.MEAL_WORDS)
     if not _content(clause) or chat <= lx.CHAT_WORDS:

@@ -88,3 +88,17 @@ def test_a_bag_is_a_package_not_one_piece():
     one_peanut = [Portion("peanut, without shell", 1.0, 1.0, "fndds_2017_2018")]
     grams, how = grams_for(m, one_peanut, "Legumes", "Peanuts, NFS")
     assert grams == PACKAGE_G and "package" in how
+
+
+def test_food_eaten_after_a_skipped_meal_or_a_fast_and_sandwiches_by_their_parts():
+    req = parse_request("skipped dinner last night; this morning only a coffee")
+    assert len(req.mentions) == 1 and req.intake[0].meal == "breakfast"
+    (m,) = parse_request("intermittent fasting till 2, then a big bowl of chicken soup").mentions
+    assert m.phrase == "chicken soup" and m.unit == "bowl"
+    req = parse_request("left the bun on the plate, ate the patty and a few pickle slices")
+    assert [m.phrase for m in req.mentions] == ["patty", "pickle slices"]
+    assert [m.phrase for m in parse_request("a ham & swiss on wheat").mentions] == ["ham & swiss sandwich"]
+    assert [m.phrase for m in parse_request("turkey on rye").mentions] == ["turkey sandwich"]
+    assert len(parse_request("a pb&j on wheat").mentions) == 1
+    (m,) = parse_request("spaghetti w/ meat sauce, about 2 cups").mentions
+    assert m.phrase == "spaghetti with meat sauce" and m.quantity == 2

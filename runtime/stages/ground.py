@@ -77,6 +77,7 @@ EXTRA_WORD_PENALTY = 0.01
 # foods whose names contain every content word of the mention join the person-mode candidates (the best of them
 # by score, up to this many), so the plain form is reached where the encoder's top-k missed it
 CONTAINING_K = 20
+ANCHOR_K = 5          # person mode: the pseudo-anchor is the best of these text matches the mention's state allows
 PERSON_K = 20
 WET_MAX_CARB = 45.0
 WET_PENALTY = 0.15
@@ -288,15 +289,23 @@ class Grounder:
                                          keep=lx.STOPWORDS | lx.CHAT_WORDS | lx.ENGLISH_WORDS)
         return self._vocab
 
-    def rank(self, q_text: np.ndarray, k: int = 10,
-             extra: list[set[int]] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def rank(self, q_text: np.ndarray, k: int = 10, extra: list[set[int]] | None = None,
+             phrases: list[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Top-k food rows for a batch of text queries (pseudo-anchored hybrid when GAT vectors exist); with
         ``extra`` (catalog rows per query), the best ``CONTAINING_K`` of those rows not already in the top-k
-        are appended to it, each with its own hybrid score."""
+        are appended to it, each with its own hybrid score. With ``phrases`` (a person's words), the anchor is
+        the best of the text top ``ANCHOR_K`` whose food state the mention does not contradict ("steamed
+        asparagus" is anchored on a cooked asparagus, not on the raw one the text ranks first)."""
         cat = self.catalog
         text = hybrid_scores(q_text, cat.text, pool=self.pool)
         if cat.gat is not None:
             anchor = top_k(text, 1)[:, 0]
+            if phrases is not None:
+                near = top_k(text, ANCHOR_K)
+                for j, p in enumerate(phrases):
+                    rows_j = near[j] if self.pool is None else self.pool[near[j]]
+                    ok = [c for c, r in zip(near[j], rows_j) if state_penalty(p, cat.names[r]) == 0]
+                    anchor[j] = ok[0] if ok else anchor[j]
             pool_rows = anchor if self.pool is None else self.pool[anchor]
             text = hybrid_scores(q_text, cat.text, cat.gat[pool_rows], cat.gat, self.alpha, pool=self.pool)
         if extra is None:
@@ -354,7 +363,8 @@ class Grounder:
             extra = [self.vocabulary.containing(p, partial=True) for p in phrases]
             k = max(k, PERSON_K)
         q = self.encoder.encode(phrases, query=True)
-        return self.rerank(phrases, *self.rank(q, k, extra), wet_check=cuisine, person=person)
+        return self.rerank(phrases, *self.rank(q, k, extra, phrases if person else None), wet_check=cuisine,
+                           person=person)
 
     def candidates_for(self, rows: np.ndarray, scores: np.ndarray, min_score: float = 0.60) -> list[Candidate]:
         cat = self.catalog

@@ -36,7 +36,7 @@ PLAIN_WORDS = {
     "edible", "portion", "only", "meat", "lean", "fat", "trimmed", "choice", "select", "grade", "fl", "oz",
     "commercially", "other", "flavor", "flavors", "flavored", "original", "mature", "ripe", "unsalted", "natural",
     "enriched", "unenriched", "solids", "liquids", "drained", "boiled", "inch", "piece", "pieces", "size",
-    "ounce", "purchased", "bakery", "recipe", "item", "items", "oil", "butter", "margarine", "cooking", "spray",
+    "ounce", "purchased", "bakery", "recipe", "item", "items",
 }
 # words that say how a food was cooked or kept: a mention's state is checked by Stage 1's state terms, not by
 # containment ("steamed asparagus" reaches "Asparagus, NS as to form, cooked")
