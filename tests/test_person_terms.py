@@ -102,3 +102,10 @@ def test_food_eaten_after_a_skipped_meal_or_a_fast_and_sandwiches_by_their_parts
     assert len(parse_request("a pb&j on wheat").mentions) == 1
     (m,) = parse_request("spaghetti w/ meat sauce, about 2 cups").mentions
     assert m.phrase == "spaghetti with meat sauce" and m.quantity == 2
+
+
+def test_unspecified_form_under_another_family_wins_over_a_specific_form():
+    from runtime.stages.ground import UNSPECIFIED
+    from runtime.stages.person_terms import extra_words as xw
+    assert UNSPECIFIED.search("Cheese, cottage, NFS") and not UNSPECIFIED.search("Cottage cheese, farmer's")
+    assert xw("cottage cheese", "Cheese, cottage, NFS") == 0 and xw("peas", "Blackeyed peas, NFS") == 1

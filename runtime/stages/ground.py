@@ -95,6 +95,7 @@ _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some"
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
 
 
+UNSPECIFIED = re.compile(r",\s*(?:nfs|ns as to)\b", re.IGNORECASE)
 _GENERIC_REST = re.compile(r"^[^,]+(?:,\s*(?:nfs|ns as to [^,]+|cooked|raw|plain|fresh|regular|excluding [^,]+|"
                            r"lean and fat eaten))+$", re.IGNORECASE)
 
@@ -476,6 +477,15 @@ class Grounder:
         # method") is what a plain name means when the knowledge base has one; else the shortest plain name
         return min(plain, key=lambda i: (_plainness(names[i]), len(names[i]), names[i])) if plain else None
 
+    def unspecified_row(self, phrase: str, fallback: int) -> int:
+        """The shortest name holding every word of ``phrase`` that is FNDDS's unspecified form ("Cheese, cottage,
+        NFS") and adds no word, qualifier, food or compound head the phrase does not say; else ``fallback``."""
+        names = self.catalog.names
+        rows = [r for r in self.vocabulary.containing(phrase) if UNSPECIFIED.search(names[r])
+                and not extra_words(phrase, names[r]) and not unasked_qualifiers(phrase, names[r])
+                and not unasked_additions(phrase, names[r]) and not name_head_missing(phrase, names[r])]
+        return min(rows, key=lambda r: (len(names[r]), names[r])) if rows else fallback
+
     def ground_plain(self, mentions: list[Mention]) -> list[GroundedItem]:
         """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
         through the ranking; the same grams and nutrients either way."""
@@ -484,6 +494,12 @@ class Grounder:
         # the ranking
         rows = [None if r is not None and (unasked_qualifiers(m.phrase, self.catalog.names[r])
                                            or unasked_additions(m.phrase, self.catalog.names[r])) else r
+                for m, r in zip(mentions, rows)]
+        # a specific form of the family ("Cottage cheese, farmer's") gives way to FNDDS's unspecified form of the
+        # same food under another family ("Cheese, cottage, NFS"), when the knowledge base has one
+        rows = [self.unspecified_row(self.vocabulary.correct(m.phrase), r)
+                if r is not None and _plainness(self.catalog.names[r]) == 2
+                and self.catalog.names[r].lower() != " ".join(m.phrase.lower().split()) else r
                 for m, r in zip(mentions, rows)]
         ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]], person=True)[0])
         cat = self.catalog
