@@ -224,6 +224,7 @@ ALIASES = {
     "crusty bread": "Bread, French or Vienna", "baguette": "Bread, French or Vienna", "guac": "Guacamole, NFS",
     "guacamole": "Guacamole, NFS", "mash": "Potato, mashed, NFS", "mashed potatoes": "Potato, mashed, NFS",
     "mashed potato": "Potato, mashed, NFS", "chips": "Potato chips, plain", "honeydew": "Melons, honeydew, raw",
+    "lasagne": "Lasagna with meat", "lasagna": "Lasagna with meat",
     "margherita": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "margherita pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "cheese pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",

@@ -451,7 +451,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                     continue
                 key = m.phrase.lower().strip()
                 # "medium fries", "a large coffee": the size says how much, not which food
-                bare = re.sub(rf"^(?:{_SIZE_WORDS})\s+", "", key)
+                bare = re.sub(rf"^(?:(?:{_SIZE_WORDS}|warm|hot|cold|chilled|fresh|plain|leftover|homemade)\s+)+", "", key)
                 query = lx.ALIASES.get(key, lx.ALIASES.get(bare, m.phrase))
                 if query:
                     req.intake.append(IntakeMention(m, query, span_meal))

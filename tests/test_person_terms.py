@@ -109,3 +109,10 @@ def test_unspecified_form_under_another_family_wins_over_a_specific_form():
     from runtime.stages.person_terms import extra_words as xw
     assert UNSPECIFIED.search("Cheese, cottage, NFS") and not UNSPECIFIED.search("Cottage cheese, farmer's")
     assert xw("cottage cheese", "Cheese, cottage, NFS") == 0 and xw("peas", "Blackeyed peas, NFS") == 1
+
+
+def test_plural_typos_and_leading_state_words():
+    v = FoodVocabulary(["Nuts, almonds", "Milk, whole"], [0, 1])
+    assert v.correct("almods") == "almonds" or v.correct("almods") == "almond"
+    (m,) = parse_request("shredded wheat with warm milk").mentions[1:]
+    assert m.phrase == "Milk, whole"

@@ -27,7 +27,8 @@ from runtime.cuisine import Dish, alias_phrase, match_dish
 from runtime.meal_parser import Mention, one_typo, singular
 from runtime.portions import grams_for
 from runtime.retrieval import hybrid_scores, top_k
-from runtime.stages.person_terms import FoodVocabulary, extra_words, name_head_missing, unasked_additions
+from runtime.stages.person_terms import (FoodVocabulary, content_words, extra_words, name_head_missing,
+                                         unasked_additions)
 from runtime.text_encoder import TextEncoder, get_encoder
 
 DEFAULT_ALPHA = 0.5   # the one default α of the hybrid primitive (the paper's setting)
@@ -481,7 +482,9 @@ class Grounder:
         """The shortest name holding every word of ``phrase`` that is FNDDS's unspecified form ("Cheese, cottage,
         NFS") and adds no word, qualifier, food or compound head the phrase does not say; else ``fallback``."""
         names = self.catalog.names
+        head = (content_words(phrase) or [""])[-1]
         rows = [r for r in self.vocabulary.containing(phrase) if UNSPECIFIED.search(names[r])
+                and head in content_words(names[r].split(",")[0])      # the same food: "Cheese, cottage", not "Soup, cream of"
                 and not extra_words(phrase, names[r]) and not unasked_qualifiers(phrase, names[r])
                 and not unasked_additions(phrase, names[r]) and not name_head_missing(phrase, names[r])]
         return min(rows, key=lambda r: (len(names[r]), names[r])) if rows else fallback

@@ -162,8 +162,8 @@ class FoodVocabulary:
         if len(w) < 4 or not w.isalpha() or self.known(w) or w in self.keep:
             return word
         # a typo seldom changes a word's first letter ("train" is not "grain", "like" not "pike")
-        near = [v for n in (len(w) - 1, len(w), len(w) + 1) for v in self._by_len.get(n, ())
-                if v[0] == w[0] and one_typo(w, v, swaps=True)]
+        near = [v for x in {w, singular(w)} for n in (len(x) - 1, len(x), len(x) + 1) for v in self._by_len.get(n, ())
+                if v[0] == x[0] and one_typo(x, v, swaps=True)]
         if not near:
             return word
         return max(near, key=lambda v: (self.freq[v], v))
