@@ -436,3 +436,10 @@ def test_fourth_dev_set_statement_and_ask_phrasings():
         ["breakfast", "lunch", "dinner"]
     assert parse_request("Je suis végétalienne, qu'est-ce que je mange de léger ce midi ?").meals == ["lunch"]
     assert "high-protein" in parse_request("Sono celiaca. Idee per una cena ricca di proteine?").emphasis
+
+
+def test_foods_in_other_languages_by_their_dish_names():
+    assert [m.phrase for m in parse_request("Zum Mittagessen hatte ich zwei Brezeln und ein Bier").mentions] == \
+        ["soft pretzels", "Beer"]
+    assert [m.quantity for m in parse_request("Desayuné dos huevos revueltos y un café con leche").mentions] == [2.0, 1.0]
+    assert parse_request("J'ai pris une omelette au fromage ce matin").mentions[0].phrase == "cheese omelet"
