@@ -247,6 +247,14 @@ ALIASES = {
     "guacamole": "Guacamole, NFS", "mash": "Potato, mashed, NFS", "mashed potatoes": "Potato, mashed, NFS",
     "mashed potato": "Potato, mashed, NFS", "chips": "Potato chips, plain", "honeydew": "Melons, honeydew, raw",
     "lasagne": "Lasagna with meat", "lasagna": "Lasagna with meat",
+    "basmati rice": "Rice, white, cooked, no added fat", "jasmine rice": "Rice, white, cooked, no added fat",
+    "long grain rice": "Rice, white, cooked, no added fat", "sushi rice": "Rice, white, cooked, no added fat",
+    "protein shake": "Nutritional powder mix, high protein, NFS", "whey protein": "Nutritional powder mix, whey based, NFS",
+    "whey protein shake": "Nutritional powder mix, whey based, NFS", "protein powder": "Nutritional powder mix, high protein, NFS",
+    "mountain dew": "Soft drink, fruit flavored, caffeine containing", "quiche lorraine": "Quiche with meat, poultry or fish",
+    "gyro": "Gyro sandwich", "lamb gyro": "Gyro sandwich", "cold brew": "Iced Coffee, brewed",
+    "iced coffee": "Iced Coffee, brewed", "chicken broth": "Soup, chicken broth, ready-to-serve",
+    "hard shell taco": "Taco or tostada with meat", "hard shell tacos": "Taco or tostada with meat",
     "margherita": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "margherita pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "cheese pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
@@ -321,6 +329,9 @@ POSSESSIVE = re.compile(r"\b(?:my|his|her|their|our|your)\s+(?:(?:\w+\s+)?\w+'s\
 # "a pb&j on wheat", "turkey on rye": the bread a sandwich is on, said by its kind alone, is not a food of its own
 ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough|multigrain|multi-grain|grain|"
                            r"pumpernickel)\b(?=\s*(?:$|[,;.!?+&]|\band\b|\bwith\b|\bw\b|\bplus\b))", re.IGNORECASE)
+# the bread a burger or sandwich is served on, said with its article ("a veggie burger on a whole wheat bun")
+ON_BUN = re.compile(r"\s+on\s+(?:a|an|the)\s+(?:[\w-]+\s+){0,2}?(?:bun|roll|bagel|english muffin|brioche|ciabatta|"
+                    r"focaccia|baguette|pita|croissant|biscuit)\b", re.IGNORECASE)
 SANDWICH_WORDS = (r"\b(?:sandwich\w*|subs?|wraps?|pb\s*(?:&|and|n)\s*j|pbj|blt|burgers?|bagels?|toast|melt|club|panini|hoagie|"
                   r"hero|roll|bun|pitas?|tacos?|burritos?|quesadillas?)\b")
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"

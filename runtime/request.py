@@ -419,6 +419,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         # "two eggs over easy" are fried eggs ("over" would split the list)
         body = re.sub(r"\beggs?\s+over\s+(?:easy|medium|hard|well)\b", "fried eggs", body, flags=re.IGNORECASE)
         # "turkey and swiss on rye" is a sandwich; "a pb&j on wheat" already says so
+        body = lx.ON_BUN.sub(lambda m: "" if re.search(lx.SANDWICH_WORDS, body[max(0, m.start() - 40):m.start()],
+                                                       re.IGNORECASE) else m.group(0), body)
         body = lx.ON_BREAD_KIND.sub(lambda m: "" if re.search(lx.SANDWICH_WORDS, body[max(0, m.start() - 40):m.start()],
                                                               re.IGNORECASE) else " sandwich", body)
         body = lx.DRINK_ADDITION.sub(_drink_additions, body)

@@ -116,3 +116,11 @@ def test_plural_typos_and_leading_state_words():
     assert v.correct("almods") == "almonds" or v.correct("almods") == "almond"
     (m,) = parse_request("shredded wheat with warm milk").mentions[1:]
     assert m.phrase == "Milk, whole"
+
+
+def test_what_a_name_lacks_is_not_contained_and_buns_belong_to_their_burger():
+    v = FoodVocabulary(["Chicken, canned, no broth", "Soup, chicken broth, ready-to-serve"], [0, 1])
+    assert {r for r in v.containing("chicken broth")} == {1}
+    req = parse_request("a veggie burger on a whole wheat bun")
+    assert len(req.mentions) == 1
+    assert len(parse_request("peanut butter on a bagel").mentions) == 2

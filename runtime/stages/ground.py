@@ -69,7 +69,7 @@ UNASKED_QUALIFIERS = {"diet", "juice", "sandwich", "sandwiches", "french", "whis
                       # baby foods, school lunches, an ingredient form, a meatless or reduced version: never what a
                       # person means by the plain name
                       "baby", "junior", "strained", "infant", "school", "cafeteria", "ingredient", "vegetarian",
-                      "reduced", "lowfat", "nonfat", "low"}
+                      "reduced", "lowfat", "nonfat", "low", "meatless"}
 # the further person-mode terms (``runtime/stages/person_terms.py``): per added food the person did not name, a
 # compound name whose own head noun they did not say, and per unsaid word of the name
 ADDITION_PENALTY = 0.06
@@ -495,9 +495,11 @@ class Grounder:
         rows = [self.plain_row(self.vocabulary.correct(m.phrase)) for m in mentions]
         # a plain form that adds a qualifier or a food the person did not say ("Ranch dip, light") is left to
         # the ranking
+        carb = self.catalog.per100[:, self.catalog.col["carb_g"]]
         rows = [None if r is not None and (unasked_qualifiers(m.phrase, self.catalog.names[r])
-                                           or unasked_additions(m.phrase, self.catalog.names[r])) else r
-                for m, r in zip(mentions, rows)]
+                                           or unasked_additions(m.phrase, self.catalog.names[r])
+                                           or wet_conflict(m.phrase, self.catalog.names[r], carb[r])) else r
+                for m, r in zip(mentions, rows)]     # "wild rice" is not "Wild rice, raw"
         # a specific form of the family ("Cottage cheese, farmer's") gives way to FNDDS's unspecified form of the
         # same food under another family ("Cheese, cottage, NFS"), when the knowledge base has one
         rows = [self.unspecified_row(self.vocabulary.correct(m.phrase), r)

@@ -131,7 +131,9 @@ class FoodVocabulary:
         self.freq: Counter[str] = Counter()
         self.postings: dict[str, set[int]] = {}
         for r in rows:
-            words = {singular(w) for w in _WORD.findall(names[r].lower())}
+            # what a name says its food lacks is not in it ("Chicken, canned, no broth")
+            said = re.sub(r"\b(?:no|without|not|excluding|except)\s+[^,]*", " ", names[r].lower())
+            words = {singular(w) for w in _WORD.findall(said)}
             self.freq.update(words)
             for w in words:
                 self.postings.setdefault(w, set()).add(r)
