@@ -289,6 +289,13 @@ PART_SHARES = {"half": 0.5, "a half": 0.5, "a third": 1 / 3, "a quarter": 0.25, 
 PART_EATEN = re.compile(r"[\s,]*\b(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:ate|had|finished|eaten|managed)\s+"
                         r"(?:like\s+|about\s+|maybe\s+)?(?P<share>half|a half|a third|a quarter|two thirds|three quarters|"
                         r"most)(?:\s+of)?(?:\s+(?:it|them|that|the \w+))?\b", re.IGNORECASE)
+# a food left unfinished, and the share of it eaten said in the next clause ("I didn't finish my sandwich, only had
+# half", "couldn't finish my bowl of oatmeal, had like half")
+UNFINISHED = re.compile(r"\b(?:didn'?t|did not|couldn'?t|could not|never|can'?t|cannot)\s+(?:quite\s+|even\s+)?finish\s+"
+                        r"(?P<food>.+)$", re.IGNORECASE)
+SHARE_ONLY = re.compile(r"^\s*(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:had|ate|drank|managed|finished|got through)?\s*"
+                        r"(?:like\s+|about\s+|maybe\s+|around\s+|probably\s+)?(?P<share>half|a half|a third|a quarter|"
+                        r"two thirds|three quarters|most)(?:\s+of\s+(?:it|them|that))?\s*$", re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
@@ -378,7 +385,8 @@ NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didn
                            r"\s*eaten nothing|ate nothing|had nothing|not eaten (?:yet|today)|empty stomach|"
                            r"haven't eaten|have not eaten|fasted|fasting|zero food|no food|nothing(?!\s+(?:too\s+)?(?:heavy|fancy|big|spicy|fried|greasy|sweet|"
                            r"complicated|special|crazy|rich|with)\b))\b", re.IGNORECASE)
-NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|"
+NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|couldn'?t|"
+                         r"could not|can'?t|cannot|"
                          r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
                          r"cooked|order|ordered)\b|\b(?:passed on|turned down|said no to|resisted|skipped)\b|"
                          r"\bgave up (?:on )?\w+|\bleft (?:the|my) \w+(?: \w+)? (?:on the plate|uneaten|behind)\b|"

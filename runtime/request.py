@@ -656,6 +656,22 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
     if _statement(clause, req, question):
         _ask(clause, req, intake_clause=bool(lx.EAT_VERB.search(clause)))   # "low sodium, under 800 mg"
         return "statement"
+    # "I didn't finish my sandwich, only had half" (one clause or two): the share of the unfinished food
+    unfinished, share = lx.UNFINISHED.search(clause), None
+    if unfinished:
+        food, _, rest = re.split(r"(\s*(?:,|;|\bbut\b|\band\b)\s*)", unfinished.group("food") + ",", maxsplit=1)
+        share = lx.SHARE_ONLY.match(rest.rstrip(","))
+    elif req.clauses and req.clauses[-1].kind == "negation" and lx.SHARE_ONLY.match(clause):
+        unfinished, share = lx.UNFINISHED.search(req.clauses[-1].text), lx.SHARE_ONLY.match(clause)
+        food = unfinished.group("food") if unfinished else ""
+    first = len(req.intake)
+    if unfinished and share and _intake(food, req):
+        part = lx.PART_SHARES[share.group("share").lower()]
+        for im in req.intake[first:]:
+            im.mention.quantity = (im.mention.quantity or 1.0) * part
+            if im.mention.grams_as_written is not None:
+                im.mention.grams_as_written *= part
+        return "intake"
     skipped = [meal for m in lx.NEGATED_MEAL.finditer(clause) for meal in _meal_words(m.group(0))]
     if skipped or lx.NOTHING_EATEN.search(clause) or lx.NOT_HUNGRY.search(clause) or lx.NEGATED_EAT.search(clause):
         ex = lx.EXCEPT.search(clause) or lx.THEN_ATE.search(clause)

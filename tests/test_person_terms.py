@@ -124,3 +124,11 @@ def test_what_a_name_lacks_is_not_contained_and_buns_belong_to_their_burger():
     req = parse_request("a veggie burger on a whole wheat bun")
     assert len(req.mentions) == 1
     assert len(parse_request("peanut butter on a bagel").mentions) == 2
+
+
+def test_the_share_of_an_unfinished_food():
+    (m,) = parse_request("I didn't finish my sandwich, only had half").mentions
+    assert m.phrase == "sandwich" and m.quantity == 0.5
+    (m,) = parse_request("I didnt finish my smoothie, drank maybe a third").mentions
+    assert abs(m.quantity - 1 / 3) < 1e-9
+    assert parse_request("didn't finish lunch. dinner?").mentions == []
