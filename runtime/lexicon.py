@@ -254,6 +254,8 @@ ALIASES = {
     "mountain dew": "Soft drink, fruit flavored, caffeine containing", "quiche lorraine": "Quiche with meat, poultry or fish",
     "gyro": "Gyro sandwich", "lamb gyro": "Gyro sandwich", "cold brew": "Iced Coffee, brewed",
     "iced coffee": "Iced Coffee, brewed", "chicken broth": "Soup, chicken broth, ready-to-serve",
+    "tacos al pastor": "Taco or tostada with meat", "taco al pastor": "Taco or tostada with meat",
+    "fish tacos": "Taco or tostada with fish", "fish taco": "Taco or tostada with fish",
     "hard shell taco": "Taco or tostada with meat", "hard shell tacos": "Taco or tostada with meat",
     "margherita": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "margherita pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",

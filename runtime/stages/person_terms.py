@@ -195,7 +195,7 @@ class FoodVocabulary:
         head, for a mention of three words or more ("beer-battered fish" reaches "fish, hand battered")."""
         words = []
         for w in content_words(phrase):
-            if w in _SIZE_WORDS:
+            if w in _SIZE_WORDS or w.endswith("-free"):      # "nut-free" says what the food lacks
                 continue
             # a hyphenated word the names never use is read as its parts ("beer-battered")
             words += [singular(x) for x in w.split("-") if len(x) > 2] if "-" in w and w not in self.freq else [w]
