@@ -288,16 +288,17 @@ WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+
 # the part of a food that was eaten, said after it ("a burger but only ate half of it", "pizza, had a third")
 PART_SHARES = {"half": 0.5, "a half": 0.5, "a third": 1 / 3, "a quarter": 0.25, "two thirds": 2 / 3,
                "three quarters": 0.75, "most": 0.75}
+_SHARE = "|".join(sorted(map(re.escape, PART_SHARES), key=len, reverse=True))
 PART_EATEN = re.compile(r"[\s,]*\b(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:ate|had|finished|eaten|managed)\s+"
-                        r"(?:like\s+|about\s+|maybe\s+)?(?P<share>half|a half|a third|a quarter|two thirds|three quarters|"
-                        r"most)(?:\s+of)?(?:\s+(?:it|them|that|the \w+))?\b", re.IGNORECASE)
+                        rf"(?:like\s+|about\s+|maybe\s+)?(?P<share>{_SHARE})(?:\s+of)?(?:\s+(?:it|them|that|the \w+))?\b",
+                        re.IGNORECASE)
 # a food left unfinished, and the share of it eaten said in the next clause ("I didn't finish my sandwich, only had
 # half", "couldn't finish my bowl of oatmeal, had like half")
 UNFINISHED = re.compile(r"\b(?:didn'?t|did not|couldn'?t|could not|never|can'?t|cannot)\s+(?:quite\s+|even\s+)?finish\s+"
                         r"(?P<food>.+)$", re.IGNORECASE)
 SHARE_ONLY = re.compile(r"^\s*(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:had|ate|drank|managed|finished|got through)?\s*"
-                        r"(?:like\s+|about\s+|maybe\s+|around\s+|probably\s+)?(?P<share>half|a half|a third|a quarter|"
-                        r"two thirds|three quarters|most)(?:\s+of\s+(?:it|them|that))?\s*$", re.IGNORECASE)
+                        rf"(?:like\s+|about\s+|maybe\s+|around\s+|probably\s+)?(?P<share>{_SHARE})"
+                        r"(?:\s+of\s+(?:it|them|that))?\s*$", re.IGNORECASE)
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
