@@ -299,6 +299,12 @@ UNFINISHED = re.compile(r"\b(?:didn'?t|did not|couldn'?t|could not|never|can'?t|
 SHARE_ONLY = re.compile(r"^\s*(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:had|ate|drank|managed|finished|got through)?\s*"
                         rf"(?:like\s+|about\s+|maybe\s+|around\s+|probably\s+)?(?P<share>{_SHARE})"
                         r"(?:\s+of\s+(?:it|them|that))?\s*$", re.IGNORECASE)
+# a diet named, denied or given up ("not vegetarian", "used to be vegan") is a statement, never a food eaten
+DIET_NOUNS = {"vegan", "vegans", "vegetarian", "vegetarians", "veggie", "pescatarian", "pescetarian", "keto", "paleo",
+              "not", "no", "longer", "anymore", "used", "to", "be", "formerly", "ex", "strict", "mostly", "kinda", "i'm",
+              "am", "was", "a"}
+# another language's negation before a food ("mag keinen Fisch"): a dislike, not intake
+FOREIGN_NEG = {"kein", "keine", "keinen", "keinem", "nicht", "pas", "sin", "senza", "sem", "ni", "nunca", "jamais"}
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
@@ -388,7 +394,9 @@ NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didn
                            r"\s*eaten nothing|ate nothing|had nothing|not eaten (?:yet|today)|empty stomach|"
                            r"haven't eaten|have not eaten|fasted|fasting|zero food|no food|nothing(?!\s+(?:too\s+)?(?:heavy|fancy|big|spicy|fried|greasy|sweet|"
                            r"complicated|special|crazy|rich|with)\b))\b", re.IGNORECASE)
-NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|couldn'?t|"
+NEGATED_EAT = re.compile(r"\b(?:(?:meant|planned|wanted|was going|were going|was supposed|supposed) to|was gonna)\s+"
+                         r"(?:have|eat|make|cook|get|grab|order)\b|"
+                         r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|couldn'?t|"
                          r"could not|can'?t|cannot|"
                          r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
                          r"cooked|order|ordered)\b|\b(?:passed on|turned down|said no to|resisted|skipped)\b|"
@@ -396,7 +404,8 @@ NEGATED_EAT = re.compile(r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|
                          r"^\s*no\s+(?:\w+\s+){1,3}(?:today|yet|so far|all day)\b(?!\s*(?:please|pls|plz|for me|thanks|thx))|"
                          r"\bgoing to have\b.*\bbut (?:didn'?t|did not)\b", re.IGNORECASE)
 EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for)\b\s+"
-                    r"(?!didn|did not|not|never|no\b)(?:had\s+|a\s+bit\s+of\s+)?",
+                    r"(?!didn|did not|not|never|no\b|forgot|ran out|changed|decided|it\b|that\b|was\b|wasn't|couldn|"
+                    r"could not|got busy|fell asleep|overslept)(?:had\s+|a\s+bit\s+of\s+)?",
                     re.IGNORECASE)
 # chit-chat that carries nothing to act on (a clause of only these words is filler)
 CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "gym", "day", "week", "late", "early",
@@ -406,7 +415,7 @@ CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "
               "light", "heavy", "small", "filling", "greasy", "so", "was", "were",
               "feeling", "feel", "meh", "ok", "okay", "nice", "yum", "yummy", "delicious", "amazing", "hmm", "oops",
               "classic", "lmao", "rn", "em", "them", "tbh", "don't", "judge", "sorry", "starving", "now", "today",
-              "sometimes", "faves", "fave", "favorite", "favourite"}
+              "sometimes", "faves", "fave", "favorite", "favourite", "sunshine", "hey", "hello", "hiya"}
 NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bnot (?:really |very |that )?hungry"
                         r"(?: (?:tonight|today|this morning|this evening|right now|now|yet))?(?=\s*(?:,|\.|$|and\b|so\b))|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
                         re.IGNORECASE)

@@ -431,6 +431,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
             piece = lx.POSSESSIVE.sub("", piece)          # "a bite of my friend's brownie", "my smoothie"
             if _words(piece) and set(_words(piece)) <= lx.CHAT_WORDS | lx.STOPWORDS:
                 continue                    # "grilled cheese and tomato soup, classic"
+            if _words(piece) and set(_words(piece)) <= lx.DIET_NOUNS | lx.STOPWORDS:
+                continue                    # "not vegetarian", "used to be vegan": a statement, not a food
             prev = req.intake[-1] if found else None
             if prev is not None and _describes_previous(piece):
                 continue                    # "hamburger for dinner, plain", "quesadilla, cheese only"
@@ -632,6 +634,8 @@ def _foreign_intake(text: str, req: ParsedRequest) -> None:
                     continue
                 taken.append((m.start(), m.end()))
                 before = _words(clause[: m.start()])[-1:]
+                if set(_words(clause[: m.start()])[-2:]) & lx.FOREIGN_NEG:
+                    continue                     # "mag keinen Fisch": a dislike, not a food eaten
                 qty = lx.FOREIGN_NUMBERS.get(before[0]) if before else None
                 found.append((m.start(), lx.FOREIGN_FOODS[k], qty))
         for _, english, qty in sorted(found):

@@ -443,3 +443,14 @@ def test_foods_in_other_languages_by_their_dish_names():
         ["soft pretzels", "Beer"]
     assert [m.quantity for m in parse_request("Desayuné dos huevos revueltos y un café con leche").mentions] == [2.0, 1.0]
     assert parse_request("J'ai pris une omelette au fromage ce matin").mentions[0].phrase == "cheese omelet"
+
+
+def test_planned_denied_and_greeting_words_are_not_food():
+    for text in ("meant to have breakfast but forgot. lunch ideas?", "not vegetarian, just trying to eat less meat",
+                 "was going to make pancakes but ran out of flour so nothing yet"):
+        assert not any("vegetarian" in m.phrase or "pancake" in m.phrase or "breakfast" in m.phrase or
+                       "flour" in m.phrase for m in parse_request(text).mentions), text
+    assert [m.phrase for m in parse_request("i was gonna have cake but grabbed a fruit cup instead").mentions] == \
+        ["fruit cup"]
+    req = parse_request("Ich bin Vegetarierin und mag keinen Fisch. Was gibt es zum Abendessen?")
+    assert req.mentions == [] and req.diets == ["vegetarian"]
