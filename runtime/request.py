@@ -419,10 +419,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         # "two eggs over easy" are fried eggs ("over" would split the list)
         body = re.sub(r"\beggs?\s+over\s+(?:easy|medium|hard|well)\b", "fried eggs", body, flags=re.IGNORECASE)
         # "turkey and swiss on rye" is a sandwich; "a pb&j on wheat" already says so
-        body = lx.ON_BUN.sub(lambda m: "" if re.search(lx.SANDWICH_WORDS, body[max(0, m.start() - 40):m.start()],
-                                                       re.IGNORECASE) else m.group(0), body)
-        body = lx.ON_BREAD_KIND.sub(lambda m: "" if re.search(lx.SANDWICH_WORDS, body[max(0, m.start() - 40):m.start()],
-                                                              re.IGNORECASE) else " sandwich", body)
+        body = lx.ON_BUN.sub(lambda m: "" if _after_sandwich(body, m.start()) else m.group(0), body)
+        body = lx.ON_BREAD_KIND.sub(lambda m: "" if _after_sandwich(body, m.start()) else " sandwich", body)
         body = lx.DRINK_ADDITION.sub(_drink_additions, body)
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
@@ -461,12 +459,20 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                     req.intake.append(IntakeMention(m, query, span_meal))
                     found = True
         if part and len(req.intake) > first:
-            share = lx.PART_SHARES[part.group("share").lower()]
-            m = req.intake[-1].mention
-            m.quantity = (m.quantity or 1.0) * share
-            if m.grams_as_written is not None:
-                m.grams_as_written *= share
+            _scale(req.intake[-1].mention, lx.PART_SHARES[part.group("share").lower()])
     return found
+
+
+def _after_sandwich(text: str, at: int) -> bool:
+    """Whether a sandwich word ("sub", "burger", "pb&j", ...) stands in the 40 characters before ``at``."""
+    return bool(re.search(lx.SANDWICH_WORDS, text[max(0, at - 40):at], re.IGNORECASE))
+
+
+def _scale(m: Mention, share: float) -> None:
+    """The part of mention ``m`` that was eaten ("half of it"): its count and any mass as written."""
+    m.quantity = (m.quantity or 1.0) * share
+    if m.grams_as_written is not None:
+        m.grams_as_written *= share
 
 
 _SIZE_WORDS = "|".join(sorted(map(re.escape, SIZES), key=len, reverse=True))
@@ -670,11 +676,8 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         food = unfinished.group("food") if unfinished else ""
     first = len(req.intake)
     if unfinished and share and _intake(food, req):
-        part = lx.PART_SHARES[share.group("share").lower()]
         for im in req.intake[first:]:
-            im.mention.quantity = (im.mention.quantity or 1.0) * part
-            if im.mention.grams_as_written is not None:
-                im.mention.grams_as_written *= part
+            _scale(im.mention, lx.PART_SHARES[share.group("share").lower()])
         return "intake"
     skipped = [meal for m in lx.NEGATED_MEAL.finditer(clause) for meal in _meal_words(m.group(0))]
     if skipped or lx.NOTHING_EATEN.search(clause) or lx.NOT_HUNGRY.search(clause) or lx.NEGATED_EAT.search(clause):

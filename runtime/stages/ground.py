@@ -492,7 +492,8 @@ class Grounder:
     def ground_plain(self, mentions: list[Mention]) -> list[GroundedItem]:
         """Stage 1 for a person's own words: plain names go to their plain food (``plain_row``), the rest
         through the ranking; the same grams and nutrients either way."""
-        rows = [self.plain_row(self.vocabulary.correct(m.phrase)) for m in mentions]
+        fixed = [self.vocabulary.correct(m.phrase) for m in mentions]     # spelling read once per mention
+        rows = [self.plain_row(f) for f in fixed]
         # a plain form that adds a qualifier or a food the person did not say ("Ranch dip, light") is left to
         # the ranking
         carb = self.catalog.per100[:, self.catalog.col["carb_g"]]
@@ -502,17 +503,17 @@ class Grounder:
                 for m, r in zip(mentions, rows)]     # "wild rice" is not "Wild rice, raw"
         # a specific form of the family ("Cottage cheese, farmer's") gives way to FNDDS's unspecified form of the
         # same food under another family ("Cheese, cottage, NFS"), when the knowledge base has one
-        rows = [self.unspecified_row(self.vocabulary.correct(m.phrase), r)
+        rows = [self.unspecified_row(f, r)
                 if r is not None and _plainness(self.catalog.names[r]) == 2
                 and self.catalog.names[r].lower() != " ".join(m.phrase.lower().split()) else r
-                for m, r in zip(mentions, rows)]
+                for m, f, r in zip(mentions, fixed, rows)]
         ranked = iter(self.ground([[m for m, r in zip(mentions, rows) if r is None]], person=True)[0])
         cat = self.catalog
         out = []
-        for m, r in zip(mentions, rows):
+        for m, f, r in zip(mentions, fixed, rows):
             if r is None:
                 it = next(ranked)
-                it.named = self.vocabulary.names_all(self.vocabulary.correct(m.phrase), it.name)
+                it.named = self.vocabulary.names_all(f, it.name)
                 out.append(it)
                 continue
             grams, method = grams_for(m, self.portions.get(r, []), cat.categories[r], cat.names[r])

@@ -130,16 +130,16 @@ class FoodVocabulary:
         self.keep = keep          # words never corrected (the parser's own English words)
         self.freq: Counter[str] = Counter()
         self.postings: dict[str, set[int]] = {}
+        self.bigrams: Counter[str] = Counter()
         for r in rows:
+            name = names[r].lower()
             # what a name says its food lacks is not in it ("Chicken, canned, no broth")
-            said = re.sub(r"\b(?:no|without|not|excluding|except)\s+[^,]*", " ", names[r].lower())
+            said = re.sub(r"\b(?:no|without|not|excluding|except)\s+[^,]*", " ", name)
             words = {singular(w) for w in _WORD.findall(said)}
             self.freq.update(words)
             for w in words:
                 self.postings.setdefault(w, set()).add(r)
-        self.bigrams: Counter[str] = Counter()
-        for r in rows:
-            ws = [singular(w) for w in _WORD.findall(names[r].lower())]
+            ws = [singular(w) for w in _WORD.findall(name)]
             self.bigrams.update(f"{a} {b}" for a, b in zip(ws, ws[1:]))
         self._by_len: dict[int, list[str]] = {}
         for w in self.freq:
