@@ -505,6 +505,24 @@ ALLERGEN_WORDS = [   # (pattern, user-level key); longer phrases first
     (r"sesame|tahini", "sesame"),
 ]
 ALLERGEN_RX = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), k) for p, k in ALLERGEN_WORDS]
+# "less of a nutrient" however a person says it: a verb of cutting down before it ("cut back on carbs", "go easy on
+# the salt", "avoiding sugar"), keeping it low after it ("keep carbs down", "keeping my sodium in check"), or an
+# adjective of little before it ("minimal carbs", "not too many carbs"); ``noun`` is the nutrient's alternation
+_LESS_VERB = (r"cut|cuts|cutting|reduce|reducing|limit|limiting|watch|watching|avoid|avoiding|minimi[sz]e|minimi[sz]ing|"
+              r"lower|lowering|go easy on|going easy on|easy on|careful (?:with|about)|mindful of|lay off|laying off|"
+              r"ditch|ditching|skip|skipping|stay away from|staying away from|steer clear of|trying to (?:avoid|limit)")
+_LESS_AFTER = r"low|lower|down|in check|under control|to a minimum|minimal|light|manageable|reasonable"
+_LESS_ADJ = r"minimal|minimum|not (?:too |that |so )?many|not (?:a lot of|much)|hardly any|barely any|very few|few|fewer|less|low on"
+
+
+def less_of(noun: str) -> str:
+    """A regex for the ways of asking for less ``noun`` (an alternation such as ``carbs?|carbohydrates?``)."""
+    return (rf"\b(?:{_LESS_VERB})\s+(?:back on |down on |out |out on )?(?:my |the |on |all |any )?(?:{noun})\b|"
+            rf"\b(?:keep|keeps|keeping|kept|keep my|keeping my|keep the|keeping the)\s+(?:my |the )?(?:{noun})"
+            rf"(?:\s+intake|\s+count)?\s+(?:{_LESS_AFTER})\b|"
+            rf"\b(?:{_LESS_ADJ})\s+(?:{noun})\b|\b(?:{noun})[- ](?:conscious|light|smart)\b")
+
+
 CONDITION_RX = {"diabetes": re.compile(r"(?<!pre-)(?<!pre )\bdiabet(?:es|ic)\b|\bblood sugar\b|\bt[12]d\b|"
                                        r"\btype (?:1|2|one|two|i|ii)\b(?! (?:of|kind|sort|food|meal|fat))", re.IGNORECASE),
                 "hypertension": re.compile(r"\bhypertensi(?:on|ve)\b|\bhigh blood pressure\b|\bhigh bp\b|\bhbp\b|"
@@ -526,10 +544,12 @@ DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal produc
                                     r"reducing|watch|watching|limit|limiting|avoid|avoiding) (?:back on |down on )?"
                                     r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b|"
                                     r"\bkeep(?:ing)? (?:my )?(?:salt|sodium)(?: intake)? (?:low|down)\b|"
-                                    r"\beat(?:ing)? less salt\b", re.IGNORECASE),
+                                    r"\beat(?:ing)? less salt\b|" + less_of(r"salt|sodium|salty (?:food|foods|stuff)"),
+                                    re.IGNORECASE),
            "low_sugar": re.compile(r"\blow[- ]sugar\b|\blow in sugar\b|\bless sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
                                    r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
-                                   r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b", re.IGNORECASE)}
+                                   r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b|" + less_of(r"sugar|sugars|sweets"),
+                                   re.IGNORECASE)}
 NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without|used to be|no longer|"
                              r"formerly|stopped being|gave up being|quit being)\s+(?:\w+\s+){0,2}$",
                              re.IGNORECASE)
@@ -582,10 +602,12 @@ PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no les
 EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|more protein|lots of protein|"
                             r"high in protein|plenty of protein|protein[- ]heavy",
             "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in (?:both )?carbs|low[- ]carbohydrate|light on (?:the )?carbs|"
-                        r"\b(?:cut|cutting|reduce|reducing|limit|limiting|watch|watching) (?:back on |down on |out )?(?:my |the )?carbs\b",
+                        r"\b(?:cut|cutting|reduce|reducing|limit|limiting|watch|watching) (?:back on |down on |out )?(?:my |the )?carbs\b|"
+                        + less_of(r"carbs?|carbohydrates?|starch|starches|starchy (?:food|foods|stuff)"),
             "high-fiber": r"high[- ]fib(?:er|re)|fib(?:er|re)[- ](?:rich|packed|heavy)|more fib(?:er|re)|lots of fib(?:er|re)|"
                           r"high in fib(?:er|re)|full of fib(?:er|re)",
-            "low-fat": r"low[- ]fat|less fat|lean\b|low in fat|low in (?:both )?carbs(?: and|,) fat|low in (?:both )?fat",
+            "low-fat": r"low[- ]fat|less fat|lean\b|low in fat|low in (?:both )?carbs(?: and|,) fat|low in (?:both )?fat|"
+                       + less_of(r"fat|fats|fatty (?:food|foods|stuff)|greasy (?:food|foods|stuff)"),
             "light": r"\blight\b(?! on)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
                      r"small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}

@@ -454,3 +454,19 @@ def test_planned_denied_and_greeting_words_are_not_food():
         ["fruit cup"]
     req = parse_request("Ich bin Vegetarierin und mag keinen Fisch. Was gibt es zum Abendessen?")
     assert req.mentions == [] and req.diets == ["vegetarian"]
+
+
+def test_less_of_a_nutrient_however_it_is_said():
+    """Cutting down, keeping low and "not many" read as the same emphasis or diet for carbohydrate, fat, salt and
+    sugar; the clause is understood, and the food beside it is still intake."""
+    req = parse_request("had a turkey club for lunch, what should I eat for dinner? trying to keep carbs down")
+    assert req.emphasis == ["low-carb"] and req.not_understood == [] and req.meals == ["dinner"]
+    for text in ("minimal carbs please", "not too many carbs tonight", "i'm avoiding starchy foods",
+                 "dinner with chicken, carb-conscious"):
+        assert parse_request(text).emphasis == ["low-carb"], text
+    assert parse_request("lunch idea, keep the fat low").emphasis == ["low-fat"]
+    assert parse_request("going easy on the salt these days, dinner idea?").diets == ["low_sodium"]
+    assert parse_request("keeping my sugar in check, snack?").diets == ["low_sugar"]
+    assert parse_request("cutting back on sweets").diets == ["low_sugar"]
+    assert parse_request("i had a few crackers").emphasis == []
+    assert len(parse_request("kept carbs low all day, had eggs and bacon").mentions) == 2

@@ -319,7 +319,9 @@ class Grounder:
                 have = set(idx[j, :k].tolist())
                 cols = [c for c in ((r if pos is None else pos.get(r)) for r in rows_j) if c is not None and c not in have]
                 best = sorted(cols, key=lambda c: -text[j, c])[:CONTAINING_K]
-                idx[j, k:k + len(best)] = best
+                # the tail keeps the encoder's own next rows after the appended ones, each row once
+                rest = [c for c in idx[j, k:].tolist() if c not in set(best)]
+                idx[j, k:] = (best + rest)[:CONTAINING_K]
         scores = np.take_along_axis(text, idx, axis=1)
         rows = idx if self.pool is None else self.pool[idx]
         return rows, scores
