@@ -60,6 +60,36 @@ MEAT_NAME = re.compile(r"\b(?:chicken|beef|pork|turkey|lamb|veal|mutton|goat|ven
                        re.IGNORECASE)
 NOT_MEAT_NAME = re.compile(r"^rolls?,|\b(?:meatless|no meat|without meat|vegetarian|vegan|imitation|meat substitutes?|meat-free|plant-based|"
                            r"soy-based|veggie|meat analog)\b", re.IGNORECASE)
+# USDA dishes whose names hide their meat (a knowledge-base food's name only: recipe lines say "chili powder" and
+# "gravy" in vegetarian recipes): franks, corn dogs, tripe, beef and chicken soups under their Spanish and Asian
+# names, meat gravies and broths, game, the island sandwiches of roast pork and ham, chain burgers and chili.
+# And, read the safe way as for allergens, a dish that USDA gives unspecified ("Tamale, NFS", "Sandwich, NFS",
+# "Wonton, dumpling or pot sticker, fried") when the same dish also comes meatless: it may well hold meat.
+MEAT_DISH_NAME = re.compile(
+    r"\b(?:franks?|corn ?dogs?|pigs in (?:a )?blankets?|menudo|pozole|posole|caldo de (?:res|pollo)|pollo|carne|"
+    r"wedding soup|bird's nest|hot and sour soup|mulligat\w*|matzo ball|pho|wontons?|pot ?stickers?|gyoza|"
+    r"poultry|au jus|(?<!white sauce or )(?<!mushroom )(?<!vegetarian )gravy|(?<!vegetable )(?<!miso )broth|"
+    r"(?<!vegetable broth, )bouillon|pot roast|caribou|moose|seal|walrus|whale|cuban sandwich|midnight sandwich|"
+    r"puerto rican sandwich|cubano|paella|marshmallows?|big mac|whopper|mc[a-z]*(?:chicken|rib|nuggets?)|carnitas|"
+    r"barbacoa|al pastor|birria|chicharr\w*)\b|^(?:[^,]*'s,? )?chili(?:,| with| con|$)|\bnachos with chili|"
+    r"\btaco salad|\bnachos supreme|"
+    r"^(?:taco|burrito|burrito bowl|enchilada|tamale|quesadilla|nachos|fajita|sandwich|wrap sandwich|egg roll|"
+    r"ravioli|dumpling|sub|submarine sandwich|empanada|pupusa|gordita|chalupa|tostada|flauta|taquito|chimichanga|"
+    r"pasty|samosa|spring roll|pot pie|lasagna|stew|soup)s?,\s*(?:nfs|ns as to filling)\b",
+    re.IGNORECASE)
+NOT_MEAT_DISH = re.compile(r"^crackers?,|\b(?:loma linda|worthington|morningstar|boca|gardenburger|quorn|tofurky|"
+                           r"poultry seasoning|vegetable broth|wrappers?|reported separately)\b", re.IGNORECASE)
+
+
+def is_meat_food(name: str, category: str | None) -> bool:
+    """Whether a knowledge-base food holds meat (or may, read the safe way): its category, or meat named in it
+    (:data:`MEAT_NAME`, :data:`MEAT_DISH_NAME`) that the name does not say is meat-free."""
+    if MEAT_CATEGORY.search(category or ""):
+        return True
+    named = MEAT_NAME.search(name) or MEAT_DISH_NAME.search(name)
+    return bool(named) and not NOT_MEAT_NAME.search(name) and not NOT_MEAT_DISH.search(name)
+
+
 FISH_ALLERGENS = ("fish", "crustacean_shellfish", "molluscs")
 
 
@@ -142,9 +172,7 @@ class FoodCatalog:
         cat_arr = np.array(cats, dtype=object)
         status = [food_allergen_status(n, c) for n, c in zip(names, cats)]
         allergen = np.array([[ALLERGEN_CODE[s[a]] for a in ALLERGEN_KEYS] for s in status], dtype=np.int8)
-        meat = np.array([bool(MEAT_CATEGORY.search(c or "")) or (bool(MEAT_NAME.search(n))
-                                                               and not NOT_MEAT_NAME.search(n))
-                         for n, c in zip(names, cats)])
+        meat = np.array([is_meat_food(n, c) for n, c in zip(names, cats)])
         fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats]) | contains_any(allergen, FISH_ALLERGENS)
         animal = meat | fish | np.array([bool(ANIMAL_NAME.search(n)) or "dairy" in (c or "").lower()
                                          for n, c in zip(names, cats)])

@@ -95,3 +95,25 @@ def test_food_made_for_infants_is_not_offered_as_a_dish():
 
     assert FOR_INFANTS.search("First Baby Food: Peas") and FOR_INFANTS.search("Creamed Banana Baby Food")
     assert not FOR_INFANTS.search("Baby Food Cake II") and not FOR_INFANTS.search("Baby Back Ribs")
+
+
+def test_dishes_whose_names_hide_their_meat_are_meat():
+    """USDA dish names that never say meat (franks, pho, menudo, meat gravies and broths, chain sandwiches, meat
+    chili), and dishes USDA leaves unspecified that also come meatless, are not offered to a vegetarian; the
+    meat-free forms and the vegetarian brands stay vegetarian."""
+    from runtime.catalog import is_meat_food
+
+    for name in ["Beans and franks", "Pho", "Menudo soup, home recipe", "Soup, sopa or caldo de pollo", "Gravy, poultry",
+                 "Gravy, au jus, canned", "Soup, broth", "Cuban sandwich, with spread", "McDONALD'S, McCHICKEN Sandwich",
+                 "McDONALD'S, BIG MAC", "APPLEBEE'S, chili", "Chili con carne with beans, canned entree",
+                 "Chili with beans, canned", "Tamale, NFS", "Sandwich, NFS", "Wonton, dumpling or pot sticker, fried",
+                 "Corn dogs, frozen, prepared", "Italian Wedding Soup", "Marshmallow"]:
+        assert is_meat_food(name, "Soups"), name
+    for name in ["Soup, pho, no meat", "Chili with beans, without meat", "Chili, vegetarian", "Tamale, no meat",
+                 "WORTHINGTON Chili, canned, unprepared", "LOMA LINDA Big Franks, canned, unprepared",
+                 "Vegetable broth, bouillon", "Soybean soup, miso broth", "Spices, chili powder",
+                 "Cheese dip with chili pepper", "Spices, poultry seasoning", "Crackers, wonton",
+                 "Wonton wrappers (includes egg roll wrappers)", "Enchilada with beans, meatless, red-chile or enchilada sauce",
+                 "Pizza, cheese, NFS", "Photos"]:
+        assert not is_meat_food(name, "Legumes"), name
+    assert is_meat_food("Anything at all", "Beef Products")
