@@ -28,7 +28,9 @@ FOREIGN_MEALS = {"desayuno": "breakfast", "almuerzo": "lunch", "mediodía": "lun
                  "pranzo": "lunch", "café da manhã": "breakfast", "almoço": "lunch", "jantar": "dinner",
                  "lanche": "snack", "spuntino": "snack", "merendar": "snack", "stasera": "dinner", "ce soir": "dinner",
                  "heute abend": "dinner", "esta noche": "dinner", "hoje à noite": "dinner", "ceno": "dinner",
-                 "cenar": "dinner", "cenamos": "dinner", "desayunar": "breakfast", "almorzar": "lunch"}
+                 "cenar": "dinner", "cenamos": "dinner", "desayunar": "breakfast", "almorzar": "lunch",
+                 "almoçar": "lunch", "jantar": "dinner", "pranzare": "lunch", "cenare": "dinner", "dîner": "dinner",
+                 "déjeuner": "lunch", "frühstücken": "breakfast", "zu mittag": "lunch", "zu abend": "dinner"}
 FOREIGN_WORDS = {
     "es": {"de", "la", "el", "y", "para", "que", "una", "un", "comí", "tomé", "desayuno", "almuerzo", "cena", "qué",
            "por", "con", "me", "puedes", "recomienda", "recomiendas", "sugiere", "soy", "alérgico", "alérgica", "nada",
@@ -51,7 +53,7 @@ FOREIGN_WORDS = {
 }
 # what a request in another language can still say, read by pattern: (pattern, field, value)
 FOREIGN_FACTS = [
-    (r"végétalien\w*|vegan[oa]s?|veganer\w*", "diets", "vegan"),
+    (r"végétalien\w*|vegan(?:[oa]s?|er\w*)?", "diets", "vegan"),
     (r"végétarien\w*|vegetarian[oa]s?|vegetarier\w*", "diets", "vegetarian"),
     (r"c[eé]l[ií]ac[oa]|coeliaque|cœliaque|zöliakie|celiachia|sin gluten|sans gluten|glutenfrei|senza glutine|"
      r"sem gl[uú]ten", "allergies", "gluten"),
@@ -61,9 +63,11 @@ FOREIGN_FACTS = [
      "allergies", "tree_nuts"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa]|intoleran\w*)\b[^.?!]*?\b(?:lait|leche|milch|latte|"
      r"leite|lactose|lactosa|laktose|lattosio)", "allergies", "milk"),
-    (r"intoll?eran\w*\s+(?:al\s+|à\s+|a\s+|gegen\s+)?(?:lattosio|lactosa|lactose|laktose)", "allergies", "milk"),
+    (r"intoll?eran\w*\s+(?:al\s+|à\s+|a\s+|gegen\s+|au\s+)?(?:lattosio|lactosa|lactose|laktose)|"
+     r"la[ck]toseintoleran\w*|intol[ée]rance au lactose", "allergies", "milk"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:mariscos|fruits de mer|meeresfrüchte|"
-     r"frutti di mare|frutos do mar)", "allergies", "shellfish"),
+     r"frutti di mare|frutos do mar|crostacei|crustac[ée]s|crust[áa]ceos|krebstiere\w*|schalentiere\w*)", "allergies",
+     "crustacean_shellfish"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:crevettes?|camarones?|gambas?|"
      r"garnelen|gamberi|gamberetti|camar[õo]es|crabes?|cangrejos?|krabben|granchi|homards?|langostas?|hummer)",
      "allergies", "crustacean_shellfish"),
@@ -76,7 +80,7 @@ FOREIGN_FACTS = [
      "allergies", "wheat"),
     (r"(?:al[eé]rgic[oa]s?|allergique|allergisch|allergic[oa])\b[^.?!]*?\b(?:s[ée]samo|s[ée]same|sesam)",
      "allergies", "sesame"),
-    (r"(?<!pr[ée]-)(?<!pre)diab[eé]t\w*", "conditions", "diabetes"),
+    (r"(?<!pr[ée]-)(?<!pre)diab[eéè]t\w*", "conditions", "diabetes"),
     (r"hipertens\w*|hypertens\w*|ipertens\w*|bluthochdruck|hoher blutdruck|press[ãa]o alta|presi[oó]n alta|"
      r"tensi[oó]n alta|pressione alta", "conditions", "hypertension"),
     (r"liger[oa]|l[ée]g[eè]re?|leicht\w*|legger[oa]|leve", "emphasis", "light"),
@@ -87,8 +91,10 @@ FOREIGN_FACTS = [
      "emphasis", "high-fiber"),
     (r"(?:viel|mucha|rica? en|riche en|molte|muita|ricc[oa] di|alto en|alta em)\s+(?:prote[ií]nas?|prot[ée]ines?|"
      r"eiweiß|eiweiss|proteine?)", "emphasis", "high-protein"),
-    (r"(?:pocos?|peu de|wenig|pochi|pouco|bajo en|baixo em)\s+(?:carbohidratos|glucides|kohlenhydrate\w*|"
-     r"carboidrat\w*)", "emphasis", "low-carb"),
+    (r"(?:pocos?|peu de|wenig|pochi|pouco|bajo en|baixo em|pauvre en|pobre en|pobre em|povero di|arm an)\s+"
+     r"(?:carbohidratos|glucides|kohlenhydrate\w*|carboidrat\w*)", "emphasis", "low-carb"),
+    (r"(?:poco|pocos|peu de|wenig|poco|pouco|bajo en|baixo em|pauvre en|sans|sin|senza|sem|ohne)\s+"
+     r"(?:az[úu]car|sucre|zucker|zucchero|a[çc][úu]car)|zuckerarm\w*", "diets", "low_sugar"),
     (r"nevera|frigo(?:rífico)?|réfrigérateur|kühlschrank|geladeira|en casa|à la maison|zu hause|a casa|em casa|"
      r"despensa|garde-manger|vorratskammer|dispensa", "from_home", True),
 ]
@@ -425,7 +431,8 @@ NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bnot (?:really |ve
 # "allergie", "vegitarian", "breakfsat"); inflections that must stay as typed are listed too
 CUE_WORDS = ["allergic", "allergy", "allergies", "intolerant", "intolerance", "vegetarian", "vegetarians",
              "pescatarian", "breakfast", "breakfasts", "dinner", "dinners", "supper", "diabetes", "diabetic",
-             "diabetics", "hypertension", "celiac", "coeliac", "gluten", "shellfish", "peanuts", "peanut", "lactose"]
+             "diabetics", "hypertension", "celiac", "coeliac", "gluten", "shellfish", "peanuts", "peanut", "lactose",
+             "protein", "calories", "sodium", "cholesterol"]
 RESPELL_MIN_CHARS = 6
 # an ask's time words: "what can I eat tonight" asks for dinner ("last night" is intake, never an ask)
 ASK_TIME_MEALS = {"tonight": "dinner", "this evening": "dinner", "later tonight": "dinner", "this afternoon": "snack",
@@ -527,13 +534,16 @@ CONDITION_RX = {"diabetes": re.compile(r"(?<!pre-)(?<!pre )\bdiabet(?:es|ic)\b|\
                                        r"\btype (?:1|2|one|two|i|ii)\b(?! (?:of|kind|sort|food|meal|fat))", re.IGNORECASE),
                 "hypertension": re.compile(r"\bhypertensi(?:on|ve)\b|\bhigh blood pressure\b|\bhigh bp\b|\bhbp\b|"
                                            r"\b(?:blood pressure|bp)(?:'s| is| has been| was| been| runs| tends to run| is running| running)*\s+(?:been\s+)?"
-                                           r"(?:high|up|elevated|through the roof)\b", re.IGNORECASE),
+                                           r"(?:high|up|elevated|through the roof)\b|"
+                                           r"\b(?:blood pressure|bp) and (?:my )?[a-z]{4,15} (?:are |is |both |are both )*"
+                                           r"(?:high|up|elevated)\b", re.IGNORECASE),
                 "obesity": re.compile(r"\bobes(?:e|ity)\b", re.IGNORECASE)}
 DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal products\b", re.IGNORECASE),
            "vegetarian": re.compile(r"\bvegetarian\b|\bveggie\b(?!\s+(?:burger|wrap|pizza|sandwich|omelet|stir))|"
                                     r"\bno meat\b|\bdon'?t eat meat\b|\bmeat-free\b|\bmeatless\b", re.IGNORECASE),
            "pescatarian": re.compile(r"\bpesc[ae]tarian\b|\b(?:eat|have|do) fish but (?:no|not) (?:other |any other )?meat\b|"
                                      r"\bno meat (?:but|except|other than) (?:fish|seafood)\b|\bfish but no meat\b|"
+                                     r"\bvegetarian,? (?:except|but|apart from|other than|plus) (?:for )?(?:fish|seafood)\b|"
                                      r"\bvegetarian\b[^.!?]{0,10}\b(?:but|except|though|plus)\b[^.!?]{0,20}\b(?:eat|have|do|"
                                      r"allow)\s+(?:fish|seafood)\b|"
                                      r"\b(?:i\s+)?(?:don'?t|do not|never) eat meat\b[^.!?]{0,25}?\b(?:only|but|except|just|"
@@ -550,6 +560,11 @@ DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal produc
                                    r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
                                    r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b|" + less_of(r"sugar|sugars|sweets"),
                                    re.IGNORECASE)}
+# a habit, present tense: "i still eat chicken", "I do eat eggs", "we only eat fish on fridays"
+HABIT_EAT = re.compile(r"^\s*(?:but\s+|and\s+|though\s+)?(?:i|we)\s+(?:still|do|also|can|only|usually|normally|mostly|"
+                       r"sometimes|often|never|rarely|always)\s+(?:eat|drink|have)\b", re.IGNORECASE)
+HEDGED_DIET = re.compile(r"\b(?:mostly|mainly|largely|kinda|kind of|sort of|semi|semi-|part-time|sometimes|almost|"
+                         r"trying to be|trying to go|wannabe)\s*$", re.IGNORECASE)
 NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without|used to be|no longer|"
                              r"formerly|stopped being|gave up being|quit being)\s+(?:\w+\s+){0,2}$",
                              re.IGNORECASE)
@@ -586,7 +601,8 @@ PREDIABETES = re.compile(r"\bpre-?\s?diabet\w*", re.IGNORECASE)
 ENERGY_UNIT = r"(?:kilocalories|kilocalorie|calories|calorie|k?cals?)"   # longest first: "calorie" is not "cal"
 _UNIT = rf"(?:{ENERGY_UNIT}|grams?|g|milligrams?|mg)\b"
 _NUTRIENT = r"(?:carbs?|carbohydrates?|sodium|salt|fat|sugars?|protein|calories|kcal)"
-_BELOW = (r"(?:under|below|less than|less then|fewer than|at most|no more than|max(?:imum)?(?: of)?|up to|not more than|within|<|"
+_BELOW = (r"(?:under|below|less than|less then|fewer than|at most|no more than|no more then|not more then|no higher than|"
+          r"max(?:imum)?(?: of)?|up to|not more than|within|<|"
           r"≤|tops|lower than|not over|under about|around|about)")
 LIMIT_MAX = re.compile(rf"{_BELOW}\s*(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})?\s*(?:of\s+)?(?P<what>{_NUTRIENT})?",
                        re.IGNORECASE)
@@ -594,8 +610,11 @@ LIMIT_PRE = re.compile(rf"(?P<what>{_NUTRIENT})\s+(?:intake\s+|content\s+)?(?:to
                        rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})?", re.IGNORECASE)
 LIMIT_POST = re.compile(rf"(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})\s*(?:of\s+)?(?P<what>{_NUTRIENT})?\s*(?:or less|max(?:imum)?|"
                         rf"tops|or under|or fewer|at most|limit|total|in total|a day|per day|for the day|daily)\b", re.IGNORECASE)
+LIMIT_MORE = re.compile(rf"\s*(?:,\s*)?(?:and|&|,|plus)\s*(?P<n>\d+(?:[.,]\d+)?)\s*(?P<u>{_UNIT})\s*(?:of\s+)?"
+                        rf"(?P<what>{_NUTRIENT})?", re.IGNORECASE)
 CALORIE_MEAL = re.compile(rf"\b(?P<n>\d{{3,4}})[- ]?{ENERGY_UNIT}\s+(?:lunch|dinner|breakfast|snack|meal)", re.IGNORECASE)
-PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no less than|>)\s*(?P<n>\d+(?:\.\d+)?)\s*"
+PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no less than|>|(?:with|has|having|got) "
+                         r"(?:like |about |around |roughly |maybe )?)\s*(?P<n>\d+(?:\.\d+)?)\s*"
                          r"(?:g|grams?)\s*(?:of\s+)?protein|"
                          r"\b(?P<n2>\d+(?:\.\d+)?)\s*(?:\+\s*(?:g|grams?)\s*(?:of\s+)?protein|(?:g|grams?)\s*(?:\+\s*(?:of\s+)?protein|(?:of\s+)?protein\s*"
                          r"(?:\+|minimum|min\b|or more|at least|at minimum)))", re.IGNORECASE)

@@ -169,12 +169,13 @@ def _allergies(clause: str, ok: bool = True) -> list[str]:
             taken.append((m.start(m.lastgroup), m.end(m.lastgroup)))
     for rx, key in lx.ALLERGEN_RX:
         for m in rx.finditer(clause):
-            if any(a <= m.start() < b for a, b in taken):
-                continue
+            if any(a <= m.start() < b for a, b in taken) or re.search(r"\(?\bnot\s+$", clause[: m.start()], re.IGNORECASE):
+                continue          # "wheat allergy (not celiac)", "tree nuts, not peanuts"
             taken.append((m.start(), m.end()))
             keys += ["tree_nuts", "peanuts"] if key == "nuts" else [key]
-    if re.search(r"\bceliac|coeliac\b", clause, re.IGNORECASE) and "gluten" not in keys:
-        keys.append("gluten")
+    celiac = re.search(r"\b(?:celiac|coeliac)\b", clause, re.IGNORECASE)
+    if celiac and not re.search(r"\(?\bnot\s+$", clause[: celiac.start()], re.IGNORECASE) and "gluten" not in keys:
+        keys.append("gluten")                 # "wheat allergy (not celiac)": wheat only
     for _, right in _allergen_typos(clause, taken):
         keys += [k for k in _allergies(right) if k not in keys]
     return list(dict.fromkeys(keys))
@@ -215,12 +216,23 @@ def _items(text: str) -> list[str]:
 def _limits(clause: str) -> dict[str, float]:
     """Numeric limits stated in a clause: energy, carbohydrate, sodium, fat, sugar maxima; protein minimum."""
     out: dict[str, float] = {}
-    for rx in (lx.LIMIT_MAX, lx.LIMIT_PRE, lx.LIMIT_POST):
+    spans: list[tuple[int, int]] = []
+    # the nutrient named before its limit first ("keep the sodium under 700"), so that its "under 700" is not also
+    # read as a bare energy limit; then a maximum that lists several ("at most 15g fat and 500 cal")
+    def take(m: re.Match) -> bool:
+        key, value = _limit(float(m.group("n").replace(",", ".")), (m.group("u") or "").lower(),
+                            (m.group("what") or "").lower())
+        if key and key not in out:
+            out[key] = value
+            spans.append(m.span())
+        return bool(key)
+
+    for rx in (lx.LIMIT_PRE, lx.LIMIT_MAX, lx.LIMIT_POST):
         for m in rx.finditer(clause):
-            key, value = _limit(float(m.group("n").replace(",", ".")), (m.group("u") or "").lower(),
-                                (m.group("what") or "").lower())
-            if key and key not in out:
-                out[key] = value
+            if not any(a < m.end() and m.start() < b for a, b in spans) and take(m):
+                more = lx.LIMIT_MORE.match(clause, m.end())       # "and 500 cal" right after a stated maximum
+                while more and take(more):
+                    more = lx.LIMIT_MORE.match(clause, more.end())
     m = lx.CALORIE_MEAL.search(clause)
     if m and "energy_kcal_max" not in out:
         out["energy_kcal_max"] = float(m.group("n"))
@@ -298,14 +310,21 @@ def _statement(clause: str, req: ParsedRequest, question: bool = False) -> bool:
     if lx.PREDIABETES.search(clause):
         req.notes.append("prediabetes noted (not read as diabetes)")
         hit = True
+    if lx.HABIT_EAT.match(clause):
+        req.notes.append(f"habit noted: '{clause.strip()}' (not food eaten now)")
+        hit = True                            # "i still eat chicken", "I do eat eggs": what is eaten, not intake
     if lx.GOALS.search(clause):
         req.notes.append(f"goal noted: '{lx.GOALS.search(clause).group(0)}' (no diet is inferred from it)")
         hit = True
     for diet, rx in lx.DIET_RX.items():
-        m = rx.search(clause)
-        if m and (_not_negated(clause, m.start()) or re.search(r"\bno (?:meat|animal)", m.group(0), re.IGNORECASE)):
-            _add(req.diets, [diet])
-            hit = True
+        for m in rx.finditer(clause):
+            if lx.HEDGED_DIET.search(clause[: m.start()]) or re.match(r"-?ish\b", clause[m.end():]):
+                hit = True        # "vegetarian-ish, I still eat chicken", "mostly plant based": no hard filter
+                req.notes.append(f"'{m.group(0)}' said loosely: no {diet} filter applied")
+            elif _not_negated(clause, m.start()) or re.search(r"\bno (?:meat|animal)", m.group(0), re.IGNORECASE):
+                _add(req.diets, [diet])
+                hit = True
+                break
     for m in lx.LIKE_RX.finditer(clause):
         if not re.search(r"\bi(?:'d| would) like\b", clause, re.IGNORECASE) and _not_negated(clause, m.start()):
             _add(req.likes, _items(_group(m)))
@@ -707,7 +726,11 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
     if not _content(clause) or chat <= lx.CHAT_WORDS:
         _add(req.unspecified_meals, _meal_words(clause))      # "lunch was huge": eaten, food not said
         return "filler"
-    if intake_clause or not req.clauses:
+    # food with an amount or a meal and no verb, after what the person said about themselves ("I'm vegetarian
+    # except for fish. 150g seared ahi tuna and brown rice for dinner")
+    listed = req.clauses and req.clauses[-1].kind == "statement" and not lx.ASK.search(clause) and (
+        lx.MEAL_MARKER.search(clause) or re.match(r"\s*(?:\d|an?\b|one\b|two\b|half\b)", clause, re.IGNORECASE))
+    if intake_clause or not req.clauses or listed:
         if _intake(re.sub(r"\(([^)]*)\)", lambda m: " " if set(_words(m.group(1))) <= lx.CHAT_WORDS else m.group(0),
                           clause), req):
             return "intake"

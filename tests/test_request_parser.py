@@ -470,3 +470,30 @@ def test_less_of_a_nutrient_however_it_is_said():
     assert parse_request("cutting back on sweets").diets == ["low_sugar"]
     assert parse_request("i had a few crackers").emphasis == []
     assert len(parse_request("kept carbs low all day, had eggs and bacon").mentions) == 2
+
+
+def test_fifth_dev_set_statement_and_limit_phrasings():
+    """Limits listed after one maximum, a nutrient named before its limit, a typed-wrong nutrient word, a negated
+    celiac, a diet said loosely, habits, a vegetarian who eats fish, and the five languages' meal verbs and
+    allergy, diet and sugar words."""
+    assert parse_request("give me a lunch w at most 15g fat and 500 cal").limits == \
+        {"fat_g_max": 15.0, "energy_kcal_max": 500.0}
+    assert parse_request("suggest dinner, low carb, and keep the sodium under 700").limits == {"sodium_mg_max": 700.0}
+    assert parse_request("need a lunch, sodium no more then 600mg").limits == {"sodium_mg_max": 600.0}
+    assert parse_request("what can I eat right now with like 30g protein").limits == {"protein_g_min": 30.0}
+    req = parse_request("high protien snack, no more than 200 calories, no nuts")
+    assert req.meals == ["snack"] and req.emphasis == ["high-protein"] and req.limits == {"energy_kcal_max": 200.0}
+    assert req.mentions == []
+    assert parse_request("wheat allergy (not celiac). had rye crackers").allergies == ["wheat"]
+    req = parse_request("i'm allergic to crab and vegetarian-ish, i still eat chicken")
+    assert req.diets == [] and req.mentions == []
+    assert parse_request("not vegan anymore but still mostly plant based").diets == []
+    req = parse_request("I'm vegetarian except for fish. 150g seared ahi tuna and brown rice for dinner")
+    assert req.diets == ["pescatarian"] and len(req.mentions) == 2
+    assert parse_request("BP and cholestrol both high").conditions == ["hypertension"]
+    req = parse_request("J'ai du diabète et de l'hypertension. Un dîner pauvre en glucides, s'il vous plaît ?")
+    assert set(req.conditions) == {"diabetes", "hypertension"} and req.emphasis == ["low-carb"]
+    req = parse_request("Ich habe eine Laktoseintoleranz und lebe vegan. Snack-Ideen mit wenig Zucker?")
+    assert req.allergies == ["milk"] and set(req.diets) == {"vegan", "low_sugar"}
+    assert "crustacean_shellfish" in parse_request("Sono allergico ai crostacei e alle noci. Cosa mangio?").allergies
+    assert parse_request("Sou celíaca e tenho pressão alta, o que posso almoçar?").meals == ["lunch"]
