@@ -283,26 +283,38 @@ WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+
                         r"oops|rn|instead|for once|so far|for now|earlier)\b.*$|"
                         # what the person was doing ("right after lifting weights", "on the way in", "on the train")
                         r"\s+(?:right\s+|just\s+)?(?:after|before|while|during)\s+\w+ing\b.*$|"
-                        r"\s+on the (?:way|train|bus|go|run|plane|subway|tube|commute|couch|sofa)\b.*$|"
+                        r"\s+on the (?:way|train|bus|go|run|plane|subway|tube|commute|couch|sofa|porch|deck|patio|"
+                        r"balcony|beach|lawn|bench|steps|stoop|sidelines)\b.*$|"
+                        r"\s*,?\s*(?:and\s+)?(?:boxed|saved|packed|took|brought|wrapped)\s+(?:up\s+|home\s+)?(?:the\s+)?"
+                        r"(?:rest|leftovers)\b.*$|"
                         r"\s+(?:dunked|dipped)\s+in\b.*$|"
                         # where it came from ("peanuts from the vending machine", "nutella straight from the jar")
                         r"\s+(?:(?:straight|right|fresh)\s+)?(?:from|out of|at)\s+(?:the|a|an|my|our)\s+(?:vending machine|"
                         r"jar|bag|box|tub|tin|carton|bottle|packet|pot|pan|fridge|freezer|store|shop|corner shop|"
                         r"bakery|deli|cafe|café|coffee shop|cafeteria|canteen|gas station|juice bar|food truck|"
                         r"drive[- ]?thru|market|farmers market|pub|bar|restaurant|diner|vendor|stand|cart|kiosk|"
-                        r"office|break room|airport|cinema|movies|stadium)\b.*$", re.IGNORECASE)
+                        r"office|break room|airport|cinema|movies|stadium|place|spot|food court|hospital|orchard|"
+                        r"farm|fair|mall|station|gym|park|beach|game)\b.*$|"
+                        r"\s+(?:from|at)\s+(?:the|a|my|our|his|her|their)\s+(?:[\w'-]+\s+){0,2}(?:place|spot|house|"
+                        r"restaurant|truck|court|counter|joint|shop|stand|bar|cafe|café|diner|bistro|deli|bakery)\b.*$|"
+                        r"\s+at\s+(?:my|our|his|her|their)\s+[\w-]+(?:'s)?(?:\s+(?:place|house))?\s*$|"
+                        r"\s+(?:since|til|till)\s+(?:\d{1,2}(?::\d\d)?\s*(?:am|pm)?|midnight|noon|breakfast|lunch|this morning|"
+                        r"last night|yesterday)\b.*$|"
+                        r"\s+(?:counts?|doesn'?t count|does that count|if that counts)\b.*$|"
+                        r"\s+to (?:mop|soak|wipe) (?:it|up|them)\b.*$", re.IGNORECASE)
 # the part of a food that was eaten, said after it ("a burger but only ate half of it", "pizza, had a third")
 PART_SHARES = {"half": 0.5, "a half": 0.5, "a third": 1 / 3, "a quarter": 0.25, "two thirds": 2 / 3,
                "three quarters": 0.75, "most": 0.75}
 _SHARE = "|".join(sorted(map(re.escape, PART_SHARES), key=len, reverse=True))
 PART_EATEN = re.compile(r"[\s,]*\b(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:ate|had|finished|eaten|managed)\s+"
-                        rf"(?:like\s+|about\s+|maybe\s+)?(?P<share>{_SHARE})(?:\s+of)?(?:\s+(?:it|them|that|the \w+))?\b",
+                        rf"(?:like\s+|about\s+|maybe\s+)?(?P<share>{_SHARE})(?:\s+of)?(?:\s+(?:it|them|that|the|my))?\b",
                         re.IGNORECASE)
 # a food left unfinished, and the share of it eaten said in the next clause ("I didn't finish my sandwich, only had
 # half", "couldn't finish my bowl of oatmeal, had like half")
-UNFINISHED = re.compile(r"\b(?:didn'?t|did not|couldn'?t|could not|never|can'?t|cannot)\s+(?:quite\s+|even\s+)?finish\s+"
-                        r"(?P<food>.+)$", re.IGNORECASE)
-SHARE_ONLY = re.compile(r"^\s*(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+)?(?:had|ate|drank|managed|finished|got through)?\s*"
+UNFINISHED = re.compile(r"\b(?:(?:didn'?t|did not|couldn'?t|could not|never|can'?t|cannot)\s+(?:quite\s+|even\s+)?finish|"
+                        r"left (?:most|half|a lot|some|part|much|a third|a quarter) of)\s+(?P<food>.+)$", re.IGNORECASE)
+SHARE_ONLY = re.compile(r"^\s*(?:but\s+|and\s+)?(?:i\s+)?(?:only\s+|just\s+|maybe\s+|probably\s+)?(?:had|ate|drank|managed|"
+                        r"finished|got through)?\s*"
                         rf"(?:like\s+|about\s+|maybe\s+|around\s+|probably\s+)?(?P<share>{_SHARE})"
                         r"(?:\s+of\s+(?:it|them|that))?\s*$", re.IGNORECASE)
 # a diet named, denied or given up ("not vegetarian", "used to be vegan") is a statement, never a food eaten
@@ -347,7 +359,8 @@ LIST_SPLIT = re.compile(r"\s*(?:,|;|\band then\b|\band\b|\bwith\b|\bw/|\bplus\b|
                         r"\bin my\b(?!\s+(?:car|office|room|bed|kitchen|desk|lunch ?box|bag|house|apartment|break|"
                         r"hotel|dorm|sleep|dreams?))|\bpiled on\b)\s*", re.IGNORECASE)
 # whose food it was, not part of the food ("my friend's brownie", "my smoothie", "her fries")
-POSSESSIVE = re.compile(r"\b(?:my|his|her|their|our|your)\s+(?:(?:\w+\s+)?\w+'s\s+)?", re.IGNORECASE)
+POSSESSIVE = re.compile(r"\b(?:my|his|her|their|our|your)\s+(?:(?:\w+\s+)?(?!(?:shepherd|chef|devil|farmer|baker|hunter|"
+                        r"cook|confectioner|brewer|miller|fisherman|ploughman|shepherds)'s)\w+'s\s+)?", re.IGNORECASE)
 # "a pb&j on wheat", "turkey on rye": the bread a sandwich is on, said by its kind alone, is not a food of its own
 ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough|multigrain|multi-grain|grain|"
                            r"pumpernickel)\b(?=\s*(?:$|[,;.!?+&]|\band\b|\bwith\b|\bw\b|\bplus\b))", re.IGNORECASE)
@@ -376,6 +389,7 @@ FILLER = re.compile(r"^(?:hi|hello|hey|hiya|yo|thanks|thank you|thx|please|pls|p
                     r"(?:[\s,!.?]+(?:hi|hello|hey|thanks|please|ok|okay|hmm+|so|help|now|what now|well|anyway|there|"
                     r"assistant|me|guys))*[\s!.?,]*$", re.IGNORECASE)
 EAT_VERB = re.compile(r"\b(?:had|have had|ate|eaten|eat|drank|drunk|drink|having|eating|drinking|grabbed|snacked on|"
+                      r"settled for|ended up with|opted for|"
                       r"consumed|finished|munched|i'm having|just had|got|devoured|nibbled on|tried|chugged|snacking on|"
                       r"so far(?: only| just)?|"
                       # "breakfast was ...", "brekkie was ...": any meal word (informal ones too) before was/were
@@ -404,17 +418,21 @@ NEGATED_EAT = re.compile(r"\b(?:(?:meant|planned|wanted|was going|were going|was
                          r"(?:have|eat|make|cook|get|grab|order)\b|"
                          r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|couldn'?t|"
                          r"could not|can'?t|cannot|"
-                         r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|"
+                         r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|drink|"
+                         r"drank|drinking|"
                          r"cooked|order|ordered)\b|\b(?:passed on|turned down|said no to|resisted|skipped)\b|"
                          r"\bgave up (?:on )?\w+|\bleft (?:the|my) \w+(?: \w+)? (?:on the plate|uneaten|behind)\b|"
                          r"^\s*no\s+(?:\w+\s+){1,3}(?:today|yet|so far|all day)\b(?!\s*(?:please|pls|plz|for me|thanks|thx))|"
                          r"\bgoing to have\b.*\bbut (?:didn'?t|did not)\b", re.IGNORECASE)
-EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for)\b\s+"
+EXCEPT = re.compile(r"\b(?:except(?: for)?|but|just|only|apart from|other than|besides|save for|unless|settled for|"
+                    r"ended up (?:with|having|eating|getting)|opted for|went with)\b\s+"
                     r"(?!didn|did not|not|never|no\b|forgot|ran out|changed|decided|it\b|that\b|was\b|wasn't|couldn|"
                     r"could not|got busy|fell asleep|overslept)(?:had\s+|a\s+bit\s+of\s+)?",
                     re.IGNORECASE)
 # chit-chat that carries nothing to act on (a clause of only these words is filler)
-CHAT_WORDS = {"busy", "good", "great", "fine", "tired", "huge", "big", "work", "gym", "day", "week", "late", "early",
+CHAT_WORDS = {"kiddo", "kiddos", "kid", "kids", "hubby", "wife", "husband", "partner", "bf", "gf", "boyfriend", "girlfriend",
+              "roommate", "roomie", "coworker", "coworkers", "family", "friends", "mom", "dad", "grandma", "grandpa",
+              "busy", "good", "great", "fine", "tired", "huge", "big", "work", "gym", "day", "week", "late", "early",
               "rough", "long", "sick", "full", "stuffed", "been", "too", "pretty", "kinda", "honestly", "lol", "haha",
               "ugh", "whatever", "anyway", "yesterday", "morning", "afternoon", "evening", "night", "tonight",
               "ago", "hours", "hour", "bit", "little", "lot", "much", "more", "less", "though", "tho", "quite", "oops",
@@ -689,4 +707,5 @@ MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|
 EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
                       r"grabbed|snacked on|consumed|finished|munched on|devoured|tried|got)\b|"
                       r"\b(?:had|ate|eaten|drank|having|eating|drinking|chugged|snacked on|snacking on|munched on|"
-                      r"munching on|nibbled on)\b|^\s*so far(?:\s+(?:only|just))?\b", re.IGNORECASE)
+                      r"munching on|nibbled on|settled for|ended up with|opted for)\b|^\s*so far(?:\s+(?:only|just))?\b",
+                      re.IGNORECASE)

@@ -142,7 +142,8 @@ DESCRIPTORS = {"raw", "cooked", "boiled", "fresh", "fried", "baked", "roasted", 
                "low-fat", "nonfat", "fat-free", "reduced-fat", "homemade", "store-bought", "prepared", "heated",
                "toasted", "broiled", "sauteed", "sautéed", "stewed", "smoked", "organic", "bottled", "hot", "cold",
                "iced", "warm", "large", "small", "medium", "regular", "shredded", "grated", "ground", "minced",
-               "black", "neat", "pan-fried", "pan", "deep-fried", "air-fried", "poached", "scrambled"}
+               "black", "neat", "pan-fried", "pan", "deep-fried", "air-fried", "poached", "scrambled",
+               "reheated", "microwaved", "frosted", "warmed", "leftover", "defrosted", "thawed", "nuked", "chilled"}
 
 
 @dataclass

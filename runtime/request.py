@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 from runtime import lexicon as lx
 from runtime.allergens import normalize_allergies
-from runtime.meal_parser import DESCRIPTORS, SIZES, Mention, one_typo, parse_meal, singular
+from runtime.meal_parser import COUNT_UNITS, DESCRIPTORS, SIZES, Mention, one_typo, parse_meal, singular
 
 
 @dataclass
@@ -444,6 +444,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
         for piece in _split_list(body):
+            if re.match(r"\s*the\s", piece, re.IGNORECASE) and not lx.WHERE_WHEN.sub("", " on " + piece).strip():
+                continue                    # "cherry popsicle on the porch": the list split left the place alone
             piece = lx.WHERE_WHEN.sub("", piece)
             piece = lx.POSSESSIVE.sub("", piece)          # "a bite of my friend's brownie", "my smoothie"
             if _words(piece) and set(_words(piece)) <= lx.CHAT_WORDS | lx.STOPWORDS:
@@ -463,6 +465,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                 if len(again) == 1:
                     req.intake[-1] = IntakeMention(again[0], prev.query, prev.meal)
                     continue
+            # "big bowl of pozole", "whole bowl of mussels": a sized container said without its article is one
+            piece = SIZED_UNIT.sub("a ", re.sub(r"\bsingle[- ]serv(?:e|ing)\s+", "", piece, flags=re.IGNORECASE))
             try:
                 mentions = parse_meal(piece)
             except ValueError:
@@ -495,6 +499,8 @@ def _scale(m: Mention, share: float) -> None:
 
 
 _SIZE_WORDS = "|".join(sorted(map(re.escape, SIZES), key=len, reverse=True))
+SIZED_UNIT = re.compile(rf"^\s*(?:(?:a|an|one)\s+)?(?:{_SIZE_WORDS}|whole|full|heaping)\s+"
+                        rf"(?=(?:{'|'.join(map(re.escape, COUNT_UNITS))})\s+of\b)", re.IGNORECASE)
 
 
 def _drink_additions(m: re.Match) -> str:
@@ -507,7 +513,9 @@ def _drink_additions(m: re.Match) -> str:
 
 # an amount on its own after a food, hedged or not ("like a cup", "maybe two slices", "about 200g")
 HEDGED_AMOUNT = re.compile(r"^(?:like|about|around|roughly|maybe|approx(?:imately)?|probably|prob|almost|nearly)?\s*"
-                           r"(?P<amount>(?:a|an|one|two|three|half a|\d+(?:\.\d+)?(?:/\d+)?)\s*(?:cups?|bowls?|slices?|"
+                           r"(?P<amount>(?:a|an|one|two|three|half a|\d+(?:\.\d+)?(?:/\d+)?)\s*"
+                           r"(?:(?:full|big|large|small|whole|heaping|generous|huge)\s+)?(?:cups?|bowls?|slices?|heads?|"
+                           r"wedges?|stalks?|sticks?|cans?|bags?|boxes|box|packets?|bars?|ears?|loaf|"
                            r"pieces?|plates?|servings?|handfuls?|glass(?:es)?|mugs?|tablespoons?|tbsp|teaspoons?|tsp|"
                            r"ounces?|oz|grams?|g|ml|pints?|scoops?|spoonfuls?|portions?)(?: or so| ish|ish)?)$",
                            re.IGNORECASE)
@@ -522,6 +530,9 @@ def _describes_previous(piece: str) -> bool:
     """A list piece that only describes the food before it: descriptor words, or "<food word> only"."""
     words = _words(piece)
     return bool(words) and (_descriptors_only(words) or (len(words) <= 3 and words[-1] == "only")
+                            # "a cup of eggnog, the non-alcoholic kind", "2 brats, the spicy ones"
+                            or (len(words) <= 4 and words[0] == "the" and words[-1] in ("kind", "one", "ones", "type",
+                                                                                     "version", "style", "sort"))
                             or bool(re.fullmatch(r"(?:the\s+)?whole\s+(?:thing|lot|one|packet|pack|bag|box|jar|tub|"
                                                  r"bowl|plate|pot|can|bottle)", " ".join(words))))
 
@@ -558,6 +569,7 @@ def parse_request(text: str) -> ParsedRequest:
     if len(text) > lx.MAX_REQUEST_CHARS:
         raise ValueError(f"Request too long ({len(text)} characters; at most {lx.MAX_REQUEST_CHARS}).")
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
+    clean = re.sub(r"[\U0001F000-\U0001FAFF\u2600-\u27BF\uFE0F\u200d]+", " ", clean)   # emoji say nothing to act on
     clean = re.sub(r"[ \t]+", " ", clean)       # one space between words
     req = ParsedRequest(text=text, language=detect_language(clean))
     pieces = _language_pieces(clean)

@@ -497,3 +497,27 @@ def test_fifth_dev_set_statement_and_limit_phrasings():
     assert req.allergies == ["milk"] and set(req.diets) == {"vegan", "low_sugar"}
     assert "crustacean_shellfish" in parse_request("Sono allergico ai crostacei e alle noci. Cosa mangio?").allergies
     assert parse_request("Sou celíaca e tenho pressão alta, o que posso almoçar?").meals == ["lunch"]
+
+
+def test_fifth_dev_set_context_and_eaten_phrasings():
+    """Where the food came from or was eaten, emoji, how it was warmed, the kind meant, a sized container without
+    its article, a dish named for its maker, the share of a food left or eaten, and food settled for or counted
+    after a negation: none of it is a food of its own, and the food is kept."""
+    def phrases(text: str) -> list[str]:
+        return [m.phrase for m in parse_request(text).mentions]
+
+    assert phrases("orange chicken + chow mein from the food court") == ["orange chicken", "chow mein"]
+    assert phrases("big bowl of pozole at my tia's 😋") == ["pozole"]
+    assert phrases("cherry popsicle on the porch ☀️") == ["cherry popsicle"]
+    assert phrases("a cup of eggnog, the non-alcoholic kind") == ["eggnog"]
+    assert phrases("fasting for blood work, nothing but water since midnight") == ["water"]
+    assert parse_request("roasted cauliflower, like half a head").mentions[0].quantity == 0.5
+    req = parse_request("left most of my shepherd's pie, maybe ate a quarter of it")
+    assert [(m.phrase, m.quantity) for m in req.mentions] == [("shepherd's pie", 0.25)]
+    req = parse_request("ate half of the chicken fried steak, boxed up the rest")
+    assert [(m.phrase, m.quantity) for m in req.mentions] == [("chicken fried steak", 0.5)]
+    assert phrases("didn't drink my smoothie, left it in the car lol, just ate the chocolate chip muffin") == \
+        ["chocolate chip muffin"]
+    assert phrases("was gonna get ramen but the line was crazy, settled for a yogurt tube") == ["yogurt tube"]
+    assert len(phrases("no breakfast today unless a large coffee w cream counts")) == 2
+    assert phrases("a bite of my friend's brownie") == ["brownie"]
