@@ -268,10 +268,47 @@ ALIASES = {
     "cheese pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
     "egg whites": "Egg white omelet, scrambled, or fried, NS as to fat",
     "scrambled egg whites": "Egg white omelet, scrambled, or fried, NS as to fat",
+    # everyday, brand-like and diner names (each an exact knowledge-base name)
+    "chicken parm": "Restaurant, Italian, chicken parmesan without pasta",
+    "chicken parmesan": "Restaurant, Italian, chicken parmesan without pasta",
+    "chicken parmigiana": "Restaurant, Italian, chicken parmesan without pasta",
+    "eggplant parm": "Eggplant parmesan casserole, regular", "eggplant parmesan": "Eggplant parmesan casserole, regular",
+    "jello": "Gelatin dessert", "jell-o": "Gelatin dessert", "red jello": "Gelatin dessert",
+    "cool whip": "Whipped topping", "whipped cream": "Cream, whipped", "froyo": "Frozen yogurt, NFS",
+    "decaf": "Coffee, brewed, decaffeinated", "decaf coffee": "Coffee, brewed, decaffeinated",
+    "chili dog": "Frankfurter or hot dog sandwich, with chili, on white bun",
+    "chili dogs": "Frankfurter or hot dog sandwich, with chili, on white bun",
+    "cafecito": "Coffee, Cuban", "cuban coffee": "Coffee, Cuban", "fruit roll-up": "Candy, fruit leather",
+    "fruit roll-ups": "Candy, fruit leather", "fruit leather": "Candy, fruit leather", "fruit snacks": "Candy, fruit snacks",
+    "pudding cup": "Pudding, flavors other than chocolate, ready-to-eat",
+    "queso": "Cheese dip", "queso dip": "Cheese dip", "pizza rolls": "Pizza rolls",
+    "cold cut sub": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    "italian sub": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    "italian cold cut sub": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    "brat": "Bratwurst", "brats": "Bratwurst", "sake": "Alcoholic beverage, rice (sake)",
+    "warm sake": "Alcoholic beverage, rice (sake)", "light beers": "Beer, light",
+    "arroz con gandules": "Restaurant, Latino, Arroz con grandules (rice and pigeonpeas)",
+    "rice and beans": "Restaurant, Latino, Arroz con frijoles negros (rice and black beans)",
+    "chicken adobo": "Adobo, with rice", "misir wot": "Lentil curry", "dal": "Dal", "dhal": "Dal", "daal": "Dal",
+    "chicken souvlaki": "Chicken or turkey shish kabob with vegetables, excluding potatoes",
+    "chicken kebab": "Chicken or turkey shish kabob with vegetables, excluding potatoes",
+    "lamb kebab": "Lamb shish kabob with vegetables, excluding potatoes",
+    "lamb shish kebab": "Lamb shish kabob with vegetables, excluding potatoes",
+    "collard greens": "Collards, NS as to form, cooked", "collards": "Collards, NS as to form, cooked",
+    "ribeye": "Beef, steak, NFS", "rib eye": "Beef, steak, NFS", "ribeye steak": "Beef, steak, NFS",
+    "sweet plantains": "Plantain, cooked, fat added, NS as to fat type", "maduros": "Plantain, cooked, fat added, NS as to fat type",
+    "masala dosa": "Dosa (Indian), with filling", "sloppy joe": "Sloppy joe sandwich, on white bun",
+    "sloppy joes": "Sloppy joe sandwich, on white bun", "potato salad": "Potato salad with egg",
+    "buttered roll": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
+    "chicken tenders": "Chicken tenders or strips, NFS", "chicken strips": "Chicken tenders or strips, NFS",
+    "chicken fingers": "Chicken tenders or strips, NFS", "crab legs": "Crab", "steamed crab legs": "Crab",
+    "cornish hen": "Cornish game hen, roasted, skin eaten",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
-             "n": "and", "bfast": "breakfast", "veg": "vegetables"}
+             "n": "and", "bfast": "breakfast", "veg": "vegetables",
+             # everyday spellings of words USDA writes otherwise ("cider donut", "a veggie omelette")
+             "donut": "doughnut", "donuts": "doughnuts", "omelette": "omelet", "omelettes": "omelets"}
 # where and when something was eaten, not part of the food ("at my desk", "before bed", "at 10ish")
 WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+(?:a\s+|my\s+|the\s+)?(?:\w+\s+)?(?:run|workout|gym|"
                         r"game|training|practice|class|ride|swim|hike|lift|session)\s*$|"
@@ -595,7 +632,13 @@ DISLIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+(?:also\s+)?|\b(?:i|who)\
                         r"\bnothing (?:too )?(?P<u>spicy|fried|greasy|sweet|fishy|raw|deep[- ]fried)\b|\bi\s+(?:don't|do not|won't|never|dont)\s+"
                         r"(?:like|want|eat|do)\s+(?P<y>[^.,;!?]+)|\bnot (?:a (?:big |huge )?fan of|into)\s+"
                         r"(?P<z>[^.,;!?]+)|\b(?:sick|tired) of\s+(?P<w>[^.,;!?]+)|^(?:and\s+|also\s+|please\s+|but\s+)?(?:no|without|"
-                        r"hold the|skip the|nothing with|avoid|avoiding)\s+(?P<v>[a-z][a-z ]{1,30})", re.IGNORECASE)
+                        r"hold the|skip the|nothing with|avoid|avoiding)\s+(?P<v>[a-z][a-z ]{1,30})|"
+                        # "zucchini, squash, beets are a hard no", "bell peppers are gross", "coconut anything = no"
+                        r"(?:^|:\s*|\band\s+)(?P<t>[a-z][a-z ,&']{1,60}?)\s+(?:(?:is|are)\s+(?:a\s+)?(?:hard\s+|big\s+|definite\s+)?"
+                        r"(?:no(?!\s+(?:good|longer|more|big|problem|issue|fun))|nope|gross|disgusting|nasty|off limits|a no-go|no-go)|"
+                        r"=\s*(?:no|nope|nah)|gross(?:es)? me out)\b",
+                        re.IGNORECASE)
+LIKE_EQ = re.compile(r"(?:^|[.;]\s*)(?P<x>[a-z][a-z ,&']{1,60}?)\s*=\s*(?:yes|yum|love)\b", re.IGNORECASE)
 NOT_DISLIKE = re.compile(r"^(?:idea|ideas|time|cooking|more|less|rush|problem|problems|worries|thanks|way|money|"
                          r"energy|appetite|pressure|clue|plans?|preference|preferences|restrictions?|allerg\w*|"
                          r"big deal|hurry|fuss|oven|stove|kitchen|one|thing|things|matter)\b", re.IGNORECASE)

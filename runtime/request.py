@@ -201,7 +201,8 @@ def _allergen_typos(clause: str, taken: list[tuple[int, int]] | None = None) -> 
 
 def _items(text: str) -> list[str]:
     """A like/dislike phrase as items: "mushrooms and onions" -> ["mushrooms", "onions"]."""
-    text = re.sub(r"\b(?:food|foods|stuff|things|dishes|very much|a lot|so much|anything|at all|in my food|"
+    text = re.sub(r"\b(?:food|foods|stuff|things|dishes|very much|a lot|so much|anything|at all|in my food|texture|taste|"
+                  r"smell|flavor|flavour|"
                   r"(?:for|at|in|with) (?:my |the |a )?(?:breakfast|lunch|dinner|snack|meal|it)|please|pls|thanks|"
                   r"for me|today|tonight|lately|these days|anymore|haha|lol|tbh|honestly|ugh|really|though|tho|my|leftovers?)\b", "",
                   text, flags=re.IGNORECASE)
@@ -349,6 +350,9 @@ def _statement(clause: str, req: ParsedRequest, question: bool = False) -> bool:
         if items:
             _add(req.dislikes, items)
             hit = True
+    for m in lx.LIKE_EQ.finditer(text):              # "mango and pineapple = yes please"
+        _add(req.likes, _items(m.group("x")))
+        hit = True
     return hit
 
 
@@ -471,19 +475,31 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                 mentions = parse_meal(piece)
             except ValueError:
                 continue
+            if prev is not None and len(mentions) == 1 and mentions[0].quantity is not None and \
+                    {singular(w) for w in _words(mentions[0].phrase)} <= {singular(w) for w in _words(prev.mention.phrase)}:
+                if prev.mention.quantity is None and re.search(r"\band\b", prev.mention.phrase):
+                    prev.mention.quantity = mentions[0].quantity     # "biscuits and gravy, 2 biscuits"
+                continue                    # "shrimp cocktail, like 8 shrimp": how much of the food before
             for m in mentions:
                 if not [w for w in _words(m.phrase) if w not in lx.STOPWORDS]:
                     continue
                 key = m.phrase.lower().strip()
                 # "medium fries", "a large coffee": the size says how much, not which food
                 bare = re.sub(rf"^(?:(?:{_SIZE_WORDS}|warm|hot|cold|chilled|fresh|plain|leftover|homemade)\s+)+", "", key)
-                query = lx.ALIASES.get(key, lx.ALIASES.get(bare, m.phrase))
+                query = lx.ALIASES.get(key, lx.ALIASES.get(bare, _alias_typo(bare) or m.phrase))
                 if query:
                     req.intake.append(IntakeMention(m, query, span_meal))
                     found = True
         if part and len(req.intake) > first:
             _scale(req.intake[-1].mention, lx.PART_SHARES[part.group("share").lower()])
     return found
+
+
+def _alias_typo(name: str) -> str | None:
+    """The alias of an informal name typed with one typo ("nutela", "jelo"), for names of five letters or more."""
+    if len(name) < 5:
+        return None
+    return next((v for k, v in lx.ALIASES.items() if len(k) >= 5 and one_typo(name, k)), None)
 
 
 def _after_sandwich(text: str, at: int) -> bool:
@@ -715,6 +731,9 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         ex = lx.EXCEPT.search(clause) or lx.THEN_ATE.search(clause)
         if ex and _intake(clause[ex.end():], req, meal=(skipped or _meal_words(clause) or [None])[0]):
             return "intake"                       # "nothing for breakfast except black coffee", "…, then soup"
+        aside = re.search(r"\(([^)]+)\)", clause)     # "haven't had a bite since breakfast (2 pieces of toast)"
+        if aside and _intake(aside.group(1), req, meal=(_meal_words(clause[: aside.start()]) or [None])[-1]):
+            return "intake"
         req.skipped_meals += [m for m in skipped if m not in req.skipped_meals]
         rest = lx.NOT_HUNGRY.sub(" ", lx.NOTHING_EATEN.sub(" ", lx.NEGATED_MEAL.sub(" ", clause)))
         if _content(rest):                        # "skipped my snack, dinner ideas from the fridge?"

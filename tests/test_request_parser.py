@@ -521,3 +521,23 @@ def test_fifth_dev_set_context_and_eaten_phrasings():
     assert phrases("was gonna get ramen but the line was crazy, settled for a yogurt tube") == ["yogurt tube"]
     assert len(phrases("no breakfast today unless a large coffee w cream counts")) == 2
     assert phrases("a bite of my friend's brownie") == ["brownie"]
+
+
+def test_everyday_names_dislikes_said_plainly_and_amounts_said_again():
+    """Diner and brand-like names through the alias table, also typed with one typo; "X are a hard no", "are
+    gross", "= no" are dislikes and "= yes" a like; "shrimp cocktail, like 8 shrimp" is one food; a food eaten,
+    said in brackets after a negation, is intake of the meal before it."""
+    from runtime import lexicon as lx
+
+    req = parse_request("chicken parm and a decaf, then froyo")
+    assert [im.query for im in req.intake] == [lx.ALIASES["chicken parm"], lx.ALIASES["decaf"], lx.ALIASES["froyo"]]
+    assert parse_request("2 crepes w nutela").intake[-1].query == lx.ALIASES["nutella"]
+    assert parse_request("picky eater: zucchini, squash, beets are a hard no").dislikes == ["zucchini", "squash", "beets"]
+    assert parse_request("bell peppers are gross. dinner?").dislikes == ["bell peppers"]
+    req = parse_request("coconut anything = no thanks. mango and pineapple = yes please")
+    assert req.dislikes == ["coconut"] and req.likes == ["mango", "pineapple"]
+    assert parse_request("the pasta is no good").dislikes == []
+    assert [m.phrase for m in parse_request("shrimp cocktail, like 8 shrimp").mentions] == ["shrimp cocktail"]
+    assert parse_request("biscuits and gravy, 2 biscuits").mentions[0].quantity == 2.0
+    req = parse_request("haven't had a bite since breakfast (2 pieces of toast)")
+    assert [(im.mention.quantity, im.meal) for im in req.intake] == [(2.0, "breakfast")]

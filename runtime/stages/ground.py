@@ -39,7 +39,8 @@ DEFAULT_ALPHA = 0.5   # the one default α of the hybrid primitive (the paper's 
 DRY_STATES = {"dried", "dry", "powder", "powdered", "dehydrated", "candied", "mix", "unprepared", "concentrate",
               "concentrated", "flour", "freeze-dried", "uncooked", "instant"}
 COOKED = {"cooked", "boiled", "fried", "baked", "roasted", "grilled", "steamed", "stewed", "sauteed", "sautéed",
-          "broiled", "braised", "poached", "toasted", "prepared", "reconstituted", "porridge", "scrambled"}
+          "broiled", "braised", "poached", "toasted", "prepared", "reconstituted", "porridge", "scrambled",
+          "mashed", "pureed", "puréed", "seared", "stir-fried", "charred", "blackened", "microwaved", "reheated"}
 RAWISH = {"raw", "uncooked", "unprepared", "dry"}
 # where a food was made, when the mention does not say so ("Broccoli, cooked, from restaurant" for "steamed
 # broccoli"): a restaurant's version carries its added fat and salt, so it is pushed down too
@@ -69,7 +70,9 @@ UNASKED_QUALIFIERS = {"diet", "juice", "sandwich", "sandwiches", "french", "whis
                       # baby foods, school lunches, an ingredient form, a meatless or reduced version: never what a
                       # person means by the plain name
                       "baby", "junior", "strained", "infant", "school", "cafeteria", "ingredient", "vegetarian",
-                      "reduced", "lowfat", "nonfat", "low", "meatless"}
+                      "reduced", "lowfat", "nonfat", "low", "meatless",
+                      # a preserved form the person did not say ("sliced strawberries" are not frozen and sweetened)
+                      "frozen", "canned", "sweetened"}
 # the further person-mode terms (``runtime/stages/person_terms.py``): per added food the person did not name, a
 # compound name whose own head noun they did not say, and per unsaid word of the name
 ADDITION_PENALTY = 0.06
