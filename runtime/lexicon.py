@@ -159,10 +159,16 @@ FOREIGN_FOODS = {
     "fruit": "fruit", "obst": "fruit", "frutta": "fruit", "pollo asado": "roast chicken", "poulet rôti": "roast chicken",
     "ensalada mixta": "salad", "salade verte": "salad", "gemischter salat": "salad", "insalata mista": "salad",
     "croque-monsieur": "ham and cheese sandwich", "jambon-beurre": "ham sandwich",
+    "torta de jamón": "ham sandwich", "licuado de plátano": "banana smoothie", "licuado": "fruit smoothie",
+    "schnitzel": "pork cutlet, breaded", "kartoffelsalat": "potato salad", "apfelsaft": "apple juice",
+    "orangensaft": "orange juice", "apfelkuchen": "apple pie", "birra": "beer", "birre": "beer", "bière": "beer",
+    "bières": "beer", "cerveza": "beer", "cervezas": "beer", "cerveja": "beer", "pizza capricciosa": "pizza with meat",
+    "mamão": "papaya", "papaya": "papaya", "soupe à l'oignon": "onion soup", "soupe à l'oignon gratinée": "onion soup",
 }
 FOREIGN_NUMBERS = {"un": 1, "una": 1, "uno": 1, "une": 1, "ein": 1, "eine": 1, "einen": 1, "um": 1, "uma": 1,
                    "dos": 2, "deux": 2, "zwei": 2, "due": 2, "dois": 2, "duas": 2, "tres": 3, "trois": 3, "drei": 3,
-                   "tre": 3, "três": 3}
+                   "tre": 3, "três": 3, "meio": 0.5, "meia": 0.5, "medio": 0.5, "media": 0.5, "mezzo": 0.5,
+                   "mezza": 0.5, "halb": 0.5, "halbe": 0.5, "halben": 0.5, "demi": 0.5, "demie": 0.5}
 FOREIGN_EAT = re.compile(r"\b(?:com[ií]|desayun[ée]|almorc[ée]|cen[ée]|tom[ée]i?|beb[ií]|hatte|habe|gegessen|getrunken|aß|"
                          r"mangé|(?<=ai )mange|bu|pris|mangiato|bevuto|preso|bebi|almocei|jantei)\b", re.IGNORECASE)
 LANGUAGE_NAMES = {"es": "Spanish", "fr": "French", "de": "German", "it": "Italian", "pt": "Portuguese"}
@@ -303,6 +309,11 @@ ALIASES = {
     "chicken tenders": "Chicken tenders or strips, NFS", "chicken strips": "Chicken tenders or strips, NFS",
     "chicken fingers": "Chicken tenders or strips, NFS", "crab legs": "Crab", "steamed crab legs": "Crab",
     "cornish hen": "Cornish game hen, roasted, skin eaten",
+    "bacon egg and cheese": "Egg, cheese, and bacon on biscuit", "bacon, egg and cheese": "Egg, cheese, and bacon on biscuit",
+    "bacon egg and cheese on a bagel": "Egg, cheese, and bacon on biscuit",
+    "sausage egg and cheese": "Egg, cheese, and sausage on bun",
+    "sausage egg and cheese biscuit": "Egg, cheese, and sausage on biscuit",
+    "ham egg and cheese": "Egg, cheese, and ham on English muffin",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -365,6 +376,7 @@ COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
     r"(?:and|&) jelly|sweet and sour|surf and turf|franks and beans|biscuits and gravy|chicken and waffles|"
     r"spaghetti and meatballs|bangers and mash|cookies and cream|salt and (?:vinegar|pepper)|half and half|"
+    r"(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese|"
     r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
 PASTA_WITH = re.compile(r"\b(?:spaghetti|pasta|linguine|linguini|fettuccine|penne|noodles|macaroni|rigatoni|ziti|"
@@ -405,7 +417,7 @@ ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough
 ON_BUN = re.compile(r"\s+on\s+(?:a|an|the)\s+(?:[\w-]+\s+){0,2}?(?:bun|roll|bagel|english muffin|brioche|ciabatta|"
                     r"focaccia|baguette|pita|croissant|biscuit)\b", re.IGNORECASE)
 SANDWICH_WORDS = (r"\b(?:sandwich\w*|subs?|wraps?|pb\s*(?:&|and|n)\s*j|pbj|blt|burgers?|bagels?|toast|melt|club|panini|hoagie|"
-                  r"hero|roll|bun|pitas?|tacos?|burritos?|quesadillas?)\b")
+                  r"hero|roll|bun|pitas?|tacos?|burritos?|quesadillas?|(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese)\b")
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
                    r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
                    r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b|\b(?:drop|lose|losing|shed|dropping) "
@@ -688,7 +700,8 @@ EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|
                           r"high in fib(?:er|re)|full of fib(?:er|re)",
             "low-fat": r"low[- ]fat|less fat|lean\b|low in fat|low in (?:both )?carbs(?: and|,) fat|low in (?:both )?fat|"
                        + less_of(r"fat|fats|fatty (?:food|foods|stuff)|greasy (?:food|foods|stuff)"),
-            "light": r"\blight\b(?! on)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
+            "light": r"\blight\b(?! on| beers?\b| mayo| yogh?urt| cream| sour cream| cheese| dressing| rum| syrup| soy"
+                     r"| bread| roast| brown)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
                      r"small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
 # ingredients the ask wants ("dinner ideas with chicken", "something using lentils")

@@ -447,6 +447,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = lx.DRINK_ADDITION.sub(_drink_additions, body)
         body = re.sub(r"(?<![\w&/])(" + "|".join(map(re.escape, lx.SHORTHAND)) + r")(?![\w&/])",
                       lambda m: lx.SHORTHAND[m.group(1).lower()], body, flags=re.IGNORECASE)
+        body = re.sub(r"\b(?:\d+|six|twelve)[- ]?(?:inch|in\b|\")\s*|\bfoot[- ]?long\s+", "", body,
+                      flags=re.IGNORECASE)         # "6 inch italian cold cut sub": the sub's length, not a count
         for piece in _split_list(body):
             if re.match(r"\s*the\s", piece, re.IGNORECASE) and not lx.WHERE_WHEN.sub("", " on " + piece).strip():
                 continue                    # "cherry popsicle on the porch": the list split left the place alone
@@ -486,6 +488,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                 key = m.phrase.lower().strip()
                 # "medium fries", "a large coffee": the size says how much, not which food
                 bare = re.sub(rf"^(?:(?:{_SIZE_WORDS}|warm|hot|cold|chilled|fresh|plain|leftover|homemade)\s+)+", "", key)
+                bare = re.sub(r"\s+(?:&|n)\s+", " and ", bare)        # "ham egg & cheese", "mac n cheese"
                 query = lx.ALIASES.get(key, lx.ALIASES.get(bare, _alias_typo(bare) or m.phrase))
                 if query:
                     req.intake.append(IntakeMention(m, query, span_meal))
@@ -712,6 +715,10 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         return "intake"               # "a hamburger for dinner, plain, no cheese": it describes the food
     if _statement(clause, req, question):
         _ask(clause, req, intake_clause=bool(lx.EAT_VERB.search(clause)))   # "low sodium, under 800 mg"
+        # "we both ate gluten free pasta w pesto": the statement is an adjective of the food eaten after the verb
+        eat, free = lx.EAT_VERB.search(clause), re.search(r"\b[\w-]+[- ]free\s+[a-z]", clause, re.IGNORECASE)
+        if eat and free and eat.end() <= free.start() and _intake(clause[eat.start():], req):
+            return "intake"
         return "statement"
     # "I didn't finish my sandwich, only had half" (one clause or two): the share of the unfinished food
     unfinished, share = lx.UNFINISHED.search(clause), None

@@ -541,3 +541,24 @@ def test_everyday_names_dislikes_said_plainly_and_amounts_said_again():
     assert parse_request("biscuits and gravy, 2 biscuits").mentions[0].quantity == 2.0
     req = parse_request("haven't had a bite since breakfast (2 pieces of toast)")
     assert [(im.mention.quantity, im.meal) for im in req.intake] == [(2.0, "breakfast")]
+
+
+def test_breakfast_sandwiches_beers_subs_and_foods_of_other_languages():
+    """A bacon (sausage, ham) egg and cheese is one sandwich with its bread; "light beers" are a food, not a light
+    meal; a sub's length is not a count; "gluten free pasta" after "ate" is intake; foods and "half" in the five
+    languages."""
+    from runtime import lexicon as lx
+
+    assert [im.query for im in parse_request("bacon egg n cheese on a bagel from the deli").intake] == \
+        [lx.ALIASES["bacon egg and cheese"]]
+    assert [im.query for im in parse_request("a ham egg & cheese on an english muffin").intake] == \
+        [lx.ALIASES["ham egg and cheese"]]
+    req = parse_request("2 light beers and a chili dog")
+    assert req.emphasis == [] and [im.mention.quantity for im in req.intake] == [2.0, 1]
+    assert parse_request("a light lunch please").emphasis == ["light"]
+    assert [im.query for im in parse_request("6 inch italian cold cut sub").intake] == [lx.ALIASES["italian cold cut sub"]]
+    assert len(parse_request("my husband is celiac so we both ate gluten free pasta w pesto for dinner").intake) == 1
+    req = parse_request("No café da manhã comi dois ovos mexidos e meio mamão")
+    assert [(im.query, im.mention.quantity) for im in req.intake][-1] == ("papaya", 0.5)
+    assert [im.query for im in parse_request("Heute Mittag gab es ein Schnitzel und ein Glas Apfelsaft").intake] == \
+        ["pork cutlet, breaded", "apple juice"]
