@@ -133,6 +133,8 @@ class Assistant:
         ``False`` gives the plain score order."""
         t0 = time.perf_counter()
         req = self.parse(request)
+        if req.hour_now is not None:          # "it's 3pm": the person's own clock picks the next meal
+            hour = req.hour_now
         ctx, stored = self.context(user, allergies, restrictions, dislikes, likes, req)
         if variety:
             ctx.variety_seed = request_seed(user or "", " ".join(request.lower().split()),

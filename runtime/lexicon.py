@@ -314,6 +314,16 @@ ALIASES = {
     "sausage egg and cheese": "Egg, cheese, and sausage on bun",
     "sausage egg and cheese biscuit": "Egg, cheese, and sausage on biscuit",
     "ham egg and cheese": "Egg, cheese, and ham on English muffin",
+    # cream as poured in coffee or tea is FNDDS's unspecified cream, not heavy cream
+    "cream": "Cream, NS as to light, heavy, or half and half", "half and half": "Cream, half and half",
+    "half & half": "Cream, half and half", "coffee cream": "Cream, fluid, light (coffee cream or table cream)",
+    "egg roll": "Egg roll, with beef and/or pork", "egg rolls": "Egg roll, with beef and/or pork",
+    "wild rice": "Wild rice, cooked",
+    "oat milk latte": "Coffee, Latte, with non-dairy milk", "almond milk latte": "Coffee, Latte, with non-dairy milk",
+    "soy latte": "Coffee, Latte, with non-dairy milk", "oat latte": "Coffee, Latte, with non-dairy milk",
+    "oat milk cappuccino": "Coffee, Cappuccino, with non-dairy milk",
+    "almond milk cappuccino": "Coffee, Cappuccino, with non-dairy milk",
+    "cheese puffs": "Cheese puffs and twists, corn based, baked, low fat",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -627,6 +637,17 @@ DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal produc
                                    r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
                                    r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b|" + less_of(r"sugar|sugars|sweets"),
                                    re.IGNORECASE)}
+# what the person did, not what they ate ("just finished a 10k run", "got back from the gym", "after yoga")
+ACTIVITY = re.compile(r"^\s*(?:(?:i|we)(?:'ve| have)?\s+)?(?:just\s+)?(?:finished|got back from|came back from|back from|"
+                      r"did|done with|home from|got home from|off to|going to|heading to)\s+(?:a\s+|an\s+|my\s+|the\s+|"
+                      r"some\s+)?(?:[\w.-]+\s+){0,2}?(?:run|race|marathon|workout|gym|hike|ride|swim|walk|jog|practice|"
+                      r"training|session|class|game|shift|lift|lifting|yoga|pilates|spin|match|crossfit|bike ride)\b"
+                      r"[^,;.]*$", re.IGNORECASE)
+# the time it is now, as a request says it ("it's 3pm", "it's almost noon", "it is now 7:30 pm")
+CLOCK_NOW = re.compile(r"\b(?:it'?s|it is|its|now|it's now|it is now|currently|right now it'?s)\s+(?:now\s+)?"
+                       r"(?:almost\s+|nearly\s+|about\s+|around\s+|past\s+|just after\s+|after\s+|like\s+)?"
+                       r"(?:(?P<h>\d{1,2})(?::(?P<m>\d\d))?\s*(?P<ap>am|pm|a\.m\.|p\.m\.)?(?![\w:])|(?P<word>noon|midnight|midday)\b)",
+                       re.IGNORECASE)
 # a habit, present tense: "i still eat chicken", "I do eat eggs", "we only eat fish on fridays"
 HABIT_EAT = re.compile(r"^\s*(?:but\s+|and\s+|though\s+)?(?:i|we)\s+(?:still|do|also|can|only|usually|normally|mostly|"
                        r"sometimes|often|never|rarely|always)\s+(?:eat|drink|have)\b", re.IGNORECASE)
@@ -763,5 +784,5 @@ MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|
 EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
                       r"grabbed|snacked on|consumed|finished|munched on|devoured|tried|got)\b|"
                       r"\b(?:had|ate|eaten|drank|having|eating|drinking|chugged|snacked on|snacking on|munched on|"
-                      r"munching on|nibbled on|settled for|ended up with|opted for)\b|^\s*so far(?:\s+(?:only|just))?\b",
+                      r"munching on|nibbled on|settled for|ended up with|opted for|finished)\b|^\s*so far(?:\s+(?:only|just))?\b",
                       re.IGNORECASE)

@@ -66,6 +66,7 @@ class ParsedRequest:
     language: str = "en"
     source: str = "deterministic"
     notes: list[str] = field(default_factory=list)
+    hour_now: float | None = None          # the time of day the request says it is ("it's 3pm"), 0-24
 
     @property
     def previous_clause(self) -> str:
@@ -86,6 +87,24 @@ class ParsedRequest:
         d["intake"] = [{"phrase": m.mention.phrase, "query": m.query, "quantity": m.mention.quantity,
                         "unit": m.mention.unit, "meal": m.meal} for m in self.intake]
         return d
+
+
+def _hour_said(text: str) -> float | None:
+    """The time of day a request says it is now ("it's 3pm", "it's almost noon", "now 7:30 pm"), else ``None``; a
+    bare hour without am/pm or minutes ("it's 3") is not read."""
+    m = lx.CLOCK_NOW.search(text)
+    if not m:
+        return None
+    if m.group("word"):
+        return 0.0 if m.group("word").lower() == "midnight" else 12.0
+    h, minutes, ap = int(m.group("h")), int(m.group("m") or 0), (m.group("ap") or "").lower().replace(".", "")
+    if not ap and m.group("m") is None or h > 23 or minutes > 59:
+        return None
+    if ap == "pm" and h < 12:
+        h += 12
+    elif ap == "am" and h == 12:
+        h = 0
+    return h + minutes / 60
 
 
 def _words(text: str) -> list[str]:
@@ -590,7 +609,10 @@ def parse_request(text: str) -> ParsedRequest:
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     clean = re.sub(r"[\U0001F000-\U0001FAFF\u2600-\u27BF\uFE0F\u200d]+", " ", clean)   # emoji say nothing to act on
     clean = re.sub(r"[ \t]+", " ", clean)       # one space between words
-    req = ParsedRequest(text=text, language=detect_language(clean))
+    req = ParsedRequest(text=text, language=detect_language(clean), hour_now=_hour_said(clean))
+    if req.hour_now is not None:           # the clock said is read, and is not a food or an ask
+        clean = lx.CLOCK_NOW.sub(" ", clean, count=1).strip(" ,")
+        req.notes.append(f"read the time as {int(req.hour_now):02d}:{round(req.hour_now % 1 * 60):02d}")
     pieces = _language_pieces(clean)
     if req.language != "en" and not any(lang == "en" and (_meal_words(t) or lx.ASK.search(t)) for lang, t in pieces):
         _foreign(clean, req)
@@ -703,6 +725,9 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
     """Read one clause into ``req`` (``question``: the clause ends with a question mark); returns its kind."""
     if lx.FILLER.match(clause) and not lx.ASK.search(clause):
         return "filler"
+    if lx.ACTIVITY.match(clause) and not lx.ASK.search(clause):
+        req.notes.append(f"activity noted: '{clause.strip()}'")
+        return "filler"       # "just finished a 10k run": what was done, not eaten
     if lx.META_QUESTION.match(clause):
         return "filler"       # "can you hear me", "what can you do": alone, the request is reported as not understood
     if lx.SOMEONE_ELSE_ATE.match(clause):

@@ -63,3 +63,11 @@ def test_the_answer_says_how_it_read_a_typo_and_every_stated_avoidance(assistant
     text = ans["explanation"]
     assert "Read 'alergic' as 'allergic'." in text
     assert "Noted: allergic to peanuts; avoiding fish, shellfish." in text
+
+
+def test_the_time_the_request_says_picks_the_next_meal(assistant):
+    """The person's own clock wins over the machine's: at 3pm with only coffee since morning, the next meal is
+    the afternoon snack, not breakfast."""
+    ans = assistant.recommend("I've had two cups of coffee and nothing else today, it's 3pm", record=False, hour=8)
+    assert ans["target"]["meal"] == "snack"
+    assert ans["parsed"]["hour_now"] == 15.0

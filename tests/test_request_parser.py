@@ -562,3 +562,18 @@ def test_breakfast_sandwiches_beers_subs_and_foods_of_other_languages():
     assert [(im.query, im.mention.quantity) for im in req.intake][-1] == ("papaya", 0.5)
     assert [im.query for im in parse_request("Heute Mittag gab es ein Schnitzel und ein Glas Apfelsaft").intake] == \
         ["pork cutlet, breaded", "apple juice"]
+
+
+def test_the_time_said_and_what_was_done_are_read_not_eaten():
+    """"it's 3pm" sets the clock the next meal is read from and is neither a food nor 'not understood'; an
+    activity ("just finished a 10k run", "got back from the gym") is not intake; "finished my sandwich" is."""
+    req = parse_request("I've had two cups of coffee and nothing else today, it's 3pm")
+    assert req.hour_now == 15.0 and req.not_understood == [] and len(req.mentions) == 1
+    assert parse_request("it is now 7:30 pm, dinner?").hour_now == 19.5
+    assert parse_request("its almost noon and I had a bagel").hour_now == 12.0
+    assert parse_request("it's 3 and I'm hungry").hour_now is None          # no am/pm: not read
+    assert parse_request("had pizza at 8pm").hour_now is None               # when it was eaten, not now
+    req = parse_request("just finished a 10k run, starving, want something with lots of protein")
+    assert req.mentions == [] and req.not_understood == [] and req.emphasis == ["high-protein"]
+    assert [m.phrase for m in parse_request("just got back from the gym, had a protein bar").mentions] == ["protein bar"]
+    assert [m.phrase for m in parse_request("finished my sandwich").mentions] == ["sandwich"]

@@ -72,7 +72,9 @@ UNASKED_QUALIFIERS = {"diet", "juice", "sandwich", "sandwiches", "french", "whis
                       "baby", "junior", "strained", "infant", "school", "cafeteria", "ingredient", "vegetarian",
                       "reduced", "lowfat", "nonfat", "low", "meatless",
                       # a preserved form the person did not say ("sliced strawberries" are not frozen and sweetened)
-                      "frozen", "canned", "sweetened"}
+                      "frozen", "canned", "sweetened",
+                      # the hyphenated forms the names also use ("Muffin, ..., low-fat")
+                      "low-fat", "reduced-fat", "fat-free", "non-fat", "sugar-free", "low-sodium", "reduced-sodium"}
 # the further person-mode terms (``runtime/stages/person_terms.py``): per added food the person did not name, a
 # compound name whose own head noun they did not say, and per unsaid word of the name
 ADDITION_PENALTY = 0.06
@@ -154,7 +156,7 @@ def head_missing(phrase: str, name: str) -> float:
 # a fat level the mention states ("2% milk", "skim", "low-fat yogurt") allows the reduced-fat names
 FAT_LEVEL = re.compile(r"\d\s*%|\b(?:skim|skimmed|semi-skimmed|nonfat|non-fat|fat[- ]free|low[- ]?fat|lowfat|light|lite|"
                        r"reduced|lean)\b", re.IGNORECASE)
-FAT_QUALIFIERS = {"reduced", "lowfat", "nonfat", "low", "light", "lite"}
+FAT_QUALIFIERS = {"reduced", "lowfat", "nonfat", "low", "light", "lite", "low-fat", "reduced-fat", "fat-free", "non-fat"}
 
 
 def unasked_qualifiers(phrase: str, name: str) -> float:
