@@ -359,7 +359,14 @@ WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+
                         r"\s+(?:since|til|till)\s+(?:\d{1,2}(?::\d\d)?\s*(?:am|pm)?|midnight|noon|breakfast|lunch|this morning|"
                         r"last night|yesterday)\b.*$|"
                         r"\s+(?:counts?|doesn'?t count|does that count|if that counts)\b.*$|"
-                        r"\s+to (?:mop|soak|wipe) (?:it|up|them)\b.*$", re.IGNORECASE)
+                        r"\s+to (?:mop|soak|wipe) (?:it|up|them)\b.*$|"
+                        r"\s+(?:that'?s it|that'?s all|same as (?:them|him|her|everyone|the kids)|right now|just now|"
+                        r"like (?:my )?(?:mom|mother|mum|grandma|grandmother|dad|nana) used to make|"
+                        r"off (?:my|their|his|her|the kids'?) plates?|(?:with|for) (?:my|the) (?:friend|friends|wife|husband|"
+                        r"kids?|twins|family|son|daughter|mom|dad|grandkids|granddaughter|grandson|coworkers?|boss)\b|"
+                        r"(?:down|over|up) at (?:the|a|my)\b|(?:at|around) (?:one|two|three|four|five|six|seven|eight|nine|"
+                        r"ten|eleven|twelve)(?: thirty| fifteen| forty[- ]five)? ?(?:am|pm|a\.m\.|p\.m\.|o'?clock)|"
+                        r"(?:because|cause|cuz|since) (?:my|i|i'm|it)\b)\b.*$", re.IGNORECASE)
 # the part of a food that was eaten, said after it ("a burger but only ate half of it", "pizza, had a third")
 PART_SHARES = {"half": 0.5, "a half": 0.5, "a third": 1 / 3, "a quarter": 0.25, "two thirds": 2 / 3,
                "three quarters": 0.75, "most": 0.75}
@@ -473,8 +480,8 @@ NOTHING_EATEN = re.compile(r"\b(?:(?:didn't|did not|haven't|have not|havent|didn
                            r"\s*eaten nothing|ate nothing|had nothing|not eaten (?:yet|today)|empty stomach|"
                            r"haven't eaten|have not eaten|fasted|fasting|zero food|no food|nothing(?!\s+(?:too\s+)?(?:heavy|fancy|big|spicy|fried|greasy|sweet|"
                            r"complicated|special|crazy|rich|with)\b))\b", re.IGNORECASE)
-NEGATED_EAT = re.compile(r"\b(?:(?:meant|planned|wanted|was going|were going|was supposed|supposed) to|was gonna)\s+"
-                         r"(?:have|eat|make|cook|get|grab|order)\b|"
+NEGATED_EAT = re.compile(r"\b(?:(?:meant|planned|planning|plan|wanted|was going|were going|am going|i'm going|was supposed|supposed) to|"
+                         r"was gonna|i'm gonna|gonna)\s+(?:have|eat|make|cook|get|grab|order|meal prep|prep|prepare|bake|try)\b|"
                          r"\b(?:didn'?t|did not|haven'?t|have not|hasn'?t|never|won'?t|not|decided not to|couldn'?t|"
                          r"could not|can'?t|cannot|"
                          r"don'?t|do not)\s+(?:\w+\s+)?(?:eat|eaten|eating|have|had|having|finish|finished|touch|cook|drink|"
@@ -775,13 +782,28 @@ CLAUSE_SPLIT = re.compile(
     r"(?:a\s+)?(?:light|quick|healthy|big|small|easy|simple|filling|low[- ]\w+|high[- ]\w+)\s+"
     r"(?:breakfast|brekkie|lunch|dinner|supper|snack))\b)", re.IGNORECASE)
 
+RUN_ON_EAT = re.compile(r"(?<=[a-z0-9'])(?<!\bthink)(?<!\bguess)(?<!\bwish)(?<!\bthought)(?<!\bknow)(?<!\bsure)(?<!\bhope)"
+                        r"(?<!\bwhat)(?<!\bthat)(?<!\bif)(?<!\bwhen)(?<!\bbefore)(?<!\bafter)(?<!\bsince)(?<!\bbecause)"
+                        r"(?<!\bsay)(?<!\bsaid)(?<!\bremember)(?<!\blunch)(?<!\bbreakfast)(?<!\bdinner)(?<!\bsupper)"
+                        r"(?<!\bsnack)(?<!\bbrunch)(?<!\btoday)(?<!\bmorning)(?<!\bnight)(?<!\btonight)(?<!\bearlier)"
+                        r"(?<!\byesterday)(?<!\bthen)(?<!\band)(?<!\bso)(?<!\bbut)(?<!\balso)(?<!\bnoon)\s+(?=(?:so far\s+)?(?:i|we)(?:\s+all|\s+both)?\s+(?:just\s+|already\s+|only\s+|also\s+)?"
+                        r"(?:had|ate|drank|am eating|was eating|eat today|have had)\b)", re.IGNORECASE)
+# hesitations a transcript keeps ("um", "uh"), dropped before anything is read
+HESITATION = re.compile(r"(?<![\w'])(?:u+m+|u+h+|e+r+m*|h+m+|mm+)(?![\w'])[,.]?", re.IGNORECASE)
+# spoken amounts written as the parser reads them: "two percent milk", "three quarters of a cup"
+SPOKEN_AMOUNTS = [(re.compile(r"\b(one|two|zero)\s+percent\b", re.IGNORECASE),
+                   lambda m: {"one": "1%", "two": "2%", "zero": "0%"}[m.group(1).lower()]),
+                  (re.compile(r"\bthree quarters? of an?\b", re.IGNORECASE), lambda m: "3/4"),
+                  (re.compile(r"\btwo thirds of an?\b", re.IGNORECASE), lambda m: "2/3"),
+                  (re.compile(r"\b(?:a|one) third of an?\b", re.IGNORECASE), lambda m: "1/3"),
+                  (re.compile(r"\b(?:a|one) quarter of an?\b", re.IGNORECASE), lambda m: "1/4")]
 ALLERGEN_WORDS_ONLY = re.compile(r"allerg\w*", re.IGNORECASE)
 MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+)?"
                          rf"(?:late\s+|early\s+|quick\s+)?(?P<m1>{_MEAL_ALT})|(?P<m2>{_MEAL_ALT})\s+(?:was|is|were|today)|"
                          rf"(?P<t>{'|'.join(map(re.escape, TIME_MEALS))}))\b|"
                          # "Lunch: chicken caesar salad", "lunch at my desk: a scoop of tuna salad"
                          rf"\b(?P<m4>{_MEAL_ALT})(?:\s+at\s+[\w' ]{{1,30}}?)?\s*:", re.IGNORECASE)
-EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
+EAT_LEAD = re.compile(r"\b(?:i|we)(?:'ve|'d| have| had)?\s+(?:all\s+|both\s+)?(?:just\s+|already\s+|only\s+)?(?:had|ate|eaten|drank|drunk|"
                       r"grabbed|snacked on|consumed|finished|munched on|devoured|tried|got)\b|"
                       r"\b(?:had|ate|eaten|drank|having|eating|drinking|chugged|snacked on|snacking on|munched on|"
                       r"munching on|nibbled on|settled for|ended up with|opted for|finished)\b|^\s*so far(?:\s+(?:only|just))?\b",

@@ -144,7 +144,7 @@ def _language_pieces(text: str) -> list[tuple[str, str]]:
 def split_clauses(text: str) -> list[str]:
     """Sentences, then conjunction-led statements, then the ask verb: each clause carries one intent."""
     out = []
-    for part in lx.CLAUSE_SPLIT.split(text):
+    for part in (p for c in lx.CLAUSE_SPLIT.split(text) for p in lx.RUN_ON_EAT.split(c or "")):
         part = (part or "").strip(" ,")
         if not part:
             continue
@@ -490,6 +490,9 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
                 if len(again) == 1:
                     req.intake[-1] = IntakeMention(again[0], prev.query, prev.meal)
                     continue
+            # "like a handful of peanuts": the hedge before an amount
+            piece = re.sub(r"^\s*(?:like|about|around|maybe|roughly|approximately|probably)\s+(?=(?:a|an|one|two|three|four|"
+                           r"five|six|half|some|few|\d))", "", piece, flags=re.IGNORECASE)
             # "big bowl of pozole", "whole bowl of mussels": a sized container said without its article is one
             piece = SIZED_UNIT.sub("a ", re.sub(r"\bsingle[- ]serv(?:e|ing)\s+", "", piece, flags=re.IGNORECASE))
             try:
@@ -608,6 +611,9 @@ def parse_request(text: str) -> ParsedRequest:
         raise ValueError(f"Request too long ({len(text)} characters; at most {lx.MAX_REQUEST_CHARS}).")
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     clean = re.sub(r"[\U0001F000-\U0001FAFF\u2600-\u27BF\uFE0F\u200d]+", " ", clean)   # emoji say nothing to act on
+    clean = lx.HESITATION.sub(" ", clean)                  # "um", "uh"
+    for rx, spoken in lx.SPOKEN_AMOUNTS:
+        clean = rx.sub(spoken, clean)
     clean = re.sub(r"[ \t]+", " ", clean)       # one space between words
     req = ParsedRequest(text=text, language=detect_language(clean), hour_now=_hour_said(clean))
     if req.hour_now is not None:           # the clock said is read, and is not a food or an ask

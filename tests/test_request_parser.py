@@ -577,3 +577,23 @@ def test_the_time_said_and_what_was_done_are_read_not_eaten():
     assert req.mentions == [] and req.not_understood == [] and req.emphasis == ["high-protein"]
     assert [m.phrase for m in parse_request("just got back from the gym, had a protein bar").mentions] == ["protein bar"]
     assert [m.phrase for m in parse_request("finished my sandwich").mentions] == ["sandwich"]
+
+
+def test_transcribed_speech_run_ons_hesitations_and_spoken_amounts():
+    """Speech typed out: a statement runs into "I had" without a stop, "um" and "uh", "two percent milk", "three
+    quarters of a cup", "like a handful", and chat after the food ("that's it", "at eleven pm")."""
+    req = parse_request("I'm allergic to eggs I had a bagel with peanut butter and a banana")
+    assert req.allergies == ["egg"] and len(req.mentions) == 3
+    req = parse_request("my daughter is celiac and my son is allergic to milk we all had grilled chicken and rice")
+    assert set(req.allergies) == {"gluten", "milk"} and [m.phrase for m in req.mentions][0] == "grilled chicken"
+    assert [m.phrase for m in parse_request("I think I had a bagel").mentions] == ["bagel"]
+    assert [m.phrase for m in parse_request("for lunch i had a bagel").mentions] == ["bagel"]
+    assert [(m.phrase, m.quantity) for m in parse_request("um I had like a handful of peanuts").mentions] == \
+        [("peanuts", 1)]
+    assert parse_request("a bowl of cheerios with two percent milk").mentions[-1].phrase == "2% milk"
+    assert parse_request("uh three quarters of a cup of cottage cheese").mentions[0].quantity == 0.75
+    assert [m.phrase for m in parse_request("a bowl of pinto beans that's it").mentions] == ["pinto beans"]
+    req = parse_request("skipped lunch because of a double shift then had two slices of pizza at eleven pm")
+    assert [(m.phrase, m.quantity) for m in req.mentions] == [("pizza", 2)] and req.not_understood == []
+    req = parse_request("I'm planning to have salmon tonight but so far today I had just a cup of yogurt")
+    assert len(req.mentions) == 1 and "salmon" not in req.mentions[0].phrase.lower()
