@@ -324,12 +324,27 @@ ALIASES = {
     "oat milk cappuccino": "Coffee, Cappuccino, with non-dairy milk",
     "almond milk cappuccino": "Coffee, Cappuccino, with non-dairy milk",
     "cheese puffs": "Cheese puffs and twists, corn based, baked, low fat",
+    # dishes USDA names whole, and drinks by their brand-like names
+    "beef and broccoli": "Beef and broccoli", "chicken and dumplings": "Chicken or turkey with dumplings",
+    "liver and onions": "Liver, beef or calves, and onions", "split pea soup with ham": "Split pea and ham soup",
+    "split pea and ham soup": "Split pea and ham soup", "pad thai with shrimp": "Pad Thai with seafood",
+    "pad thai with chicken": "Pad Thai with chicken", "ensure": "Nutritional drink or shake, ready-to-drink (Ensure)",
+    "vanilla ensure": "Nutritional drink or shake, ready-to-drink (Ensure)",
+    "lactaid": "Milk, lactose free, reduced fat (2%)", "lactaid milk": "Milk, lactose free, reduced fat (2%)",
+    "lactose free milk": "Milk, lactose free, reduced fat (2%)", "jarritos": "Soft drink, fruit flavored, caffeine free",
+    "mexican coke": "Soft drink, cola", "buffalo wings": 'Chicken "wings" with hot sauce, from other sources',
+    "hot wings": 'Chicken "wings" with hot sauce, from other sources',
+    "potstickers": "Wonton, dumpling or pot sticker, fried", "pork potstickers": "Wonton, dumpling or pot sticker, fried",
+    "cold cut submarine sandwich": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    "italian cold cut submarine sandwich": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    "italian submarine sandwich": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
              "n": "and", "bfast": "breakfast", "veg": "vegetables",
              # everyday spellings of words USDA writes otherwise ("cider donut", "a veggie omelette")
-             "donut": "doughnut", "donuts": "doughnuts", "omelette": "omelet", "omelettes": "omelets"}
+             "donut": "doughnut", "donuts": "doughnuts", "omelette": "omelet", "omelettes": "omelets",
+             "sub": "submarine sandwich", "subs": "submarine sandwiches"}
 # where and when something was eaten, not part of the food ("at my desk", "before bed", "at 10ish")
 WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+(?:a\s+|my\s+|the\s+)?(?:\w+\s+)?(?:run|workout|gym|"
                         r"game|training|practice|class|ride|swim|hike|lift|session)\s*$|"
@@ -393,7 +408,8 @@ COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
     r"(?:and|&) jelly|sweet and sour|surf and turf|franks and beans|biscuits and gravy|chicken and waffles|"
     r"spaghetti and meatballs|bangers and mash|cookies and cream|salt and (?:vinegar|pepper)|half and half|"
-    r"(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese|"
+    r"(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese|beef and broccoli|chicken and dumplings|liver and onions|"
+    r"split pea (?:soup )?(?:and|with) ham(?: soup)?|"
     r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
 PASTA_WITH = re.compile(r"\b(?:spaghetti|pasta|linguine|linguini|fettuccine|penne|noodles|macaroni|rigatoni|ziti|"
@@ -507,7 +523,7 @@ CHAT_WORDS = {"kiddo", "kiddos", "kid", "kids", "hubby", "wife", "husband", "par
               "classic", "lmao", "rn", "em", "them", "tbh", "don't", "judge", "sorry", "starving", "now", "today",
               "sometimes", "faves", "fave", "favorite", "favourite", "sunshine", "hey", "hello", "hiya"}
 NOT_HUNGRY = re.compile(r"\bnot (?:hungry|in the mood) for\b|\bnot (?:really |very |that )?hungry"
-                        r"(?: (?:tonight|today|this morning|this evening|right now|now|yet))?(?=\s*(?:,|\.|$|and\b|so\b))|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
+                        r"(?: (?:tonight|today|this morning|this evening|right now|now|yet))?(?=\s*(?:,|\.|$|and\b|so\b|only\b|just\b|but\b|except\b))|\bno (?:dessert|sweets) (?:for me|tonight|today)\b",
                         re.IGNORECASE)
 
 # the words that change what the parser reads; a request word one typo away from one of them (a letter missing,
@@ -788,6 +804,10 @@ RUN_ON_EAT = re.compile(r"(?<=[a-z0-9'])(?<!\bthink)(?<!\bguess)(?<!\bwish)(?<!\
                         r"(?<!\bsnack)(?<!\bbrunch)(?<!\btoday)(?<!\bmorning)(?<!\bnight)(?<!\btonight)(?<!\bearlier)"
                         r"(?<!\byesterday)(?<!\bthen)(?<!\band)(?<!\bso)(?<!\bbut)(?<!\balso)(?<!\bnoon)\s+(?=(?:so far\s+)?(?:i|we)(?:\s+all|\s+both)?\s+(?:just\s+|already\s+|only\s+|also\s+)?"
                         r"(?:had|ate|drank|am eating|was eating|eat today|have had)\b)", re.IGNORECASE)
+RUN_ON_HAD = re.compile(r"(?:" + "|".join(f"(?<=\\b{w})" for w in ("diabetes", "diabetic", "pressure", "celiac", "coeliac",
+                       "vegan", "vegetarian", "pescatarian", "diet", "intolerant", "kidneys", "disease", "allergy",
+                       "allergies", "cholesterol", "heart")) + r")\s+(?=(?:just\s+|then\s+|so far\s+)?(?:had|ate|drank)\b)",
+                       re.IGNORECASE)
 # hesitations a transcript keeps ("um", "uh"), dropped before anything is read
 HESITATION = re.compile(r"(?<![\w'])(?:u+m+|u+h+|e+r+m*|h+m+|mm+)(?![\w'])[,.]?", re.IGNORECASE)
 # spoken amounts written as the parser reads them: "two percent milk", "three quarters of a cup"

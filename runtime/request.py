@@ -144,7 +144,8 @@ def _language_pieces(text: str) -> list[tuple[str, str]]:
 def split_clauses(text: str) -> list[str]:
     """Sentences, then conjunction-led statements, then the ask verb: each clause carries one intent."""
     out = []
-    for part in (p for c in lx.CLAUSE_SPLIT.split(text) for p in lx.RUN_ON_EAT.split(c or "")):
+    for part in (p for c in lx.CLAUSE_SPLIT.split(text) for q in lx.RUN_ON_EAT.split(c or "")
+                 for p in lx.RUN_ON_HAD.split(q)):
         part = (part or "").strip(" ,")
         if not part:
             continue

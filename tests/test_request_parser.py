@@ -556,7 +556,8 @@ def test_breakfast_sandwiches_beers_subs_and_foods_of_other_languages():
     req = parse_request("2 light beers and a chili dog")
     assert req.emphasis == [] and [im.mention.quantity for im in req.intake] == [2.0, 1]
     assert parse_request("a light lunch please").emphasis == ["light"]
-    assert [im.query for im in parse_request("6 inch italian cold cut sub").intake] == [lx.ALIASES["italian cold cut sub"]]
+    assert [im.query for im in parse_request("6 inch italian cold cut sub").intake] == \
+        [lx.ALIASES["italian cold cut submarine sandwich"]]
     assert len(parse_request("my husband is celiac so we both ate gluten free pasta w pesto for dinner").intake) == 1
     req = parse_request("No café da manhã comi dois ovos mexidos e meio mamão")
     assert [(im.query, im.mention.quantity) for im in req.intake][-1] == ("papaya", 0.5)
@@ -597,3 +598,19 @@ def test_transcribed_speech_run_ons_hesitations_and_spoken_amounts():
     assert [(m.phrase, m.quantity) for m in req.mentions] == [("pizza", 2)] and req.not_understood == []
     req = parse_request("I'm planning to have salmon tonight but so far today I had just a cup of yogurt")
     assert len(req.mentions) == 1 and "salmon" not in req.mentions[0].phrase.lower()
+
+
+def test_dishes_named_whole_statements_into_had_and_not_hungry_then_only():
+    """"beef and broccoli", "liver and onions" are one dish; a sub is a submarine sandwich; a condition that runs
+    into "had" with no subject is two clauses; "not hungry today only drank ..." is intake after the negation."""
+    from runtime import lexicon as lx
+
+    assert [im.query for im in parse_request("beef and broccoli and a pint of fried rice").intake][0] == \
+        lx.ALIASES["beef and broccoli"]
+    assert [im.query for im in parse_request("liver and onions with mashed potatoes").intake][0] == \
+        lx.ALIASES["liver and onions"]
+    assert parse_request("had a turkey sub").mentions[0].phrase == "turkey submarine sandwich"
+    req = parse_request("I'm eighty with high blood pressure and sugar diabetes had one slice of toast and a cup of tea")
+    assert set(req.conditions) == {"diabetes", "hypertension"} and len(req.mentions) == 2
+    assert len(parse_request("not hungry today only drank two glasses of water and a cup of broth").mentions) == 2
+    assert parse_request("not hungry, dinner ideas?").meals == ["dinner"]
