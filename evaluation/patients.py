@@ -26,6 +26,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from evaluation.allergen_audit import audit_food, recipe_evidence
+from evaluation.requests import REQUEST_DAY, REQUEST_HOUR
 from runtime.allergens import normalize_allergies
 from runtime.targets import MEAL_SHARES, SODIUM_DAY, Profile
 
@@ -139,7 +140,8 @@ def run_patient_study(assistant, path: Path, limit: int | None = None, progress:
     for _, row in tqdm(df.iterrows(), total=len(df), desc="patients", disable=not progress):
         prof, allergies = patient_profile(row)
         ans = assistant.recommend("Suggest a lunch", user=None, allergies=allergies, restrictions=prof.restrictions,
-                                  likes=[str(row["Preferred_Cuisine"]).lower()], profile=prof, record=False)
+                                  likes=[str(row["Preferred_Cuisine"]).lower()], profile=prof, record=False,
+                                  hour=REQUEST_HOUR, day=REQUEST_DAY)     # a fixed day seeds the draw: runs repeat
         rows.append(check_answer(row, ans, audit, food_codes(assistant)))
     res = pd.DataFrame(rows)
     by_label = {}
