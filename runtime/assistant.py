@@ -202,8 +202,12 @@ class Assistant:
         """Food eaten with no meal named belongs to the meal before the one asked for (or before the clock's)."""
         if not any(it.meal is None for it in grounded):
             return []
-        asked = req.meals[0] if req.meals else meal_by_clock(hour if hour is not None else _hour_now())
-        before = MEAL_ORDER.index(asked) - 1 if asked in MEAL_ORDER[:3] else 2
+        hour = hour if hour is not None else _hour_now()
+        asked = req.meals[0] if req.meals else meal_by_clock(hour)
+        if asked in MEAL_ORDER[:3]:
+            before = MEAL_ORDER.index(asked) - 1
+        else:       # a snack: the main meal already past at this hour (at 3pm, food eaten today was lunch)
+            before = 0 if hour < 14.5 else 1 if hour < 21 else 2
         meal = MEAL_ORDER[before] if before >= 0 else None
         for it in grounded:
             it.meal = it.meal or meal

@@ -553,8 +553,10 @@ META_QUESTION = re.compile(r"^(?:can you hear me|are you (?:there|a robot|real|l
 # someone else eating ("my sister got the rest", "the kids had pizza"): not the person's intake
 SOMEONE_ELSE_ATE = re.compile(r"^(?:and\s+|but\s+)?(?:my|our|the)\s+(?:sister|brother|friend|friends|wife|husband|kids?|"
                               r"son|daughter|mom|mum|dad|partner|roommate|family|boyfriend|girlfriend|colleague|"
-                              r"coworker|dog|cat)\s+(?:got|had|ate|took|finished|drank|wanted|is having|are having)\b|"
-                              r"^(?:he|she|they)\s+(?:got|had|ate|took|finished)\b", re.IGNORECASE)
+                              r"coworker|dog|cat|toddler|baby|little one|grandson|granddaughter|grandkids)\s+"
+                              r"(?:only\s+|just\s+|also\s+|barely\s+|hardly\s+|already\s+)?"
+                              r"(?:got|had|ate|took|finished|drank|wanted|is having|are having)\b|"
+                              r"^(?:he|she|they)\s+(?:only\s+|just\s+|also\s+)?(?:got|had|ate|took|finished)\b", re.IGNORECASE)
 # "no soda today", "no snacks yet": a day's abstinence, not a dislike
 TODAY_ONLY = re.compile(r"\b(?:today|yet|so far|all day|this morning|since breakfast|since lunch)\b"
                         r"(?!\s*(?:please|pls|plz|for me|thanks|thx))", re.IGNORECASE)

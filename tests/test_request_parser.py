@@ -614,3 +614,9 @@ def test_dishes_named_whole_statements_into_had_and_not_hungry_then_only():
     assert set(req.conditions) == {"diabetes", "hypertension"} and len(req.mentions) == 2
     assert len(parse_request("not hungry today only drank two glasses of water and a cup of broth").mentions) == 2
     assert parse_request("not hungry, dinner ideas?").meals == ["dinner"]
+
+
+def test_what_a_child_ate_is_not_the_persons_intake():
+    req = parse_request("my kid only ate half his mac and cheese, what's a good snack for him later")
+    assert req.mentions == [] and req.meals == ["snack"]
+    assert len(parse_request("my son had pizza and I had a salad").mentions) == 1
