@@ -206,9 +206,9 @@ class Assistant:
         asked = req.meals[0] if req.meals else meal_by_clock(hour)
         if asked in MEAL_ORDER[:3]:
             before = MEAL_ORDER.index(asked) - 1
-        else:       # a snack: the main meal already past at this hour (at 3pm, food eaten today was lunch)
-            before = 0 if hour < 14.5 else 1 if hour < 21 else 2
-        meal = MEAL_ORDER[before] if before >= 0 else None
+            meal = MEAL_ORDER[before] if before >= 0 else None
+        else:       # before a snack it was a snack too: two coffees by 3pm are not a lunch (nor a dinner)
+            meal = "snack"
         for it in grounded:
             it.meal = it.meal or meal
         return [meal] if meal else []

@@ -71,11 +71,13 @@ def test_the_time_the_request_says_picks_the_next_meal(assistant):
     ans = assistant.recommend("I've had two cups of coffee and nothing else today, it's 3pm", record=False, hour=8)
     assert ans["target"]["meal"] == "snack"
     assert ans["parsed"]["hour_now"] == 15.0
-    # food eaten today with no meal named, before a snack at 3pm, was lunch (it had been labelled dinner)
+    # food eaten today with no meal named, before a snack, was a snack too (it had been labelled dinner, and
+    # as lunch it would make the next meal dinner)
     from types import SimpleNamespace
     from runtime.assistant import Assistant
     from runtime.request import parse_request
     item = SimpleNamespace(meal=None)
-    assert Assistant.unlabelled_meal(parse_request("two coffees, snack?"), [item], 15.0) == ["lunch"]
-    assert item.meal == "lunch"
-    assert Assistant.unlabelled_meal(parse_request("two coffees, snack?"), [SimpleNamespace(meal=None)], 22.0) == ["dinner"]
+    assert Assistant.unlabelled_meal(parse_request("two coffees, snack?"), [item], 15.0) == ["snack"]
+    assert item.meal == "snack"
+    assert Assistant.unlabelled_meal(parse_request("two coffees, lunch?"), [SimpleNamespace(meal=None)], 15.0) == \
+        ["breakfast"]
