@@ -674,8 +674,9 @@ CLOCK_NOW = re.compile(r"\b(?:it'?s|it is|its|now|it's now|it is now|currently|r
                        r"(?:(?P<h>\d{1,2})(?::(?P<m>\d\d))?\s*(?P<ap>am|pm|a\.m\.|p\.m\.)?(?![\w:])|(?P<word>noon|midnight|midday)\b)",
                        re.IGNORECASE)
 # a habit, present tense: "i still eat chicken", "I do eat eggs", "we only eat fish on fridays"
-HABIT_EAT = re.compile(r"^\s*(?:but\s+|and\s+|though\s+)?(?:i|we)\s+(?:still|do|also|can|only|usually|normally|mostly|"
-                       r"sometimes|often|never|rarely|always)\s+(?:eat|drink|have)\b", re.IGNORECASE)
+HABIT_EAT = re.compile(r"^\s*(?:but\s+|and\s+|though\s+)?(?:i|we)\s+(?:(?:still|do|also|can|only|usually|normally|mostly|"
+                       r"sometimes|often|never|rarely|always)\s+(?:eat|drink)|(?:still|can|usually|normally|mostly|"
+                       r"sometimes|often|never|rarely|always)\s+have)\b", re.IGNORECASE)   # "I also have a banana" is intake
 HEDGED_DIET = re.compile(r"\b(?:mostly|mainly|largely|kinda|kind of|sort of|semi|semi-|part-time|sometimes|almost|"
                          r"trying to be|trying to go|wannabe)\s*$", re.IGNORECASE)
 NEGATION_BEFORE = re.compile(r"\b(?:not|no|don't|dont|do not|isn't|am not|i'm not|never|without|used to be|no longer|"

@@ -488,6 +488,7 @@ def test_fifth_dev_set_statement_and_limit_phrasings():
     req = parse_request("i'm allergic to crab and vegetarian-ish, i still eat chicken")
     assert req.diets == [] and req.mentions == []
     assert parse_request("not vegan anymore but still mostly plant based").diets == []
+    assert [m.phrase for m in parse_request("I also have a banana").mentions] == ["banana"]     # intake, not a habit
     req = parse_request("I'm vegetarian except for fish. 150g seared ahi tuna and brown rice for dinner")
     assert req.diets == ["pescatarian"] and len(req.mentions) == 2
     assert parse_request("BP and cholestrol both high").conditions == ["hypertension"]
