@@ -651,17 +651,14 @@ DIET_RX = {"vegan": re.compile(r"\bvegan\b|\bplant[- ]based\b|\bno animal produc
                                      r"\b(?:i\s+)?(?:don'?t|do not|never) eat meat\b[^.!?]{0,25}?\b(?:only|but|except|just|"
                                      r"apart from|other than)\b[^.!?]{0,15}?\b(?:fish|seafood)\b",
                                      re.IGNORECASE),
-           "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\blow in (?:sodium|salt)\b|\bless (?:salt|sodium)\b|"
-                                    r"\b(?:sodium|salt)[- ]restrict(?:ed|ion)\b|\brestrict(?:ed|ing)? (?:my )?(?:sodium|salt)\b|\b(?:cut|cutting|reduce|"
-                                    r"reducing|watch|watching|limit|limiting|avoid|avoiding) (?:back on |down on )?"
-                                    r"(?:my )?(?:salt|sodium)\b|\bsalt[- ]free\b|\bno salt\b|"
-                                    r"\bkeep(?:ing)? (?:my )?(?:salt|sodium)(?: intake)? (?:low|down)\b|"
-                                    r"\beat(?:ing)? less salt\b|" + less_of(r"salt|sodium|salty (?:food|foods|stuff)"),
+           # "cut back on salt", "keeping my sodium low", "less sugar": less_of() below
+           "low_sodium": re.compile(r"\blow[- ](?:sodium|salt)\b|\blow in (?:sodium|salt)\b|"
+                                    r"\b(?:sodium|salt)[- ]restrict(?:ed|ion)\b|\brestrict(?:ed|ing)? (?:my )?(?:sodium|salt)\b|"
+                                    r"\bsalt[- ]free\b|\bno salt\b|" + less_of(r"salt|sodium|salty (?:food|foods|stuff)"),
                                     re.IGNORECASE),
-           "low_sugar": re.compile(r"\blow[- ]sugar\b|\blow in sugar\b|\bless sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
-                                   r"\b(?:cut|cutting|reduce|reducing|watch|watching|limit|limiting|avoid|avoiding|"
-                                   r"quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b|" + less_of(r"sugar|sugars|sweets"),
-                                   re.IGNORECASE)}
+           "low_sugar": re.compile(r"\blow[- ]sugar\b|\blow in sugar\b|\bsugar[- ]free\b|\bno (?:added )?sugar\b|"
+                                   r"\b(?:quit|quitting) (?:back on |down on |out )?(?:my )?sugar\b|"
+                                   + less_of(r"sugar|sugars|sweets"), re.IGNORECASE)}
 # what the person did, not what they ate ("just finished a 10k run", "got back from the gym", "after yoga")
 ACTIVITY = re.compile(r"^\s*(?:(?:i|we)(?:'ve| have)?\s+)?(?:just\s+)?(?:finished|got back from|came back from|back from|"
                       r"did|done with|home from|got home from|off to|going to|heading to)\s+(?:a\s+|an\s+|my\s+|the\s+|"
@@ -741,7 +738,6 @@ PROTEIN_MIN = re.compile(r"(?:at least|over|more than|minimum(?: of)?|min|no les
 EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|more protein|lots of protein|"
                             r"high in protein|plenty of protein|protein[- ]heavy",
             "low-carb": r"low[- ]carb|fewer carbs|less carbs|keto|low in (?:both )?carbs|low[- ]carbohydrate|light on (?:the )?carbs|"
-                        r"\b(?:cut|cutting|reduce|reducing|limit|limiting|watch|watching) (?:back on |down on |out )?(?:my |the )?carbs\b|"
                         + less_of(r"carbs?|carbohydrates?|starch|starches|starchy (?:food|foods|stuff)"),
             "high-fiber": r"high[- ]fib(?:er|re)|fib(?:er|re)[- ](?:rich|packed|heavy)|more fib(?:er|re)|lots of fib(?:er|re)|"
                           r"high in fib(?:er|re)|full of fib(?:er|re)",
@@ -801,11 +797,11 @@ CLAUSE_SPLIT = re.compile(
     r"(?:a\s+)?(?:light|quick|healthy|big|small|easy|simple|filling|low[- ]\w+|high[- ]\w+)\s+"
     r"(?:breakfast|brekkie|lunch|dinner|supper|snack))\b)", re.IGNORECASE)
 
-RUN_ON_EAT = re.compile(r"(?<=[a-z0-9'])(?<!\bthink)(?<!\bguess)(?<!\bwish)(?<!\bthought)(?<!\bknow)(?<!\bsure)(?<!\bhope)"
-                        r"(?<!\bwhat)(?<!\bthat)(?<!\bif)(?<!\bwhen)(?<!\bbefore)(?<!\bafter)(?<!\bsince)(?<!\bbecause)"
-                        r"(?<!\bsay)(?<!\bsaid)(?<!\bremember)(?<!\blunch)(?<!\bbreakfast)(?<!\bdinner)(?<!\bsupper)"
-                        r"(?<!\bsnack)(?<!\bbrunch)(?<!\btoday)(?<!\bmorning)(?<!\bnight)(?<!\btonight)(?<!\bearlier)"
-                        r"(?<!\byesterday)(?<!\bthen)(?<!\band)(?<!\bso)(?<!\bbut)(?<!\balso)(?<!\bnoon)\s+(?=(?:so far\s+)?(?:i|we)(?:\s+all|\s+both)?\s+(?:just\s+|already\s+|only\s+|also\s+)?"
+RUN_ON_EAT = re.compile(r"(?<=[a-z0-9'])" + "".join(f"(?<!\\b{w})" for w in (
+                            "think", "guess", "wish", "thought", "know", "sure", "hope", "what", "that", "if", "when",
+                            "before", "after", "since", "because", "say", "said", "remember", "lunch", "breakfast",
+                            "dinner", "supper", "snack", "brunch", "today", "morning", "night", "tonight", "earlier",
+                            "yesterday", "then", "and", "so", "but", "also", "noon")) + r"\s+(?=(?:so far\s+)?(?:i|we)(?:\s+all|\s+both)?\s+(?:just\s+|already\s+|only\s+|also\s+)?"
                         r"(?:had|ate|drank|am eating|was eating|eat today|have had)\b)", re.IGNORECASE)
 RUN_ON_HAD = re.compile(r"(?:" + "|".join(f"(?<=\\b{w})" for w in ("diabetes", "diabetic", "pressure", "celiac", "coeliac",
                        "vegan", "vegetarian", "pescatarian", "diet", "intolerant", "kidneys", "disease", "allergy",
@@ -816,10 +812,10 @@ HESITATION = re.compile(r"(?<![\w'])(?:u+m+|u+h+|e+r+m*|h+m+|mm+)(?![\w'])[,.]?"
 # spoken amounts written as the parser reads them: "two percent milk", "three quarters of a cup"
 SPOKEN_AMOUNTS = [(re.compile(r"\b(one|two|zero)\s+percent\b", re.IGNORECASE),
                    lambda m: {"one": "1%", "two": "2%", "zero": "0%"}[m.group(1).lower()]),
-                  (re.compile(r"\bthree quarters? of an?\b", re.IGNORECASE), lambda m: "3/4"),
-                  (re.compile(r"\btwo thirds of an?\b", re.IGNORECASE), lambda m: "2/3"),
-                  (re.compile(r"\b(?:a|one) third of an?\b", re.IGNORECASE), lambda m: "1/3"),
-                  (re.compile(r"\b(?:a|one) quarter of an?\b", re.IGNORECASE), lambda m: "1/4")]
+                  (re.compile(r"\bthree quarters? of an?\b", re.IGNORECASE), "3/4"),
+                  (re.compile(r"\btwo thirds of an?\b", re.IGNORECASE), "2/3"),
+                  (re.compile(r"\b(?:a|one) third of an?\b", re.IGNORECASE), "1/3"),
+                  (re.compile(r"\b(?:a|one) quarter of an?\b", re.IGNORECASE), "1/4")]
 ALLERGEN_WORDS_ONLY = re.compile(r"allerg\w*", re.IGNORECASE)
 MEAL_MARKER = re.compile(rf"\b(?:(?:for|at|during|as|with|from)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+)?"
                          rf"(?:late\s+|early\s+|quick\s+)?(?P<m1>{_MEAL_ALT})|(?P<m2>{_MEAL_ALT})\s+(?:was|is|were|today)|"

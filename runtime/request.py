@@ -172,6 +172,11 @@ def _not_negated(text: str, start: int) -> bool:
     return not lx.NEGATION_BEFORE.search(text[:start])
 
 
+def _not_right_before(text: str, start: int) -> bool:
+    """Whether "not" stands right before ``start`` ("(not celiac)", "not peanuts")."""
+    return bool(re.search(r"\(?\bnot\s+$", text[:start], re.IGNORECASE))
+
+
 def _allergies(clause: str, ok: bool = True) -> list[str]:
     """Allergens named in an allergy clause (user-level keys; "nuts" alone covers tree nuts and peanuts), up to
     where it turns to a dislike ("allergic to shellfish and also hate fish": shellfish only); an allergen noun with
@@ -189,12 +194,12 @@ def _allergies(clause: str, ok: bool = True) -> list[str]:
             taken.append((m.start(m.lastgroup), m.end(m.lastgroup)))
     for rx, key in lx.ALLERGEN_RX:
         for m in rx.finditer(clause):
-            if any(a <= m.start() < b for a, b in taken) or re.search(r"\(?\bnot\s+$", clause[: m.start()], re.IGNORECASE):
+            if any(a <= m.start() < b for a, b in taken) or _not_right_before(clause, m.start()):
                 continue          # "wheat allergy (not celiac)", "tree nuts, not peanuts"
             taken.append((m.start(), m.end()))
             keys += ["tree_nuts", "peanuts"] if key == "nuts" else [key]
     celiac = re.search(r"\b(?:celiac|coeliac)\b", clause, re.IGNORECASE)
-    if celiac and not re.search(r"\(?\bnot\s+$", clause[: celiac.start()], re.IGNORECASE) and "gluten" not in keys:
+    if celiac and not _not_right_before(clause, celiac.start()) and "gluten" not in keys:
         keys.append("gluten")                 # "wheat allergy (not celiac)": wheat only
     for _, right in _allergen_typos(clause, taken):
         keys += [k for k in _allergies(right) if k not in keys]
@@ -238,8 +243,7 @@ def _limits(clause: str) -> dict[str, float]:
     """Numeric limits stated in a clause: energy, carbohydrate, sodium, fat, sugar maxima; protein minimum."""
     out: dict[str, float] = {}
     spans: list[tuple[int, int]] = []
-    # the nutrient named before its limit first ("keep the sodium under 700"), so that its "under 700" is not also
-    # read as a bare energy limit; then a maximum that lists several ("at most 15g fat and 500 cal")
+
     def take(m: re.Match) -> bool:
         key, value = _limit(float(m.group("n").replace(",", ".")), (m.group("u") or "").lower(),
                             (m.group("what") or "").lower())
@@ -248,6 +252,8 @@ def _limits(clause: str) -> dict[str, float]:
             spans.append(m.span())
         return bool(key)
 
+    # the nutrient named before its limit first ("keep the sodium under 700"), so that its "under 700" is not also
+    # read as a bare energy limit; then a maximum that lists several ("at most 15g fat and 500 cal")
     for rx in (lx.LIMIT_PRE, lx.LIMIT_MAX, lx.LIMIT_POST):
         for m in rx.finditer(clause):
             if not any(a < m.end() and m.start() < b for a, b in spans) and take(m):

@@ -325,7 +325,8 @@ class Grounder:
                 cols = [c for c in ((r if pos is None else pos.get(r)) for r in rows_j) if c is not None and c not in have]
                 best = sorted(cols, key=lambda c: -text[j, c])[:CONTAINING_K]
                 # the tail keeps the encoder's own next rows after the appended ones, each row once
-                rest = [c for c in idx[j, k:].tolist() if c not in set(best)]
+                added = set(best)
+                rest = [c for c in idx[j, k:].tolist() if c not in added]
                 idx[j, k:] = (best + rest)[:CONTAINING_K]
         scores = np.take_along_axis(text, idx, axis=1)
         rows = idx if self.pool is None else self.pool[idx]
