@@ -43,6 +43,52 @@ NOT_MEAL_NAME = (r"\b(?:raw|dry|dried|uncooked|unprepared|powder|flour|mix|conce
                  # fast-food and restaurant entries, formulated bars: not what a home meal is built from
                  r"fast food|fast foods|restaurant|formulated bar|school lunch|school cafeteria|cafeteria|"
                  r"nutrition bar|meal replacement)\b")
+# What a suggestion for a meal may be, beyond the SQL filter (:func:`meal_pool_masks`; categories are matched
+# whole, lower-cased, so "cheese" is not "Pasta mixed dishes, excludes macaroni and cheese"):
+# * no meal at all: parts of another food (sandwich vegetables, pickles and olives, coconut cream, canning liquid,
+#   canned tomato products) and sweets and desserts (a "good fit" is not a doughnut or a pie);
+NOT_SUGGESTED_CATEGORY = re.compile(
+    r"^(?:vegetables on a sandwich|olives, pickles, pickled vegetables|milk substitutes|sweets|candy containing "
+    r"chocolate|candy not containing chocolate|cakes and pies|cookies and brownies|doughnuts, sweet rolls, pastries|"
+    r"ice cream and frozen dairy desserts|pudding|gelatins, ices, sorbets|fruit drinks|sugars)$")
+NOT_SUGGESTED_NAME = re.compile(r"\bfor use on a sandwich\b|\bsolids and liquids\b|\balcoholic\b|\bcoconut (?:cream|milk)\b|"
+                                r"\bcanned\b.*\b(?:diced|crushed|puree|paste|stewed|wedges|whole)\b|"
+                                r"\b(?:pie|pastry) filling\b|\b(?:chocolate|yogurt|sugar|carob)[- ](?:covered|coated)\b|\bcandied\b|"
+                                r"\((?-i:[A-Z])[^)]*\)$|\bhalf and half\b|^(?:lemons?|limes?|lemon peel|lime peel), raw\b|\bcream, (?:light|heavy|whipping)",
+                                re.IGNORECASE)
+# * drinks: not a dish of lunch or dinner (plain milk aside, which MyPlate counts as dairy); at breakfast plain
+#   milk, 100 % juice and smoothies; as a snack smoothies, milk and yogurt drinks;
+DRINK_CATEGORY = re.compile(r"^(?:beverages|citrus juice|apple juice|other fruit juice|vegetable juice|flavored milk.*|"
+                            r"smoothies and grain drinks|plant-based milk|milk shakes and other dairy drinks|"
+                            r"fruit drinks|soft drinks|milk, .*)$")
+DRINK_NAME = re.compile(r"\b(?:coconut water|juice(?! pack)(?!-packed)|drinks?|beverages?|cocoa|hot chocolate|smoothie|"
+                        r"shakes?|nectar|lemonade|soda|tea|coffee)\b(?<!in juice)(?<!with juice)", re.IGNORECASE)
+PLAIN_MILK = re.compile(r"^(?:milk|buttermilk|milk, (?:whole|lowfat|low fat|reduced fat|nonfat|fat free|skim))\b(?!.*"
+                        r"\b(?:chocolate|strawberry|flavored|sweetened|dry|evaporated|condensed|goat|human)\b)",
+                        re.IGNORECASE)
+BREAKFAST_DRINK = re.compile(r"\b(?:juice, 100%|100% juice|smoothie)\b|^(?:orange|grapefruit|apple|pineapple|tomato|"
+                             r"vegetable|carrot) juice\b|^(?:orange|grapefruit|apple) juice", re.IGNORECASE)
+SNACK_DRINK = re.compile(r"\bsmoothie\b|^yogurt|\bkefir\b|\blassi\b", re.IGNORECASE)
+# * breakfast dishes are not lunch or dinner (cereal, oatmeal, pancakes, breakfast sandwiches);
+BREAKFAST_CATEGORY = re.compile(r"^(?:breakfast cereals|ready-to-eat cereal.*|grits and other cooked cereals|oatmeal|"
+                                r"pancakes, waffles, french toast|egg/breakfast sandwiches.*)$")
+# * a snack is what people snack on: fruit, nuts and seeds, yogurt, cheese, crackers, popcorn, pretzels, bars,
+#   raw vegetables, a hard-boiled egg, hummus; not a plate of pasta or canned tomatoes.
+SNACK_CATEGORY_WHOLE = re.compile(
+    r"^(?:fruits and fruit juices|citrus fruits|other fruits and fruit salads|dried fruits|apples|bananas|pears|"
+    r"pineapple|peaches and nectarines|mango and papaya|blueberries and other berries|strawberries|grapes|melons|"
+    r"nut and seed products|nuts and seeds|snacks|yogurt, regular|yogurt, greek|plant-based yogurt|cheese|"
+    r"cottage/ricotta cheese|cereal bars|nutrition bars|popcorn|crackers, excludes saltines|saltine crackers|"
+    r"pretzels/snack mix|vegetables and vegetable products|other vegetables and combinations|carrots|other red and "
+    r"orange vegetables|other dark green vegetables|dairy and egg products|eggs and omelets|smoothies and grain "
+    r"drinks|bean, pea, legume dishes|legumes and legume products|tortilla, corn, other chips|rice cakes)$")
+SNACK_VEGETABLE_CATEGORY = re.compile(r"vegetable|carrots|legume")
+SNACK_VEGETABLE_NAME = re.compile(
+    r"^(?:carrots?|baby carrots|celery|cucumbers?|peppers?, (?:sweet|bell)|tomatoes?, (?:cherry|grape)|broccoli|"
+    r"cauliflower|snow peas|sugar snap|peas, edible-podded|radish(?:es)?|jicama|yambean|kohlrabi)\b.*\braw\b|"
+    r"\b(?:hummus|edamame|salsa|guacamole)\b|\broasted\b.*\b(?:chickpeas|garbanzo)", re.IGNORECASE)
+SNACK_DAIRY_EGG_NAME = re.compile(r"^(?:cheese|yogurt|kefir|cottage cheese)\b|\bhard-?boiled\b|\bdeviled\b|"
+                                  r"^egg, whole, cooked, hard", re.IGNORECASE)
 BRAND = re.compile(r"[®™]|\b[A-Z][A-Za-z']*[A-Z]{2,}")     # KELLOGG'S, McDONALD'S, UDI'S: a branded product
 RAW_OK = r"(fruit|vegetable|nut|seed)"   # raw is fine for fruit, vegetables, nuts
 SNACK_CATEGORY = r"fruit|nut|seed|snack|yogurt|cheese|dairy|cereal bars|nutrition bars|vegetables|popcorn|crackers"
@@ -190,6 +236,25 @@ class FoodCatalog:
 
     # ------------------------------------------------------------------ lookups
 
+    @property
+    def serving_grams(self) -> np.ndarray:
+        """A household serving of every food: its first portion's grams per unit (``1 cup`` of soup, ``1 slice``),
+        clipped to 28-350 g; 100 g without portions. Per-serving limits (the low-sodium food filter) use it."""
+        if not hasattr(self, "_serving_grams"):
+            g = np.full(len(self.ids), 100.0)
+            for i, ps in self.portions.items():
+                if ps and ps[0].gram_weight > 0:
+                    g[i] = ps[0].gram_weight / max(ps[0].amount or 1.0, 1e-9)
+            self._serving_grams = np.clip(g, 28.0, 350.0)
+        return self._serving_grams
+
+    def pool_for(self, meal: str) -> np.ndarray:
+        """Stage 2's pool for ``meal`` (breakfast, lunch, dinner, snack) as a row mask: the SQL filter
+        (``meal_ok``) and the meal's own policy (:func:`meal_pool_masks`), computed once per meal."""
+        if not hasattr(self, "_meal_pools"):
+            self._meal_pools = meal_pool_masks(self.names, self.categories, self.meal_ok)
+        return self._meal_pools["snack" if meal == "snack" else meal if meal in self._meal_pools else "lunch"]
+
     def mask(self, food_ids) -> np.ndarray:
         """Boolean row mask of ``food_ids`` (unknown ids ignored)."""
         m = np.zeros(len(self.ids), dtype=bool)
@@ -234,6 +299,31 @@ class FoodCatalog:
                 "category": self.categories[i], "sr_ndb": sid.get("sr_ndb"), "fdc_id": sid.get("fdc_id"),
                 "fndds_code": sid.get("fndds_code"), **{k: p[k] for k in ("energy_kcal", "protein_g", "fat_g", "carb_g")},
                 "portions": [q.__dict__ for q in self.portions.get(i, [])]}
+
+
+def meal_pool_masks(names: list[str], categories: list[str], meal_ok: np.ndarray) -> dict[str, np.ndarray]:
+    """Row masks of what Stage 2 may suggest for each meal (the policy above :data:`NOT_SUGGESTED_CATEGORY`)."""
+    cats = [(c or "").lower() for c in categories]
+    suggested = meal_ok & np.array([not NOT_SUGGESTED_CATEGORY.search(c) and not NOT_SUGGESTED_NAME.search(n)
+                                    for n, c in zip(names, cats)])
+    drink = np.array([bool(DRINK_CATEGORY.search(c)) or (bool(DRINK_NAME.search(n)) and not _is_dish_with_milk(n))
+                      for n, c in zip(names, cats)])
+    milk = np.array([bool(PLAIN_MILK.search(n)) for n in names])
+    breakfast_drink = np.array([bool(BREAKFAST_DRINK.search(n)) for n in names])
+    snack_drink = np.array([bool(SNACK_DRINK.search(n)) for n in names])
+    breakfast_dish = np.array([bool(BREAKFAST_CATEGORY.search(c)) for c in cats])
+    snack = np.array([bool(SNACK_CATEGORY_WHOLE.search(c))
+                      and (not SNACK_VEGETABLE_CATEGORY.search(c) or bool(SNACK_VEGETABLE_NAME.search(n)))
+                      and (c not in ("dairy and egg products", "eggs and omelets") or bool(SNACK_DAIRY_EGG_NAME.search(n)))
+                      for n, c in zip(names, cats)])
+    main = suggested & (~drink | milk) & ~breakfast_dish
+    return {"breakfast": suggested & (~drink | milk | breakfast_drink), "lunch": main, "dinner": main,
+            "snack": suggested & snack & (~drink | milk | snack_drink)}
+
+
+def _is_dish_with_milk(name: str) -> bool:
+    """"Oatmeal, made with milk", "Potato, mashed, made with milk": a dish that names milk, not a drink."""
+    return bool(re.search(r"\b(?:made with|with|and) (?:\w+ )?milk\b|\bmilk (?:gravy|sauce)\b", name, re.IGNORECASE))
 
 
 def _read_kb(kb: KnowledgeBase, ids: list[str]):

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from runtime.catalog import FoodCatalog
-from runtime.filters import FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G, Constraints, hard_filter, without_dislikes
+from runtime.filters import (FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SODIUM_MG_SERVING, FOOD_LOW_SUGAR_G_100G, Constraints,
+                             hard_filter, without_dislikes)
 from runtime.recipe_catalog import RecipeCatalog
 from runtime.text_encoder import TextEncoder
 
@@ -39,7 +40,9 @@ class RequestContext:
         c = f.col
         ok = hard_filter(f.allergen, f.meat, f.fish, f.animal, f.per100[:, c["sodium_mg"]], f.per100[:, c["sugars_g"]],
                          self.cons, FOOD_LOW_SODIUM_MG_100G, FOOD_LOW_SUGAR_G_100G)
-        return ok & without_dislikes(f.names, f.allergen, self.cons.dislikes)
+        if "low_sodium" in self.cons.restrictions:
+            ok &= f.per100[:, c["sodium_mg"]] * f.serving_grams / 100.0 <= FOOD_LOW_SODIUM_MG_SERVING
+        return ok & without_dislikes(f.names, f.allergen, self.cons.dislikes, f.meat)
 
     def preference_row(self) -> np.ndarray:
         """``p = chosen/offered`` per food (0.5 where never offered)."""

@@ -16,6 +16,8 @@ from runtime.allergens import ALIASES
 from runtime.catalog import ALLERGEN_KEYS, contains_any
 
 FOOD_LOW_SODIUM_MG_100G = 400.0     # FDA "low sodium" is 140 mg/serving; per 100 g the pool keeps ≤ 400 mg
+FOOD_LOW_SODIUM_MG_SERVING = 480.0  # and per household serving (FDA's "healthy" ceiling for one food): 1 cup of
+#                                     canned soup at 300 mg/100 g passes the per-100 g limit but not this one
 FOOD_LOW_SUGAR_G_100G = 10.0
 
 
@@ -93,6 +95,36 @@ DISLIKE_CLASS_WORDS = {"dairy", "lactose", "seafood", "shellfish", "crustacean",
                        "sesame"}
 
 
+# Dislikes that name a class of meats whose members' names need not say the word: "no red meat" is bacon, ham, a
+# burger and a steak too; "no pork" is bacon and ham; "no beef" is a burger and pastrami. "meat" (and "meats")
+# uses the rows' own meat flag (``meat=``), as the vegetarian filter does. Poultry and meatless versions of those
+# foods ("turkey bacon", "Bacon, meatless") are not red meat.
+_RED_MEAT = (r"beef|pork|lamb|veal|mutton|goat|venison|bison|buffalo|elk|boar|rabbit|ham|hams|bacon|sausages?|"
+             r"pepperoni|salami|bologna|chorizo|prosciutto|pancetta|guanciale|mortadella|pastrami|steaks?|sirloin|"
+             r"rib-?eye|t-bone|brisket|tenderloin|filet mignon|oxtail|burgers?|hamburgers?|cheeseburgers?|meatballs?|"
+             r"meatloaf|hot ?dogs?|frankfurters?|franks?|wieners?|bratwursts?|kielbasa|spare ?ribs|short ribs|"
+             r"back ribs|pork chops?|lard|jerky|gyros?|carnitas|barbacoa|corned|liver|kidneys?|tripe")
+_PORK = (r"pork|ham|hams|bacon|prosciutto|pancetta|guanciale|pepperoni|salami|chorizo|mortadella|lard|spare ?ribs|"
+         r"back ribs|carnitas|sausages?|hot ?dogs?|frankfurters?|bratwursts?|kielbasa")
+_BEEF = (r"beef|steaks?|sirloin|rib-?eye|t-bone|brisket|filet mignon|oxtail|burgers?|hamburgers?|cheeseburgers?|"
+         r"pastrami|corned|veal|barbacoa|meatballs?|meatloaf")
+_POULTRY = r"chicken|turkey|duck|goose|hen|poultry|quail|pheasant|squab"
+MEAT_CLASS_DISLIKES = {"red meat": _RED_MEAT, "red meats": _RED_MEAT, "pork": _PORK, "beef": _BEEF, "poultry": _POULTRY}
+MEAT_FLAG_DISLIKES = {"meat", "meats", "animal meat"}
+_OTHER_VERSION = re.compile(rf"\b(?:{_POULTRY}|soy|tofu)\s+(?:bacon|ham|sausages?|burgers?|hot ?dogs?|frankfurters?|"
+                            r"bologna|salami|pastrami|pepperoni|meatballs?|meatloaf|jerky|chorizo)\b", re.IGNORECASE)
+_MEATLESS = re.compile(r"\b(?:meatless|vegetarian|vegan|veggie|plant-based|imitation|meat substitutes?)\b", re.IGNORECASE)
+
+
+def _names_meat_class(texts: list[str], word: str) -> np.ndarray:
+    """Rows whose text names a member of the disliked meat class ``word`` (:data:`MEAT_CLASS_DISLIKES`); for the
+    red-meat classes, not the poultry versions ("turkey bacon") nor a meatless food ("Bacon, meatless")."""
+    rx = re.compile(rf"\b(?:{MEAT_CLASS_DISLIKES[word]})\b", re.IGNORECASE)
+    if word == "poultry":
+        return np.array([bool(rx.search(t)) for t in texts])
+    return np.array([bool(rx.search(_OTHER_VERSION.sub(" ", t))) and not _MEATLESS.search(t) for t in texts])
+
+
 def disliked_allergens(dislikes: set[str]) -> set[str]:
     """Allergen keys that disliked class words name ("no dairy" -> milk, "no seafood" -> fish and shellfish): a
     food or recipe labelled as containing one is disliked even when its name does not say the word. Single foods
@@ -101,8 +133,17 @@ def disliked_allergens(dislikes: set[str]) -> set[str]:
     return {k for d in words & DISLIKE_CLASS_WORDS for k in ALIASES.get(d, ())}
 
 
-def without_dislikes(texts: list[str], allergen: np.ndarray, dislikes: set[str]) -> np.ndarray:
-    """The dislike filter: rows that name no disliked word and contain no allergen a disliked class word names."""
+def without_dislikes(texts: list[str], allergen: np.ndarray, dislikes: set[str],
+                     meat: np.ndarray | None = None) -> np.ndarray:
+    """The dislike filter: rows that name no disliked word, contain no allergen a disliked class word names, name
+    no member of a disliked meat class ("red meat": bacon, a burger) and, for "no meat", carry no meat flag."""
     ok = without_words(texts, dislikes)
     keys = disliked_allergens(dislikes)
-    return ok & ~contains_any(allergen, sorted(keys)) if keys else ok
+    if keys:
+        ok &= ~contains_any(allergen, sorted(keys))
+    words = {d.lower().strip() for d in dislikes}
+    for w in sorted(words & set(MEAT_CLASS_DISLIKES)):
+        ok &= ~_names_meat_class(texts, w)
+    if words & MEAT_FLAG_DISLIKES and meat is not None:
+        ok &= ~np.asarray(meat, bool)
+    return ok

@@ -687,7 +687,9 @@ DISLIKE_RX = re.compile(r"(?:^|[,;]\s*|\b(?:and|but)\s+(?:also\s+)?|\b(?:i|who)\
                         r"dislikes?|detests?|loathes?|can't stand|cannot stand)\s+(?P<x>(?:(?!\bbut\b)[^.,;!?])+)|"
                         r"\bnothing (?:too )?(?P<u>spicy|fried|greasy|sweet|fishy|raw|deep[- ]fried)\b|\bi\s+(?:don't|do not|won't|never|dont)\s+"
                         r"(?:like|want|eat|do)\s+(?P<y>[^.,;!?]+)|\bnot (?:a (?:big |huge )?fan of|into)\s+"
-                        r"(?P<z>[^.,;!?]+)|\b(?:sick|tired) of\s+(?P<w>[^.,;!?]+)|^(?:and\s+|also\s+|please\s+|but\s+)?(?:no|without|"
+                        r"(?P<z>[^.,;!?]+)|\b(?:sick|tired) of\s+(?P<w>[^.,;!?]+)|\bi\s+(?:try to\s+|always\s+|usually\s+)?(?:avoid|stay away from|"
+                        r"steer clear of|gave up|cut out)\s+(?!(?:carbs?|carbohydrates?|sugars?|salt|sodium|fats?|calories|"
+                        r"gluten|sweets|junk)\b)(?P<s>[^.,;!?]+)|^(?:and\s+|also\s+|please\s+|but\s+)?(?:no|without|"
                         r"hold the|skip the|nothing with|avoid|avoiding)\s+(?P<v>[a-z][a-z ]{1,30})|"
                         # "zucchini, squash, beets are a hard no", "bell peppers are gross", "coconut anything = no"
                         r"(?:^|:\s*|\band\s+)(?P<t>[a-z][a-z ,&']{1,60}?)\s+(?:(?:is|are)\s+(?:a\s+)?(?:hard\s+|big\s+|definite\s+)?"
@@ -743,7 +745,7 @@ EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|
                           r"high in fib(?:er|re)|full of fib(?:er|re)",
             "low-fat": r"low[- ]fat|less fat|lean\b|low in fat|low in (?:both )?carbs(?: and|,) fat|low in (?:both )?fat|"
                        + less_of(r"fat|fats|fatty (?:food|foods|stuff)|greasy (?:food|foods|stuff)"),
-            "light": r"\blight\b(?! on| beers?\b| mayo| yogh?urt| cream| sour cream| cheese| dressing| rum| syrup| soy"
+            "light": r"\blighter\b(?! fluid)|\blight\b(?! on| beers?\b| mayo| yogh?urt| cream| sour cream| cheese| dressing| rum| syrup| soy"
                      r"| bread| roast| brown)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
                      r"small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
@@ -758,6 +760,11 @@ MEAL_WITH = re.compile(r"^\W*(?:(?:a|an|some|the|any|quick|easy|healthy|light|si
 WANTED = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
                     r"the\s+)?(?P<x>[a-z][a-z ]{2,30}?)(?=\s*(?:[?.!,;]|$|\bplease\b|\bfor\b|\band\b|\bor\b|\bfrom\b|"
                     r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)
+# nutrients a person may ask for that the meal targets do not carry: read as not understood, never as an
+# ingredient ("with iron" must not favour foods whose names say "iron")
+MICRONUTRIENT = re.compile(r"^(?:(?:lots of|more|extra|enough|plenty of|some|high|rich in)\s+)?(?:iron|calcium|vitamins?(?: [a-k]\d*)?|"
+                           r"potassium|magnesium|zinc|folate|folic acid|omega[- ]?3s?|b12|vitamin b12|iodine|"
+                           r"selenium|antioxidants?|electrolytes?|minerals?)$", re.IGNORECASE)
 NOT_WANTED = re.compile(r"^(?:what|whatever|less|more|lots|high|low|no|little|few|fewer|plenty|extra|it|that|this|them|"
                         r"my|our|me|us|food|something|anything|stuff|what's|whats)\b", re.IGNORECASE)
 FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freezer|at home|in the house|"

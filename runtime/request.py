@@ -407,7 +407,9 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
     req.emphasis += [e for e in emphasis if e not in req.emphasis]
     for m in lx.WANTED.finditer(clause):
         x = m.group("x").strip().lower()
-        if not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
+        if lx.MICRONUTRIENT.match(x):         # "a breakfast with iron": a nutrient the targets do not carry
+            _add(req.not_understood, [f"{x} (a nutrient the targets do not include)"])
+        elif not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
             _add(req.wanted, [x])
     have = lx.HAVE_FOODS.match(clause) if home else None
     if have and not lx.CONDITION_RX["diabetes"].search(clause):

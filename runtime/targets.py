@@ -37,6 +37,7 @@ PA_COEF = {"male": {"sedentary": 1.00, "moderate": 1.11, "active": 1.25, "very_a
 MACRO_SPLIT = {"balanced": {"carb": 0.55, "protein": 0.18, "fat": 0.27},
                "low_carb": {"carb": 0.20, "protein": 0.30, "fat": 0.50}}
 CARB_RANGE = {"balanced": (0.45, 0.65), "low_carb": (0.0, 0.26)}
+LOW_CARB_SHARE = 0.24   # a low-carb request's carbohydrate share of energy, inside the low-carb band's 26 %
 SODIUM_DAY = {"default": 2300.0, "low": 1500.0}
 CONDITIONS = {"none", "diabetes", "hypertension", "obesity"}
 RESTRICTIONS = {"low_sodium", "low_sugar", "vegetarian", "vegan", "pescatarian"}
@@ -205,8 +206,16 @@ def adjust_for_emphasis(target: MealTarget, emphasis: list[str]) -> MealTarget:
         target.carb_g = max(0.0, target.carb_g - extra)        # same energy: the added protein replaces carbs
         target.reasons.append("high-protein request: protein target × 1.5, in place of carbohydrate")
     if "low-carb" in emphasis and target.diet != "low_carb":
-        target.carb_g *= 0.6
-        target.reasons.append("low-carb request: carbohydrate target × 0.6")
+        # low carbohydrate as the diabetes plan reads it: under 26 % of energy (the ADA 2019 cut-off); the energy
+        # taken out goes to protein and fat in that plan's 30 : 50 proportion, so the meal's energy stays
+        cap = LOW_CARB_SHARE * target.energy_kcal / 4.0
+        if target.carb_g > cap:
+            freed = 4.0 * (target.carb_g - cap)
+            target.carb_g = cap
+            target.protein_g += 0.375 * freed / 4.0
+            target.fat_g += 0.625 * freed / 9.0
+        target.reasons.append(f"low-carb request: carbohydrate at most {LOW_CARB_SHARE:.0%} of energy, "
+                              "the rest from protein and fat")
     if "high-fiber" in emphasis:
         target.fiber_g *= 1.5
         target.reasons.append("high-fiber request: fibre target × 1.5")

@@ -36,6 +36,9 @@ PLATE_PER_GROUP = 12  # candidate families per MyPlate group (and as many ungrou
 # plain order)
 DITHER_MARGIN, DITHER_TEMPERATURE = 0.15, 0.04
 PLATE_FILL = 0.6     # a pick lowers its groups' need by this much (the next pick leans on another group)
+LOW_CARB_TARGET_SHARE = 0.26   # a target whose carbohydrate share is inside the low-carb band (ADA: < 26 %)
+LOW_CARB_FOOD_SHARE = 0.30     # ... draws on foods with at most this carbohydrate share of energy
+LOW_CARB_VEG_G_100G = 10.0     # or vegetables with at most this much carbohydrate per 100 g
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
 
 
@@ -90,15 +93,30 @@ def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     family they use) or FNDDS foods as eaten, narrowed to what the home has when the request asks for it and the
     home has any such food."""
     f = ctx.foods
-    base = (f.snack_ok if target.meal == "snack" else f.meal_ok) & ctx.allowed_foods()
+    base = f.pool_for(target.meal) & ctx.allowed_foods()
     if ctx.recipes is not None:     # what people eat: an FNDDS food as eaten, or an ingredient some recipe uses
         used = ctx.recipes.food_popularity > 0     # by its family too: cooked chicken counts
         base &= used | np.array([str(x).startswith("fndds") for x in f.sources])
+    if target.macro_fractions()[2] <= LOW_CARB_TARGET_SHARE:     # a low-carb meal is built of low-carb foods
+        low = low_carb_foods(f)
+        if (base & low).any():
+            base = base & low
     if ctx.from_home and ctx.available:
         avail = f.mask(ctx.available)
         if (base & avail).any():
             base = base & avail
     return np.flatnonzero(base)
+
+
+def low_carb_foods(f) -> np.ndarray:
+    """Foods fit for a low-carb plate: carbohydrate at most :data:`LOW_CARB_FOOD_SHARE` of their energy, or mainly
+    a vegetable with at most :data:`LOW_CARB_VEG_G_100G` g per 100 g (broccoli is carbohydrate by energy, not by
+    amount). A lasagna, jambalaya or a granola bar is neither."""
+    c = f.col
+    p, fat, carb = f.per100[:, c["protein_g"]], f.per100[:, c["fat_g"]], f.per100[:, c["carb_g"]]
+    e = np.maximum(4 * p + 9 * fat + 4 * carb, 1e-9)
+    veg = f.groups[:, GROUPS.index("vegetables")] >= 0.5
+    return (4 * carb / e <= LOW_CARB_FOOD_SHARE) | (veg & (carb <= LOW_CARB_VEG_G_100G))
 
 
 def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: list[int] | None = None) -> list[dict]:

@@ -146,7 +146,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     anchors = rows if not anchor_rows else np.unique(np.concatenate([rows, np.asarray(anchor_rows, dtype=np.int64)]))
     widened = len(anchors) > len(np.unique(rows))      # the anchors add foods beyond the ones shown
     t = rescore(ctx, pool, rows, target, s, anchors)
-    no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes)
+    no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes, r.meat[pool])
     misses = macro_misses(ctx, target)[pool]
     macro = misses == 0
     masks = {"strict": macro & (t["overlap"] > 0) & no_dislike, "drop_macros": (t["overlap"] > 0) & no_dislike,

@@ -1,0 +1,125 @@
+"""What Stage 2 may suggest for a meal, meat-class dislikes, the low-carb plate and low-sodium servings."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from runtime.catalog import NUTRIENTS, meal_pool_masks
+from runtime.filters import without_dislikes
+from runtime.food_groups import group_matrix
+from runtime.request import parse_request
+from runtime.stages.foods import low_carb_foods
+from runtime.targets import MealTarget, adjust_for_emphasis
+
+FOODS = [  # (name, category)
+    ("Cucumber, for use on a sandwich", "Vegetables on a sandwich"),
+    ("Lasagna with chicken or turkey", "Pasta mixed dishes, excludes macaroni and cheese"),
+    ("Cheese, cheddar", "Cheese"),
+    ("Tomatoes, canned, red, ripe, diced", "Vegetables and Vegetable Products"),
+    ("Carrots, raw", "Vegetables and Vegetable Products"),
+    ("Broccoli, cooked, boiled, drained, without salt", "Vegetables and Vegetable Products"),
+    ("Grapefruit, raw, pink and red, all areas", "Fruits and Fruit Juices"),
+    ("Orange juice, raw", "Fruits and Fruit Juices"),
+    ("Hot chocolate / cocoa, reduced sugar, made with non-dairy milk", "Plant-based milk"),
+    ("Milk, low fat (1%)", "Milk, lowfat"),
+    ("Oatmeal, made with milk, fat added", "Oatmeal"),
+    ("Doughnut, glazed", "Doughnuts, sweet rolls, pastries"),
+    ("Coconut cream, canned, sweetened", "Milk substitutes"),
+    ("Cheeseburger (McDonalds)", "Burgers (single code)"),
+    ("Chicken breast, roasted", "Chicken, whole pieces"),
+    ("Yogurt, Greek, plain, nonfat", "Yogurt, Greek"),
+    ("Fruit smoothie, NFS", "Smoothies and grain drinks"),
+    ("Egg, whole, cooked, hard-boiled", "Dairy and Egg Products"),
+    ("Cream, fluid, half and half", "Dairy and Egg Products"),
+    ("Fruit, chocolate covered", "Candy containing chocolate"),
+]
+
+
+@pytest.fixture(scope="module")
+def pools():
+    names = [n for n, _ in FOODS]
+    masks = meal_pool_masks(names, [c for _, c in FOODS], np.ones(len(FOODS), bool))
+    return {m: {n for n, ok in zip(names, mask) if ok} for m, mask in masks.items()}
+
+
+def test_parts_of_other_foods_and_sweets_are_never_suggested(pools):
+    for meal in ("breakfast", "lunch", "dinner", "snack"):
+        for name in ("Cucumber, for use on a sandwich", "Tomatoes, canned, red, ripe, diced", "Doughnut, glazed",
+                     "Coconut cream, canned, sweetened", "Cheeseburger (McDonalds)", "Cream, fluid, half and half",
+                     "Fruit, chocolate covered"):
+            assert name not in pools[meal], (meal, name)
+
+
+def test_drinks_and_breakfast_dishes_by_meal(pools):
+    assert "Hot chocolate / cocoa, reduced sugar, made with non-dairy milk" not in pools["dinner"]
+    assert "Orange juice, raw" in pools["breakfast"] and "Orange juice, raw" not in pools["lunch"]
+    assert "Milk, low fat (1%)" in pools["dinner"]                      # plain milk is MyPlate dairy
+    assert "Oatmeal, made with milk, fat added" in pools["breakfast"]   # a dish that names milk is not a drink
+    assert "Oatmeal, made with milk, fat added" not in pools["dinner"]
+    assert "Grapefruit, raw, pink and red, all areas" in pools["lunch"]  # "Fruits and Fruit Juices" is not a drink
+
+
+def test_a_snack_is_what_people_snack_on(pools):
+    snack = pools["snack"]
+    assert {"Cheese, cheddar", "Carrots, raw", "Yogurt, Greek, plain, nonfat", "Fruit smoothie, NFS",
+            "Egg, whole, cooked, hard-boiled", "Grapefruit, raw, pink and red, all areas"} <= snack
+    # "excludes macaroni and cheese" is not the cheese category; cooked broccoli is a side, not a snack
+    assert not snack & {"Lasagna with chicken or turkey", "Broccoli, cooked, boiled, drained, without salt",
+                        "Chicken breast, roasted"}
+
+
+@pytest.mark.parametrize("dislike,gone,kept", [
+    ("red meat", ["Bacon, lettuce, tomato sandwich on wheat", "Hamburger, plain", "Ham and cheese sandwich",
+                  "Beef, ground"], ["Turkey bacon, cooked", "Bacon, meatless", "Chicken breast, roasted",
+                                    "Beefsteak tomatoes, raw"]),
+    ("pork", ["Bacon, lettuce, tomato sandwich on wheat", "Pork and beans"], ["Beef, ground", "Turkey ham"]),
+    ("beef", ["Hamburger, plain", "Chicken and beef stir fry"], ["Ham and cheese sandwich"]),
+    ("poultry", ["Turkey bacon, cooked", "Chicken breast, roasted"], ["Beef, ground"]),
+])
+def test_meat_class_dislikes_name_their_members(dislike, gone, kept):
+    texts = gone + kept
+    ok = without_dislikes(texts, np.zeros((len(texts), 11), np.int8), {dislike})
+    assert not ok[:len(gone)].any() and ok[len(gone):].all()
+
+
+def test_no_meat_uses_the_meat_flag():
+    texts = ["Beans and franks", "Rice, white, cooked"]
+    ok = without_dislikes(texts, np.zeros((2, 11), np.int8), {"meat"}, meat=np.array([True, False]))
+    assert ok.tolist() == [False, True]
+
+
+def test_low_carb_plate_keeps_vegetables_and_drops_starchy_dishes():
+    names = ["Broccoli, cooked", "Chicken breast, roasted", "Lasagna, meat", "Granola bar", "Cheese, cheddar"]
+    per100 = np.zeros((len(names), len(NUTRIENTS)))
+    col = {k: j for j, k in enumerate(NUTRIENTS)}
+    for i, (p, f, c) in enumerate([(2.4, 0.4, 7.2), (31, 3.6, 0), (8, 6, 16), (10, 20, 64), (25, 33, 1.3)]):
+        per100[i, col["protein_g"]], per100[i, col["fat_g"]], per100[i, col["carb_g"]] = p, f, c
+    cats = ["Vegetables and Vegetable Products", "Poultry Products", "Pasta mixed dishes", "Cereal bars", "Cheese"]
+    f = SimpleNamespace(col=col, per100=per100, groups=group_matrix(names, cats))
+    assert low_carb_foods(f).tolist() == [True, True, False, False, True]
+
+
+def test_a_low_carb_request_is_under_the_low_carb_band_at_the_same_energy():
+    t = MealTarget(meal="dinner", diet="balanced", energy_kcal=700.0, protein_g=30.0, fat_g=22.0, carb_g=96.0,
+                   fiber_g=9.0, carb_pct_range=(0.45, 0.65), sodium_mg_max=700.0, sugars_g_max=25.0,
+                   sat_fat_g_max=8.0, daily_energy_kcal=2000.0, reasons=[])
+    e0 = 4 * t.protein_g + 9 * t.fat_g + 4 * t.carb_g
+    adjust_for_emphasis(t, ["low-carb"])
+    e1 = 4 * t.protein_g + 9 * t.fat_g + 4 * t.carb_g
+    assert 4 * t.carb_g / t.energy_kcal <= 0.26 and abs(e1 - e0) < 1e-6
+
+
+@pytest.mark.parametrize("text,dislikes", [("I avoid beef. lunch?", ["beef"]),
+                                           ("I try to avoid red meat, what is good for dinner", ["red meat"]),
+                                           ("I stay away from dairy and pork, lunch ideas", ["dairy", "pork"]),
+                                           ("I avoid carbs, dinner?", [])])
+def test_avoid_is_a_dislike_but_not_for_nutrients(text, dislikes):
+    assert parse_request(text).dislikes == dislikes
+
+
+def test_a_micronutrient_asked_for_is_reported_not_an_ingredient():
+    p = parse_request("I'm pregnant and vegetarian, suggest a breakfast with iron")
+    assert p.wanted == [] and any("iron" in x for x in p.not_understood)
+    assert parse_request("lunch that's lighter please").emphasis == ["light"]
