@@ -51,10 +51,12 @@ NOT_SUGGESTED_CATEGORY = re.compile(
     r"^(?:vegetables on a sandwich|olives, pickles, pickled vegetables|milk substitutes|sweets|candy containing "
     r"chocolate|candy not containing chocolate|cakes and pies|cookies and brownies|doughnuts, sweet rolls, pastries|"
     r"ice cream and frozen dairy desserts|pudding|gelatins, ices, sorbets|fruit drinks|sugars)$")
-NOT_SUGGESTED_NAME = re.compile(r"\bfor use on a sandwich\b|\bsolids and liquids\b|\balcoholic\b|\bcoconut (?:cream|milk)\b|"
+NOT_SUGGESTED_NAME = re.compile(r"^(?:cookies?|cakes?|pies?|brownies?|doughnuts?|danish|pastr(?:y|ies)|candies|frostings?|"
+                                r"puddings?|ice creams?|desserts?)\b|\bfor use on a sandwich\b|\bsolids and liquids\b|\balcoholic\b|\bcoconut (?:cream|milk)\b|"
                                 r"\bcanned\b.*\b(?:diced|crushed|puree|paste|stewed|wedges|whole)\b|"
                                 r"\b(?:pie|pastry) filling\b|\b(?:chocolate|yogurt|sugar|carob)[- ](?:covered|coated)\b|\bcandied\b|"
-                                r"\((?-i:[A-Z])[^)]*\)$|\bhalf and half\b|^(?:lemons?|limes?|lemon peel|lime peel), raw\b|\bcream, (?:light|heavy|whipping)",
+                                r"\((?-i:[A-Z])[^)]*\)$|\bcrude\b|\bsubstitute\b|^buttermilk\b|^soup\b.*\b(?:canned|ready-to-serve|condensed)\b|"
+                                r"\b(?:canned|ready-to-serve)\b.*\bsoup\b|\bdulce de leche\b|\bhalf and half\b|^(?:lemons?|limes?|lemon peel|lime peel), raw\b|\bcream, (?:light|heavy|whipping)",
                                 re.IGNORECASE)
 # * drinks: not a dish of lunch or dinner (plain milk aside, which MyPlate counts as dairy); at breakfast plain
 #   milk, 100 % juice and smoothies; as a snack smoothies, milk and yogurt drinks;
@@ -63,12 +65,51 @@ DRINK_CATEGORY = re.compile(r"^(?:beverages|citrus juice|apple juice|other fruit
                             r"fruit drinks|soft drinks|milk, .*)$")
 DRINK_NAME = re.compile(r"\b(?:coconut water|juice(?! pack)(?!-packed)|drinks?|beverages?|cocoa|hot chocolate|smoothie|"
                         r"shakes?|nectar|lemonade|soda|tea|coffee)\b(?<!in juice)(?<!with juice)", re.IGNORECASE)
-PLAIN_MILK = re.compile(r"^(?:milk|buttermilk|milk, (?:whole|lowfat|low fat|reduced fat|nonfat|fat free|skim))\b(?!.*"
+PLAIN_MILK = re.compile(r"^(?:milk|milk, (?:whole|lowfat|low fat|reduced fat|nonfat|fat free|skim))\b(?!.*"
                         r"\b(?:chocolate|strawberry|flavored|sweetened|dry|evaporated|condensed|goat|human)\b)",
                         re.IGNORECASE)
 BREAKFAST_DRINK = re.compile(r"\b(?:juice, 100%|100% juice|smoothie)\b|^(?:orange|grapefruit|apple|pineapple|tomato|"
                              r"vegetable|carrot) juice\b|^(?:orange|grapefruit|apple) juice", re.IGNORECASE)
 SNACK_DRINK = re.compile(r"\bsmoothie\b|^yogurt|\bkefir\b|\blassi\b", re.IGNORECASE)
+# * breakfast is what people have for breakfast: cereal, oatmeal and porridges, eggs, breakfast sandwiches and
+#   burritos, pancakes and waffles, bread and bagels, yogurt, cheese, milk, fruit and juice, bacon, sausage and
+#   ham, nuts and nut butters, smoothies, potatoes as hash browns, avocado and raw tomato, and the breakfast
+#   dishes of other cuisines by name; not canned soup, beans and rice or a plate of cooked vegetables;
+BREAKFAST_ANY_CATEGORY = re.compile(
+    r"^(?:breakfast cereals|ready-to-eat cereal.*|oatmeal|grits and other cooked cereals|eggs and omelets|"
+    r"egg/breakfast sandwiches.*|pancakes, waffles, french toast|bagels and english muffins|yeast breads|"
+    r"biscuits, muffins, quick breads|yogurt, .*|plant-based yogurt|cheese|cottage/ricotta cheese|milk, .*|"
+    r"plant-based milk|citrus juice|apple juice|other fruit juice|fruits and fruit juices|citrus fruits|other fruits "
+    r"and fruit salads|dried fruits|apples|bananas|pears|pineapple|peaches and nectarines|mango and papaya|"
+    r"blueberries and other berries|strawberries|grapes|melons|bacon|sausages|"
+    r"smoothies and grain drinks|cereal bars|nutrition bars|tortillas|breakfast cereals)$")
+_BREAKFAST_NUTS = (r"\b(?:almonds?|walnuts?|pecans?|cashews?|peanut butter|almond butter|nut butter|chia|flax\w*|"
+                   r"sunflower|pumpkin seeds|hazelnuts?|pistachios?|mixed nuts|peanuts)\b")
+BREAKFAST_BY_NAME = {  # category -> the names of it that are breakfast
+    "dairy and egg products": r"^(?:eggs?|cheese|yogurt|milk|kefir|cottage)\b",
+    "baked products": r"^(?:bread|english muffins?|bagels?|muffins?|biscuits?|pancakes?|waffles?|french toast|toast|"
+                      r"croissants?|crepes?|rolls?, (?:sweet|breakfast))\b",
+    "cereal grains and pasta": r"^(?:oats?|oat bran|grits|farina|cream of wheat|quinoa|buckwheat|millet|porridge|"
+                               r"amaranth|teff)\b",
+    "sausages and luncheon meats": r"\b(?:bacon|sausages?|ham|breakfast)\b",
+    "pork products": r"\b(?:bacon|sausages?|ham|canadian bacon)\b",
+    "cold cuts and cured meats": r"\b(?:bacon|ham|sausages?)\b",
+    "pork": r"\b(?:bacon|ham|sausages?)\b",
+    "vegetables and vegetable products": r"^(?:avocados?|tomatoes?, (?:red, )?(?:ripe, )?raw|spinach, raw)\b|"
+                                         r"\bhash ?browns?\b",
+    "other vegetables and combinations": r"^(?:avocados?|tomatoes?, raw)\b",
+    "french fries and other fried white potatoes": r"\b(?:hash ?browns?|home fries|o'brien)\b",
+    "burritos and tacos": r"\b(?:eggs?|breakfast|huevos)\b",
+    "nut and seed products": _BREAKFAST_NUTS,
+    "nuts and seeds": _BREAKFAST_NUTS,
+}
+BREAKFAST_NAME = re.compile(r"\b(?:congee|porridge|jook|arepas?|idli|dosa|upma|poha|paratha|chilaquiles|huevos|shakshuka|"
+                            r"frittata|quiche|omelets?|omelettes?|breakfast|granola|muesli|pan dulce|conchas?|"
+                            r"grits|oatmeal|cream of wheat|hash ?browns?)\b", re.IGNORECASE)
+# * bare bread, rolls and buns are not a lunch or dinner; nor is yogurt or cottage cheese a dinner;
+BARE_BREAD = re.compile(r"^(?:rolls?|buns?|bread|breadsticks?|bagels?|english muffins?|croissants?|biscuits?)\b(?!.*"
+                        r"\b(?:pudding|stuffing|dressing|sandwich)\b)", re.IGNORECASE)
+NOT_DINNER = re.compile(r"^(?:yogurt|cottage cheese|cheese, cottage)\b|\bparfait\b|\bcereal\b", re.IGNORECASE)
 # * breakfast dishes are not lunch or dinner (cereal, oatmeal, pancakes, breakfast sandwiches);
 BREAKFAST_CATEGORY = re.compile(r"^(?:breakfast cereals|ready-to-eat cereal.*|grits and other cooked cereals|oatmeal|"
                                 r"pancakes, waffles, french toast|egg/breakfast sandwiches.*)$")
@@ -220,8 +261,7 @@ class FoodCatalog:
         allergen = np.array([[ALLERGEN_CODE[s[a]] for a in ALLERGEN_KEYS] for s in status], dtype=np.int8)
         meat = np.array([is_meat_food(n, c) for n, c in zip(names, cats)])
         fish = np.array([bool(FISH_CATEGORY.search(c or "")) for c in cats]) | contains_any(allergen, FISH_ALLERGENS)
-        animal = meat | fish | np.array([bool(ANIMAL_NAME.search(n)) or "dairy" in (c or "").lower()
-                                         for n, c in zip(names, cats)])
+        animal = animal_foods(names, cats, allergen, meat | fish)
         fam = [family_key(n) for n in names]
         fam_ids = {f: i for i, f in enumerate(sorted(set(fam)))}
         cat_ids = {c: i for i, c in enumerate(sorted(set(cats)))}
@@ -301,6 +341,14 @@ class FoodCatalog:
                 "portions": [q.__dict__ for q in self.portions.get(i, [])]}
 
 
+def animal_foods(names: list[str], categories: list[str], allergen: np.ndarray, meat_or_fish: np.ndarray) -> np.ndarray:
+    """Not vegan: meat or fish, a milk or egg word in the name or the category, or a milk or egg *contains* label
+    ("Mozzarella sticks, breaded" in "Cheese", "Lasagna, meatless"), as recipes read it."""
+    words = np.array([bool(ANIMAL_NAME.search(n)) or bool(re.search(r"dairy|cheese|yogurt|\beggs?\b", (c or "").lower()))
+                      for n, c in zip(names, categories)])
+    return np.asarray(meat_or_fish, bool) | contains_any(allergen, ("milk", "egg")) | words
+
+
 def meal_pool_masks(names: list[str], categories: list[str], meal_ok: np.ndarray) -> dict[str, np.ndarray]:
     """Row masks of what Stage 2 may suggest for each meal (the policy above :data:`NOT_SUGGESTED_CATEGORY`)."""
     cats = [(c or "").lower() for c in categories]
@@ -316,8 +364,12 @@ def meal_pool_masks(names: list[str], categories: list[str], meal_ok: np.ndarray
                       and (not SNACK_VEGETABLE_CATEGORY.search(c) or bool(SNACK_VEGETABLE_NAME.search(n)))
                       and (c not in ("dairy and egg products", "eggs and omelets") or bool(SNACK_DAIRY_EGG_NAME.search(n)))
                       for n, c in zip(names, cats)])
-    main = suggested & (~drink | milk) & ~breakfast_dish
-    return {"breakfast": suggested & (~drink | milk | breakfast_drink), "lunch": main, "dinner": main,
+    main = suggested & (~drink | milk) & ~breakfast_dish & ~np.array([bool(BARE_BREAD.search(n)) for n in names])
+    breakfast = np.array([bool(BREAKFAST_ANY_CATEGORY.search(c)) or bool(BREAKFAST_NAME.search(n))
+                          or (c in BREAKFAST_BY_NAME and bool(re.search(BREAKFAST_BY_NAME[c], n, re.IGNORECASE)))
+                          for n, c in zip(names, cats)])
+    dinner = main & ~np.array([bool(NOT_DINNER.search(n)) for n in names])
+    return {"breakfast": suggested & breakfast & (~drink | milk | breakfast_drink), "lunch": main, "dinner": dinner,
             "snack": suggested & snack & (~drink | milk | snack_drink)}
 
 

@@ -26,8 +26,23 @@ DESSERT_TITLE = re.compile(r"\b(?:cakes?|cupcakes?|cookies?|brownies?|blondies?|
                            r"doughnuts?|danish|pastr(?:y|ies)|macaroons?|meringues?|brittle|toffee|bars?|"
                            r"frappe|milkshake|shake|smoothie|punch|cocktail|martini|margarita|liqueur|sangria)\b",
                            re.IGNORECASE)
+# a loaf or rolls baked to go with a meal, not a meal ("Italian Bread I", "Angie's Perfect Dinner Rolls"); sweet
+# quick breads, French toast, bread puddings, stratas and sandwiches are dishes (for a snack a loaf is fine)
+BREAD_LOAF = re.compile(r"\b(?:breads?|loaf|loaves|rolls|buns|baguettes?|focaccia|sourdough|challah|brioche|ciabatta|"
+                        r"boule|bagels|breadsticks|flatbreads?|naan|rye)\s*(?:[IVX]+|\d+)?\s*(?:\([^)]*\))?$", re.IGNORECASE)
+BREAD_DISH = re.compile(r"\b(?:french toast|pudding|strata|sandwich(?:es)?|casserole|salad|soup|stuffing|dressing|bowls?|"
+                        r"pizzas?|eggs?|cinnamon|sweet|sticky|monkey|banana|zucchini|pumpkin|apple|blueberry|cranberry|"
+                        r"cherry|date|nut|carrot|chocolate|orange|lemon|raisin|fruit|honey|cheese|quick|burgers?|"
+                        r"hot dogs?|sloppy|fajitas?|wraps?|kebabs?|gyros?|bruschetta|crostini|with|tuna|salmon|meat|spring|pastry|"
+                        r"lobster|crab|sushi|cabbage|ham|turkey|chicken|beef|pork|sausages?|bacon|on|in|steak|lettuce|summer|pickles?|"
+                        r"stuffed|antipasto|strawberry|applesauce|apricot|coconut|almond|raspberry|peach|pear|mango|"
+                        r"spiced?|hot cross|maple|gingerbread|sticky|caramel|filled|blintz)\b", re.IGNORECASE)
 # food made for an infant ("First Baby Food: Peas"); a cake baked with jars of baby food is a dessert
 FOR_INFANTS = re.compile(r"\bbaby food\b(?!\s+cake)|\bfor (?:the )?(?:baby|babies|infants?|toddlers?)\b", re.IGNORECASE)
+# food made for pets ("Heavenly Health Dog Biscuits", "Doggie Treats II"); chili dogs and puppy chow are people's
+FOR_PETS = re.compile(r"(?<!hot )(?<!corn )(?<!pretzel )(?<!hound )\b(?:dog|dogs|doggie|doggy|puppy|canine|pet|cat|kitty)(?:'s)?\s+(?:biscuits?|treats?|bones?|food|"
+                      r"cookies?|donuts?|birthday|cake|bites)\b|\bdogg(?:ie|y)\b|\bfor (?:dogs|your dog|pets|cats)\b",
+                      re.IGNORECASE)
 # recipes that are a component, not something served as a meal or snack (sauces, dressings, rubs, stocks …)
 NOT_A_DISH = re.compile(r"\b(?:sauce|dressing|vinaigrette|marinade|rub|glaze|gravy|stock|broth|seasoning|spice mix|"
                         r"spice blend|syrup|frosting|icing|salsa|relish|chutney|jam|jelly|compound butter|pesto|aioli|"
@@ -119,7 +134,9 @@ class RecipeCatalog:
         self.gat = self._aligned(layout, GAT_RECIPE_INDEX_NAME, required=False)
         self.valid = self.nut["energy_kcal"] > 50
         self.dessert = np.array([bool(DESSERT_TITLE.search(t)) for t in self.titles])
-        self.not_a_dish = np.array([bool(NOT_A_DISH.search(t) or FOR_INFANTS.search(t)) for t in self.titles])
+        self.bread_loaf = np.array([bool(BREAD_LOAF.search(t)) and not BREAD_DISH.search(t) for t in self.titles])
+        self.not_a_dish = np.array([bool(NOT_A_DISH.search(t) or FOR_INFANTS.search(t) or FOR_PETS.search(t))
+                                    for t in self.titles])
         for tag in DESSERT_TAGS:
             self.dessert |= self.meal_tag.get(tag, np.zeros(len(self.ids), bool))
 

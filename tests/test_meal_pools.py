@@ -6,11 +6,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from runtime.catalog import NUTRIENTS, meal_pool_masks
+from runtime.catalog import ALLERGEN_KEYS, NUTRIENTS, animal_foods, meal_pool_masks
 from runtime.filters import without_dislikes
 from runtime.food_groups import group_matrix
 from runtime.request import parse_request
 from runtime.stages.foods import low_carb_foods
+from runtime.stages.recipes import wanted_share
 from runtime.targets import MealTarget, adjust_for_emphasis
 
 FOODS = [  # (name, category)
@@ -34,6 +35,16 @@ FOODS = [  # (name, category)
     ("Egg, whole, cooked, hard-boiled", "Dairy and Egg Products"),
     ("Cream, fluid, half and half", "Dairy and Egg Products"),
     ("Fruit, chocolate covered", "Candy containing chocolate"),
+    ("Soup, chicken, canned", "Soups"),
+    ("Beans and brown rice", "Bean, pea, legume dishes"),
+    ("Egg omelet or scrambled egg, with cheese", "Eggs and omelets"),
+    ("Rolls, dinner, egg", "Yeast breads"),
+    ("Bacon, pan-fried", "Pork Products"),
+    ("Pork chop, broiled", "Pork Products"),
+    ("Congee", "Rice"),
+    ("Cookies, oatmeal, refrigerated dough", "Baked Products"),
+    ("Buttermilk", "Milk, whole"),
+    ("Wheat germ, crude", "Cereal Grains and Pasta"),
 ]
 
 
@@ -59,6 +70,17 @@ def test_drinks_and_breakfast_dishes_by_meal(pools):
     assert "Oatmeal, made with milk, fat added" in pools["breakfast"]   # a dish that names milk is not a drink
     assert "Oatmeal, made with milk, fat added" not in pools["dinner"]
     assert "Grapefruit, raw, pink and red, all areas" in pools["lunch"]  # "Fruits and Fruit Juices" is not a drink
+
+
+def test_breakfast_is_what_people_have_for_breakfast(pools):
+    b = pools["breakfast"]
+    assert {"Egg omelet or scrambled egg, with cheese", "Bacon, pan-fried", "Congee", "Orange juice, raw",
+            "Yogurt, Greek, plain, nonfat", "Grapefruit, raw, pink and red, all areas"} <= b
+    assert not b & {"Soup, chicken, canned", "Beans and brown rice", "Pork chop, broiled", "Chicken breast, roasted",
+                    "Broccoli, cooked, boiled, drained, without salt", "Cookies, oatmeal, refrigerated dough",
+                    "Buttermilk", "Wheat germ, crude"}
+    assert "Rolls, dinner, egg" not in pools["dinner"] and "Yogurt, Greek, plain, nonfat" not in pools["dinner"]
+    assert "Beans and brown rice" in pools["dinner"]
 
 
 def test_a_snack_is_what_people_snack_on(pools):
@@ -123,3 +145,30 @@ def test_a_micronutrient_asked_for_is_reported_not_an_ingredient():
     p = parse_request("I'm pregnant and vegetarian, suggest a breakfast with iron")
     assert p.wanted == [] and any("iron" in x for x in p.not_understood)
     assert parse_request("lunch that's lighter please").emphasis == ["light"]
+
+
+def test_vegan_reads_milk_and_egg_labels_and_categories():
+    names = ["Mozzarella sticks, breaded, baked, or fried", "Lasagna, meatless", "Tofu, raw, firm", "Eggplant, raw"]
+    cats = ["Cheese", "Pasta mixed dishes, excludes macaroni and cheese", "Legumes and Legume Products",
+            "Vegetables and Vegetable Products"]
+    allergen = np.zeros((4, len(ALLERGEN_KEYS)), np.int8)
+    allergen[1, ALLERGEN_KEYS.index("milk")] = 2          # the label says the meatless lasagna holds cheese
+    assert animal_foods(names, cats, allergen, np.zeros(4, bool)).tolist() == [True, True, False, False]
+
+
+def test_each_wanted_ingredient_counts():
+    texts = ["Baked salmon | salmon, potatoes, dill", "Chicken curry | chicken, potatoes", "Tofu stir fry | tofu"]
+    assert wanted_share(texts, ["salmon", "potatoes"]).tolist() == [1.0, 0.5, 0.0]
+
+
+@pytest.mark.parametrize("title,pets,loaf", [
+    ("Heavenly Health Dog Biscuits", True, False), ("Doggie Treats II", True, False),
+    ("Chili Dogs with Cheese", False, False), ("Corn Dog Bites", False, False), ("Confetti White Puppy Chow", False, False),
+    ("Italian Bread I", False, True), ("Angie's Perfect Dinner Rolls", False, True), ("Banana Bread", False, False),
+    ("Cinnamon Baked French Toast", False, False), ("Salmon Loaf", False, False), ("Steak in Lettuce Rolls", False, False),
+])
+def test_pet_food_and_plain_loaves_are_not_meal_recipes(title, pets, loaf):
+    from runtime.recipe_catalog import BREAD_DISH, BREAD_LOAF, FOR_PETS
+
+    assert bool(FOR_PETS.search(title)) == pets
+    assert (bool(BREAD_LOAF.search(title)) and not BREAD_DISH.search(title)) == loaf

@@ -60,11 +60,11 @@ def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
 
 def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
-    dressing, desserts only for a snack."""
+    dressing, desserts and plain loaves or rolls only for a snack."""
     r = ctx.recipes
     hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max) & ~r.not_a_dish
     if target.meal != "snack":
-        hard &= ~r.dessert
+        hard &= ~r.dessert & ~r.bread_loaf
     meal = r.meal[target.meal]
     return np.flatnonzero(hard & meal if (hard & meal).any() else hard)
 
@@ -120,10 +120,16 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
         repeat = (ing @ eaten) / n_ing
     wanted = 0.0
     if ctx.wanted:
-        wanted = W_WANTED * (1.0 - without_words([r.ingredient_text[i] for i in pool], set(ctx.wanted)))
+        wanted = W_WANTED * wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
     score = (s + W_OVERLAP * shown / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
              + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat + wanted)
     return {"score": score, "overlap": overlap, "shown": shown, "loose_overlap": loose_overlap, "pantry": pantry}
+
+
+def wanted_share(texts: list[str], wanted: list[str]) -> np.ndarray:
+    """The share of the wanted ingredients each recipe text names: with salmon and potatoes at home, a salmon
+    and potato dish (1.0) comes before a chicken curry with potatoes (0.5)."""
+    return sum(1.0 - without_words(texts, {w}) for w in wanted) / max(len(wanted), 1)
 
 
 def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, k: int = 3,
