@@ -81,6 +81,22 @@ def words_rx(words: set[str]) -> re.Pattern | None:
     return re.compile(r"\b(?:" + "|".join(re.escape(w) for w in sorted(words)) + r")s?\b", re.IGNORECASE) if words else None
 
 
+# words of a wanted phrase that say how a food is kept, not which food ("frozen peas", "canned tomatoes")
+_HOW_KEPT = {"frozen", "canned", "fresh", "dried", "leftover", "leftovers", "some", "cooked", "raw", "boneless",
+             "skinless", "organic", "bag", "box", "can", "of", "the", "a", "an", "few", "little", "bit", "my", "our"}
+
+
+def names_all_words(texts: list[str], phrase: str) -> np.ndarray:
+    """Texts that name every word of ``phrase`` in any order, plural-tolerant ("chicken thighs" is "Chicken, thigh,
+    meat only"; "canned tomatoes" is "Tomatoes, red, ripe"), the words of how a food is kept aside."""
+    words = [w for w in re.findall(r"[a-z]+", phrase.lower()) if w not in _HOW_KEPT] or re.findall(r"[a-z]+", phrase.lower())
+    if not words:
+        return np.zeros(len(texts), bool)
+    rxs = [re.compile(rf"\b{re.escape(re.sub(r'(?:es|s)$', '', w) if len(w) > 3 else w)}(?:s|es)?\b", re.IGNORECASE)
+           for w in words]
+    return np.array([all(rx.search(t) for rx in rxs) for t in texts])
+
+
 def without_words(texts: list[str], words: set[str]) -> np.ndarray:
     """Mask of the texts that name none of ``words`` (the dislike filter)."""
     rx = words_rx(words)

@@ -779,6 +779,12 @@ FROM_HOME = re.compile(r"\b(?:kitchen|fridge|refrigerator|pantry|cupboard|freeze
 HAVE_FOODS = re.compile(r"^(?:so\s+|and\s+|but\s+)?(?:we|i)(?:'ve| have)(?:\s+got)?\s+(?:some\s+|a\s+|an\s+|the\s+)?"
                         r"(?P<x>[a-z][a-z ,&'-]{1,80}?)(?:\s+(?:at home|in the fridge|in the pantry|here|left|leftover))?"
                         r"\s*$", re.IGNORECASE)
+# the same inside a longer ask: "I only have chicken thighs and frozen peas at home what's for dinner", "what can I
+# cook tonight I have rice beans and canned tomatoes"
+HAVE_FOODS_IN = re.compile(r"\b(?:we|i)(?:'ve| have)?\s+(?:only|just)?\s*(?:have|got)(?:\s+got)?\s+(?:only\s+|just\s+)?"
+                           r"(?:some\s+|a\s+|an\s+|the\s+)?(?P<x>[a-z][a-z ,&'-]{1,80}?)(?=\s+(?:at home|in the fridge|in the "
+                           r"pantry|here|left|leftover|in the house|on hand)\b|\s+(?:what|whats|what's|how|any|can|could|so|"
+                           r"for|to|tonight|today)\b|\s*[?.!;]|\s*,(?!\s*[a-z][a-z' -]*(?:,|\band\b|\s*$))|\s*$)", re.IGNORECASE)
 # words a short clause may hold besides meal words and still be an ask ("high fiber dinner?", "lunch ideas")
 ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "good", "big", "small", "tonight", "today",
                   "later", "tomorrow", "next", "now", "please", "suggestions", "suggestion", "options", "option", "then",

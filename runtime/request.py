@@ -411,7 +411,7 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
             _add(req.not_understood, [f"{x} (a nutrient the targets do not include)"])
         elif not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
             _add(req.wanted, [x])
-    have = lx.HAVE_FOODS.match(clause) if home else None
+    have = (lx.HAVE_FOODS.match(clause) or lx.HAVE_FOODS_IN.search(clause)) if home else None
     if have and not lx.CONDITION_RX["diabetes"].search(clause):
         _add(req.wanted, [x for x in _items(have.group("x")) if not lx.NOT_WANTED.match(x) and not re.search(
             r"\d|\b(?:time|minutes?|hours?|kids|guests|people|friends|no|nothing|diabetes|allerg\w*)\b", x)])

@@ -172,3 +172,20 @@ def test_pet_food_and_plain_loaves_are_not_meal_recipes(title, pets, loaf):
 
     assert bool(FOR_PETS.search(title)) == pets
     assert (bool(BREAD_LOAF.search(title)) and not BREAD_DISH.search(title)) == loaf
+
+
+def test_what_the_home_has_is_read_inside_a_longer_ask():
+    p = parse_request("I only have chicken thighs and frozen peas at home what's for dinner")
+    assert p.wanted == ["chicken thighs", "frozen peas"] and p.from_home and p.meals == ["dinner"]
+    p = parse_request("what can I cook from my pantry tonight I have rice, beans and canned tomatoes")
+    assert p.wanted == ["rice", "beans", "canned tomatoes"]
+    assert parse_request("I have 20 minutes and a kitchen, lunch?").wanted == []
+
+
+def test_a_wanted_food_is_every_word_of_it_in_any_order():
+    from runtime.filters import names_all_words
+
+    names = ["Chicken, thigh, meat only, cooked", "Tomatoes, red, ripe, raw", "Chickpeas, canned", "Peas, green, cooked"]
+    assert names_all_words(names, "chicken thighs").tolist() == [True, False, False, False]
+    assert names_all_words(names, "canned tomatoes").tolist() == [False, True, False, False]
+    assert names_all_words(names, "frozen peas").tolist() == [False, False, False, True]

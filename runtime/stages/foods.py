@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from runtime.context import RequestContext
-from runtime.filters import words_rx
+from runtime.filters import names_all_words, words_rx
 from runtime.food_groups import GROUPS, group_need
 from runtime.retrieval import dithered_order, hybrid_scores, request_seed
 from runtime.targets import MEAL_SHARES, MealTarget
@@ -134,7 +134,10 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: l
     mm = macro_match(f.per100[pool, c["protein_g"]], f.per100[pool, c["fat_g"]], f.per100[pool, c["carb_g"]],
                      target.macro_fractions())
     pref = ctx.preference_row()[pool]
-    like = _name_bonus(f.names, pool, ctx.cons.likes, LIKE_BONUS) + _name_bonus(f.names, pool, set(ctx.wanted), WANTED_BONUS)
+    like = _name_bonus(f.names, pool, ctx.cons.likes, LIKE_BONUS)
+    if ctx.wanted:           # a food the ask names, every word of it ("chicken thighs": "Chicken, thigh, …")
+        names = [f.names[i] for i in pool]
+        like = like + WANTED_BONUS * np.clip(sum(names_all_words(names, w).astype(float) for w in ctx.wanted), 0, 1)
     prior = 0.0
     if ctx.recipes is not None:
         prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)

@@ -13,7 +13,7 @@ import numpy as np
 
 from runtime.catalog import ALLERGEN_KEYS
 from runtime.context import RequestContext
-from runtime.filters import without_dislikes, without_words
+from runtime.filters import names_all_words, without_dislikes
 from runtime.retrieval import dithered_order, hybrid_scores, request_seed
 from runtime.stages.foods import macro_match, target_prose
 from runtime.targets import MealTarget
@@ -22,6 +22,7 @@ W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.60
 W_CUISINE = 0.15
 W_PROSE = 0.5        # the target's prose (meal, emphasis, diet, wanted ingredients) added to the foods' text query
 W_WANTED = 0.30     # a recipe with an ingredient the ask wants ("dinner ideas with chicken")
+W_WANTED_HOME = 0.60  # ... when they are what the home has ("I only have chicken thighs and peas"): as much as energy fit
 W_REPEAT = 0.15      # × share of a recipe's ingredients from food families already eaten today (variety)
 # liked cuisines (what users say) -> recipe cuisine tags (CulinaryDB regions); a soft preference
 CUISINES = {"mexican": "mexico", "indian": "indian subcontinent", "chinese": "china", "italian": "italy",
@@ -58,15 +59,22 @@ def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
         + ~protein
 
 
-def recipe_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
+def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> np.ndarray:
     """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
-    dressing, desserts and plain loaves or rolls only for a snack."""
+    dressing, desserts and plain loaves or rolls only for a snack. When the ask says what the home has ("we have
+    salmon and potatoes"), the dishes that use the most of it, as long as ``k`` of them pass."""
     r = ctx.recipes
     hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max) & ~r.not_a_dish
     if target.meal != "snack":
         hard &= ~r.dessert & ~r.bread_loaf
     meal = r.meal[target.meal]
-    return np.flatnonzero(hard & meal if (hard & meal).any() else hard)
+    pool = np.flatnonzero(hard & meal if (hard & meal).any() else hard)
+    if ctx.from_home and ctx.wanted and len(pool):
+        share = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+        for level in sorted(set(share[share > 0].tolist()), reverse=True):
+            if (share >= level).sum() >= k:
+                return pool[share >= level]
+    return pool
 
 
 def mean_query(vectors: np.ndarray | None, rows: np.ndarray) -> np.ndarray | None:
@@ -120,7 +128,8 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
         repeat = (ing @ eaten) / n_ing
     wanted = 0.0
     if ctx.wanted:
-        wanted = W_WANTED * wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+        wanted = (W_WANTED_HOME if ctx.from_home else W_WANTED) * wanted_share([r.ingredient_text[i] for i in pool],
+                                                                              ctx.wanted)
     score = (s + W_OVERLAP * shown / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
              + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat + wanted)
     return {"score": score, "overlap": overlap, "shown": shown, "loose_overlap": loose_overlap, "pantry": pantry}
@@ -129,7 +138,7 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
 def wanted_share(texts: list[str], wanted: list[str]) -> np.ndarray:
     """The share of the wanted ingredients each recipe text names: with salmon and potatoes at home, a salmon
     and potato dish (1.0) comes before a chicken curry with potatoes (0.5)."""
-    return sum(1.0 - without_words(texts, {w}) for w in wanted) / max(len(wanted), 1)
+    return sum(names_all_words(texts, w).astype(float) for w in wanted) / max(len(wanted), 1)
 
 
 def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, k: int = 3,
@@ -141,7 +150,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     foods shown but not which recipes qualify for the strict tier (with the drawn foods alone, 18 of 227 dev
     meals fell to a macro-relaxed tier that the plain order had filled strictly)."""
     r = ctx.recipes
-    pool = recipe_pool(ctx, target)
+    pool = recipe_pool(ctx, target, k)
     if not len(food_rows):
         return NO_RECIPE | {"reason": "no food passed the hard constraints"}
     if not len(pool):
