@@ -792,7 +792,11 @@ ASK_ONLY_WORDS = {"idea", "ideas", "something", "quick", "healthy", "easy", "goo
                   "pls", "plz", "thx", "thanks"}
 FOREIGN_ASK = re.compile(r"\?|\b(?:id[ée]es?|ideas?|idee|ideias?|vorschlag|sugerencias?|suggestions?|consigli\w*|"
                          r"sugest\w*|sugir\w*|recomiend\w*|recomend\w*|recommand\w*|empfiehl\w*|empfehl\w*|"
-                         r"propos\w*|qu[ée]|quoi|was|cosa|o que|quiero|puedo|preparo)\b", re.IGNORECASE)
+                         r"propos\w*|qu[ée]|quoi|was|cosa|o que|quiero|puedo|preparo|voudrais|veux|aimerais|möchte|hätte gern|"
+                         r"vorrei|gostaria|quero|s'il (?:te|vous) pla[iî]t|por favor|bitte|per favore)\b", re.IGNORECASE)
+# indefinite articles a meal word may follow and still lead its sentence, as an ask ("Un dîner pauvre en glucides");
+# a definite one is most often a statement ("Le déjeuner était une salade")
+FOREIGN_ARTICLES = {"un", "une", "una", "ein", "eine", "einen", "um", "uma", "uno"}
 STOPWORDS = {"except", "besides", "a", "an", "the", "and", "or", "of", "for", "to", "with", "i", "me", "my", "we", "our", "is", "am", "are",
              "was", "it", "some", "this", "that", "today", "now", "just", "also", "so", "then", "please", "thanks",
              "you", "can", "could", "would", "should", "what", "in", "on", "at", "but", "too", "really", "very",

@@ -682,7 +682,8 @@ def _foreign(text: str, req: ParsedRequest) -> None:
         for k, meal in sorted(lx.FOREIGN_MEALS.items(), key=lambda kv: -len(kv[0])):   # or when it leads
             m = re.search(rf"(?<![\w-]){re.escape(k)}(?![\w-])", sentence, re.IGNORECASE)
             if m and not lx.FOREIGN_EAT.search(sentence[: m.start()]) and (
-                    lx.FOREIGN_ASK.search(sentence) or not _words(sentence[: m.start()])):
+                    lx.FOREIGN_ASK.search(sentence) or not [w for w in _words(sentence[: m.start()])
+                                                        if w.lower() not in lx.FOREIGN_ARTICLES]):
                 _add(req.meals, [meal])
                 break
     _foreign_intake(text, req)

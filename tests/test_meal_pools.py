@@ -189,3 +189,10 @@ def test_a_wanted_food_is_every_word_of_it_in_any_order():
     assert names_all_words(names, "chicken thighs").tolist() == [True, False, False, False]
     assert names_all_words(names, "canned tomatoes").tolist() == [False, True, False, False]
     assert names_all_words(names, "frozen peas").tolist() == [False, False, False, True]
+
+
+@pytest.mark.parametrize("text,meals", [("Un dîner pauvre en glucides, s'il vous plaît ?", ["dinner"]),
+                                        ("Una cena vegetariana por favor", ["dinner"]),
+                                        ("Le déjeuner était une salade, que manger ce soir ?", ["dinner"])])
+def test_a_meal_asked_for_after_an_indefinite_article(text, meals):
+    assert parse_request(text).meals == meals
