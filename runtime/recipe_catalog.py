@@ -15,9 +15,10 @@ from runtime.catalog import ALLERGEN_CODE, ALLERGEN_KEYS, FISH_ALLERGENS, MEAT_N
 from runtime.config import RECIPE_DB, HomeLayout, MissingInputError
 from runtime.filters import Constraints, hard_filter, within_limits
 
-# recipe meal-type tags each meal may draw from ("brunch" is breakfast food: cinnamon rolls are not lunch)
+# recipe meal-type tags each meal may draw from ("brunch" is breakfast food: cinnamon rolls are not lunch; a side
+# dish, stewed cabbage or a sweet potato casserole, is not a snack)
 MEAL_TAGS = {"breakfast": ("breakfast", "brunch"), "lunch": ("lunch", "dinner"),
-             "dinner": ("dinner", "lunch"), "snack": ("snack", "appetizer", "side")}
+             "dinner": ("dinner", "lunch"), "snack": ("snack", "appetizer")}
 # recipes implausible for a main meal: desserts and sweet bakes are not lunch (they stay fine for a snack)
 DESSERT_TAGS = ("dessert",)
 DESSERT_TITLE = re.compile(r"\b(?:cakes?|cupcakes?|cookies?|brownies?|blondies?|fudge|candy|candies|truffles?|"
