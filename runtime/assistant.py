@@ -39,6 +39,11 @@ from runtime.text_encoder import TextEncoder, get_encoder
 # (calibrated on food and non-food phrases: `nutri-atlas bench foodness`, evaluation/results/foodness.json).
 MIN_FOOD_CONFIDENCE = 0.77
 SUGGESTED_GRAMS = 100.0   # how much of each suggested food the next asked meal assumes was eaten
+# Stage 4's anchors: the foods Stage 2 ranks best in plain order (five are shown). With the meal-specific pools
+# Stage 2 suggests more dishes and fewer bare ingredients, which recipes name less often; ten anchors keep the
+# strict tier as full as five did before (patient study: 556 strict lunches before the pools, 515 with five
+# anchors, 589 with ten; chosen on the patient study and the dev request sets, not the test part)
+ANCHOR_FOODS = 10
 
 
 class Assistant:
@@ -159,7 +164,7 @@ class Assistant:
                       else meal_target(profile, intake, eaten, wanted, hour))                   # gap analysis
             target = asked_target(target, req.emphasis, req.limits)
             plain: list[int] = []                  # what Stage 2 shows without its draw: Stage 4's anchors
-            foods = rank_foods(ctx, target, k_foods, plain_out=plain)                          # Stage 2
+            foods = rank_foods(ctx, target, k_foods, plain_out=plain, plain_k=ANCHOR_FOODS)    # Stage 2
             subs, scope = (find_substitutes(ctx, foods[0]["food_id"], 3, edible_only=True) if foods
                            else ([], "none"))                                                  # Stage 3
             comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes,  # Stage 4

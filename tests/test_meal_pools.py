@@ -196,3 +196,9 @@ def test_a_wanted_food_is_every_word_of_it_in_any_order():
                                         ("Le déjeuner était une salade, que manger ce soir ?", ["dinner"])])
 def test_a_meal_asked_for_after_an_indefinite_article(text, meals):
     assert parse_request(text).meals == meals
+
+
+def test_an_allergen_refused_of_any_kind_is_kept_out_like_an_allergy():
+    p = parse_request("no nuts of any kind, tree nuts or peanuts. what can i pack for lunch")
+    assert set(p.allergies) == {"tree_nuts", "peanuts"} and p.meals == ["lunch"]
+    assert parse_request("no mushrooms of any kind please, dinner?").dislikes == ["mushrooms"]

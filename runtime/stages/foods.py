@@ -119,10 +119,12 @@ def low_carb_foods(f) -> np.ndarray:
     return (4 * carb / e <= LOW_CARB_FOOD_SHARE) | (veg & (carb <= LOW_CARB_VEG_G_100G))
 
 
-def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: list[int] | None = None) -> list[dict]:
+def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: list[int] | None = None,
+               plain_k: int | None = None) -> list[dict]:
     """Stage 2: the top-k foods for ``target``: one per food family, none of a family already eaten today,
     chosen by maximal marginal relevance so the list is varied. ``plain_out`` receives the rows the same
-    ranking chooses without the request's draw among near-ties (Stage 4's anchors), from the same scores."""
+    ranking chooses without the request's draw among near-ties (Stage 4's anchors), from the same scores:
+    ``plain_k`` of them (default ``k``)."""
     f = ctx.foods
     pool = food_pool(ctx, target)
     if len(pool) == 0:
@@ -150,7 +152,9 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: l
     if plain_out is not None:
         seed, ctx.variety_seed = ctx.variety_seed, None
         try:
-            plain_out += [int(pool[j]) for j in (mmr_select(ctx, pool, total, k, need) if seed is not None else chosen)]
+            n = plain_k or k
+            plain_out += [int(pool[j]) for j in (mmr_select(ctx, pool, total, n, need)
+                                                 if seed is not None or n != k else chosen)]
         finally:
             ctx.variety_seed = seed
     groups = f.groups[pool]
