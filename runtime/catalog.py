@@ -55,7 +55,7 @@ NOT_SUGGESTED_NAME = re.compile(r"^(?:cookies?|cakes?|pies?|brownies?|doughnuts?
                                 r"puddings?|ice creams?|desserts?)\b|\bfor use on a sandwich\b|\bsolids and liquids\b|\balcoholic\b|\bcoconut (?:cream|milk)\b|"
                                 r"\bcanned\b.*\b(?:diced|crushed|puree|paste|stewed|wedges|whole)\b|\b(?:puree|paste|crushed|diced)\b.*\bcanned\b|"
                                 r"\b(?:pie|pastry) filling\b|\b(?:chocolate|yogurt|sugar|carob)[- ](?:covered|coated)\b|\bcandied\b|"
-                                r"\((?-i:[A-Z])[^)]*\)$|\bcrude\b|\balmond paste\b|^seeds, (?:chia|flax)|^(?:chia|flax) ?seeds\b|\bbanana chips\b|\bsubstitute\b|^buttermilk\b|^soup\b.*\b(?:canned|ready-to-serve|condensed)\b|"
+                                r"\((?-i:[A-Z])[^)]*\)$|\bcrude\b|\bevaporated\b|\balmond paste\b|^seeds, (?:chia|flax)|^(?:chia|flax) ?seeds\b|\bbanana chips\b|\bsubstitute\b|^buttermilk\b|^soup\b.*\b(?:canned|ready-to-serve|condensed)\b|"
                                 r"\b(?:canned|ready-to-serve)\b.*\bsoup\b|\bdulce de leche\b|\bhalf and half\b|^(?:lemons?|limes?|lemon peel|lime peel), raw\b|\bcream, (?:light|heavy|whipping)",
                                 re.IGNORECASE)
 # * drinks: not a dish of lunch or dinner (plain milk aside, which MyPlate counts as dairy); at breakfast plain

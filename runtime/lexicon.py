@@ -666,7 +666,9 @@ ACTIVITY = re.compile(r"^\s*(?:(?:i|we)(?:'ve| have)?\s+)?(?:just\s+)?(?:finishe
                       r"training|session|class|game|shift|lift|lifting|yoga|pilates|spin|match|crossfit|bike ride)\b"
                       r"[^,;.]*$", re.IGNORECASE)
 # the time it is now, as a request says it ("it's 3pm", "it's almost noon", "it is now 7:30 pm")
-CLOCK_NOW = re.compile(r"\b(?:it'?s|it is|its|now|it's now|it is now|currently|right now it'?s)\s+(?:now\s+)?"
+CLOCK_NOW = re.compile(r"\b(?:it'?s|it is|its|now|it's now|it is now|currently|right now it'?s|"
+                       # "just got home from the gym at 7pm": the time one has just arrived is now
+                       r"just\s+(?:got|came|arrived|finished|woke up|got off|landed)\b[^.,;?!\d]{0,40}?\s+at)\s+(?:now\s+)?"
                        r"(?:almost\s+|nearly\s+|about\s+|around\s+|past\s+|just after\s+|after\s+|like\s+)?"
                        r"(?:(?P<h>\d{1,2})(?::(?P<m>\d\d))?\s*(?P<ap>am|pm|a\.m\.|p\.m\.)?(?![\w:])|(?P<word>noon|midnight|midday)\b)",
                        re.IGNORECASE)

@@ -212,8 +212,10 @@ def adjust_for_emphasis(target: MealTarget, emphasis: list[str]) -> MealTarget:
         if target.carb_g > cap:
             freed = 4.0 * (target.carb_g - cap)
             target.carb_g = cap
-            target.protein_g += 0.375 * freed / 4.0
-            target.fat_g += 0.625 * freed / 9.0
+            lc = MACRO_SPLIT["low_carb"]
+            to_protein = lc["protein"] / (lc["protein"] + lc["fat"])
+            target.protein_g += to_protein * freed / 4.0
+            target.fat_g += (1.0 - to_protein) * freed / 9.0
         target.reasons.append(f"low-carb request: carbohydrate at most {LOW_CARB_SHARE:.0%} of energy, "
                               "the rest from protein and fat")
     if "high-fiber" in emphasis:

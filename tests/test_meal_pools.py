@@ -45,6 +45,7 @@ FOODS = [  # (name, category)
     ("Cookies, oatmeal, refrigerated dough", "Baked Products"),
     ("Buttermilk", "Milk, whole"),
     ("Wheat germ, crude", "Cereal Grains and Pasta"),
+    ("Milk, canned, evaporated, without added vitamin A and vitamin D", "Dairy and Egg Products"),
 ]
 
 
@@ -79,6 +80,7 @@ def test_breakfast_is_what_people_have_for_breakfast(pools):
     assert not b & {"Soup, chicken, canned", "Beans and brown rice", "Pork chop, broiled", "Chicken breast, roasted",
                     "Broccoli, cooked, boiled, drained, without salt", "Cookies, oatmeal, refrigerated dough",
                     "Buttermilk", "Wheat germ, crude"}
+    assert "Milk, canned, evaporated, without added vitamin A and vitamin D" not in pools["dinner"]
     assert "Rolls, dinner, egg" not in pools["dinner"] and "Yogurt, Greek, plain, nonfat" not in pools["dinner"]
     assert "Beans and brown rice" in pools["dinner"]
 
@@ -202,3 +204,8 @@ def test_an_allergen_refused_of_any_kind_is_kept_out_like_an_allergy():
     p = parse_request("no nuts of any kind, tree nuts or peanuts. what can i pack for lunch")
     assert set(p.allergies) == {"tree_nuts", "peanuts"} and p.meals == ["lunch"]
     assert parse_request("no mushrooms of any kind please, dinner?").dislikes == ["mushrooms"]
+
+
+def test_the_time_one_just_arrived_is_now():
+    assert parse_request("just got home from the gym at 7pm, starving, what should I eat").hour_now == 19.0
+    assert parse_request("just got back at 5 miles an hour").hour_now is None
