@@ -51,13 +51,20 @@ NOT_SUGGESTED_CATEGORY = re.compile(
     r"^(?:vegetables on a sandwich|olives, pickles, pickled vegetables|milk substitutes|sweets|candy containing "
     r"chocolate|candy not containing chocolate|cakes and pies|cookies and brownies|doughnuts, sweet rolls, pastries|"
     r"ice cream and frozen dairy desserts|pudding|gelatins, ices, sorbets|fruit drinks|sugars)$")
-NOT_SUGGESTED_NAME = re.compile(r"^(?:cookies?|cakes?|pies?|brownies?|doughnuts?|danish|pastr(?:y|ies)|candies|frostings?|"
-                                r"puddings?|ice creams?|desserts?)\b|\bfor use on a sandwich\b|\bsolids and liquids\b|\balcoholic\b|\bcoconut (?:cream|milk)\b|"
-                                r"\bcanned\b.*\b(?:diced|crushed|puree|paste|stewed|wedges|whole)\b|\b(?:puree|paste|crushed|diced)\b.*\bcanned\b|"
-                                r"\b(?:pie|pastry) filling\b|\b(?:chocolate|yogurt|sugar|carob)[- ](?:covered|coated)\b|\bcandied\b|"
-                                r"\((?-i:[A-Z])[^)]*\)$|\bcrude\b|\bevaporated\b|\balmond paste\b|^seeds, (?:chia|flax)|^(?:chia|flax) ?seeds\b|\bbanana chips\b|\bsubstitute\b|^buttermilk\b|^soup\b.*\b(?:canned|ready-to-serve|condensed)\b|"
-                                r"\b(?:canned|ready-to-serve)\b.*\bsoup\b|\bdulce de leche\b|\bhalf and half\b|^(?:lemons?|limes?|lemon peel|lime peel), raw\b|\bcream, (?:light|heavy|whipping)",
-                                re.IGNORECASE)
+NOT_SUGGESTED_NAME = re.compile("|".join([
+    r"^(?:cookies?|cakes?|pies?|brownies?|doughnuts?|danish|pastr(?:y|ies)|candies|frostings?|puddings?|"
+    r"ice creams?|desserts?)\b",                                              # sweets by name
+    r"\b(?:chocolate|yogurt|sugar|carob)[- ](?:covered|coated)\b", r"\bcandied\b", r"\bdulce de leche\b",
+    r"\bfor use on a sandwich\b", r"\b(?:pie|pastry) filling\b",             # parts of another food
+    r"\bsolids and liquids\b", r"\bcanned\b.*\b(?:diced|crushed|puree|paste|stewed|wedges|whole)\b",
+    r"\b(?:puree|paste|crushed|diced)\b.*\bcanned\b",                          # canning liquid, tomato products
+    r"^soup\b.*\b(?:canned|ready-to-serve|condensed)\b", r"\b(?:canned|ready-to-serve)\b.*\bsoup\b",
+    r"\bcoconut (?:cream|milk)\b", r"\bhalf and half\b", r"\bcream, (?:light|heavy|whipping)", r"^buttermilk\b",
+    r"\bevaporated\b", r"\bcrude\b", r"\bsubstitute\b", r"\balmond paste\b", r"^seeds, (?:chia|flax)",
+    r"^(?:chia|flax) ?seeds\b", r"\bbanana chips\b", r"^(?:lemons?|limes?|lemon peel|lime peel), raw\b",  # ingredients
+    r"\balcoholic\b",
+    r"\((?-i:[A-Z])[^)]*\)$",                                                   # "(McDonalds)", "(Kashi Chewy)"
+]), re.IGNORECASE)
 # * drinks: not a dish of lunch or dinner (plain milk aside, which MyPlate counts as dairy); at breakfast plain
 #   milk, 100 % juice and smoothies; as a snack smoothies, milk and yogurt drinks;
 DRINK_CATEGORY = re.compile(r"^(?:beverages|citrus juice|apple juice|other fruit juice|vegetable juice|flavored milk.*|"
