@@ -44,6 +44,25 @@ FOR_INFANTS = re.compile(r"\bbaby food\b(?!\s+cake)|\bfor (?:the )?(?:baby|babie
 FOR_PETS = re.compile(r"(?<!hot )(?<!corn )(?<!pretzel )(?<!hound )\b(?:dog|dogs|doggie|doggy|puppy|canine|pet|cat|kitty)(?:'s)?\s+(?:biscuits?|treats?|bones?|food|"
                       r"cookies?|donuts?|birthday|cake|bites)\b|\bdogg(?:ie|y)\b|\bfor (?:dogs|your dog|pets|cats)\b",
                       re.IGNORECASE)
+# an alcoholic drink is not a meal or a snack to suggest ("Tolstoi Stoli Bloody Mary" is tagged appetizer): a recipe
+# tagged drink whose title or lines name a spirit, wine or beer, or a title that names a cocktail (cooking with
+# wine, "coq au vin", is not a drink)
+ALCOHOL = re.compile(r"\b(?:vodka|rum|tequila|gin|whiske?y|bourbon|brandy|cognac|liqueurs?|schnapps|vermouth|"
+                     r"champagne|prosecco|beer|lager|stout|wines?|sake|mezcal|absinthe|kahl[uú]a|amaretto|cointreau|"
+                     r"triple sec|grand marnier|bitters|curacao|cura[cç]ao|limoncello|ouzo|sambuca|port|sherry|pisco|"
+                     r"cacha[cç]a|soju|grappa|aquavit|cr[eè]me de (?:menthe|cacao|cassis))\b",
+                     re.IGNORECASE)
+COCKTAIL_TITLE = re.compile(r"\b(?:cocktails?|martinis?|margaritas?|mojitos?|daiquiris?|sangria|bloody mary|"
+                            r"cosmopolitan|mimosas?|bellinis?|manhattan|old fashioned|negroni|spritz|punch|toddy|"
+                            r"highball|(?:whiske?y|pisco|amaretto|bourbon|midori) sours?|fizz|shots?|shooters?|juleps?|grog)\b",
+                            re.IGNORECASE)
+
+
+def is_alcoholic_drink(title: str, lines: str, drink_tag: bool) -> bool:
+    """A drink (by tag, or a cocktail by its title) whose title or lines name a spirit, wine or beer."""
+    return (drink_tag or bool(COCKTAIL_TITLE.search(title))) and bool(ALCOHOL.search(f"{title} | {lines}"))
+
+
 # recipes that are a component, not something served as a meal or snack (sauces, dressings, rubs, stocks …)
 NOT_A_DISH = re.compile(r"\b(?:sauce|dressing|vinaigrette|marinade|rub|glaze|gravy|stock|broth|seasoning|spice mix|"
                         r"spice blend|syrup|frosting|icing|salsa|relish|chutney|jam|jelly|compound butter|pesto|aioli|"
@@ -140,6 +159,10 @@ class RecipeCatalog:
                                     for t in self.titles])
         for tag in DESSERT_TAGS:
             self.dessert |= self.meal_tag.get(tag, np.zeros(len(self.ids), bool))
+        drink = self.meal_tag.get("drink", np.zeros(len(self.ids), bool))
+        self.alcoholic_drink = np.array([is_alcoholic_drink(t, raw.get(r, ""), bool(d))
+                                         for d, t, r in zip(drink, self.titles, self.ids)])
+        self.not_a_dish |= self.alcoholic_drink
 
     def _read_tags(self, tags) -> None:
         n = len(self.ids)

@@ -209,3 +209,16 @@ def test_an_allergen_refused_of_any_kind_is_kept_out_like_an_allergy():
 def test_the_time_one_just_arrived_is_now():
     assert parse_request("just got home from the gym at 7pm, starving, what should I eat").hour_now == 19.0
     assert parse_request("just got back at 5 miles an hour").hour_now is None
+
+
+@pytest.mark.parametrize("title,lines,drink,alcoholic", [
+    ("Tolstoi Stoli Bloody Mary", "vodka, tomato juice", False, True),
+    ("Whale Watcher", "2 oz rum, pineapple juice", True, True),
+    ("Mango-Banana Smoothie", "mango, banana, yogurt", True, False),
+    ("Coq au Vin", "chicken, red wine, mushrooms", False, False),
+    ("Hasenfeffer (Sour Rabbit Stew)", "rabbit, red wine, vinegar", False, False),
+])
+def test_an_alcoholic_drink_is_not_suggested(title, lines, drink, alcoholic):
+    from runtime.recipe_catalog import is_alcoholic_drink
+
+    assert is_alcoholic_drink(title, lines, drink) == alcoholic
