@@ -300,7 +300,7 @@ class FoodCatalog:
         (``meal_ok``) and the meal's own policy (:func:`meal_pool_masks`), computed once per meal."""
         if not hasattr(self, "_meal_pools"):
             self._meal_pools = meal_pool_masks(self.names, self.categories, self.meal_ok)
-        return self._meal_pools["snack" if meal == "snack" else meal if meal in self._meal_pools else "lunch"]
+        return self._meal_pools.get(meal, self._meal_pools["lunch"])
 
     def mask(self, food_ids) -> np.ndarray:
         """Boolean row mask of ``food_ids`` (unknown ids ignored)."""

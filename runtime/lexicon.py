@@ -762,6 +762,9 @@ MEAL_WITH = re.compile(r"^\W*(?:(?:a|an|some|the|any|quick|easy|healthy|light|si
 WANTED = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
                     r"the\s+)?(?P<x>[a-z][a-z ]{2,30}?)(?=\s*(?:[?.!,;]|$|\bplease\b|\bfor\b|\band\b|\bor\b|\bfrom\b|"
                     r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)
+# "no X of any kind", "no X whatsoever": an allergen said this way is kept out like an allergy, and the words are
+# not part of a disliked item
+EMPHATIC_NONE = re.compile(r"\b(?:of any kind|of any sort|in any form|whatsoever)\b", re.IGNORECASE)
 # nutrients a person may ask for that the meal targets do not carry: read as not understood, never as an
 # ingredient ("with iron" must not favour foods whose names say "iron")
 MICRONUTRIENT = re.compile(r"^(?:(?:lots of|more|extra|enough|plenty of|some|high|rich in)\s+)?(?:iron|calcium|vitamins?(?: [a-k]\d*)?|"

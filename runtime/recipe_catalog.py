@@ -37,7 +37,7 @@ BREAD_DISH = re.compile(r"\b(?:french toast|pudding|strata|sandwich(?:es)?|casse
                         r"hot dogs?|sloppy|fajitas?|wraps?|kebabs?|gyros?|bruschetta|crostini|with|tuna|salmon|meat|spring|pastry|"
                         r"lobster|crab|sushi|cabbage|ham|turkey|chicken|beef|pork|sausages?|bacon|on|in|steak|lettuce|summer|pickles?|"
                         r"stuffed|antipasto|strawberry|applesauce|apricot|coconut|almond|raspberry|peach|pear|mango|"
-                        r"spiced?|hot cross|maple|gingerbread|sticky|caramel|filled|blintz)\b", re.IGNORECASE)
+                        r"spiced?|hot cross|maple|gingerbread|caramel|filled|blintz)\b", re.IGNORECASE)
 # food made for an infant ("First Baby Food: Peas"); a cake baked with jars of baby food is a dessert
 FOR_INFANTS = re.compile(r"\bbaby food\b(?!\s+cake)|\bfor (?:the )?(?:baby|babies|infants?|toddlers?)\b", re.IGNORECASE)
 # food made for pets ("Heavenly Health Dog Biscuits", "Doggie Treats II"); chili dogs and puppy chow are people's

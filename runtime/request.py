@@ -224,18 +224,13 @@ def _allergen_typos(clause: str, taken: list[tuple[int, int]] | None = None) -> 
     return out
 
 
-# "no X of any kind", "no X whatsoever": an allergen said this way is kept out like an allergy
-EMPHATIC_NONE = re.compile(r"\b(?:of any kind|of any sort|in any form|whatsoever)\b", re.IGNORECASE)
-
-
 def _items(text: str) -> list[str]:
     """A like/dislike phrase as items: "mushrooms and onions" -> ["mushrooms", "onions"]."""
     text = re.sub(r"\b(?:food|foods|stuff|things|dishes|very much|a lot|so much|anything|at all|in my food|texture|taste|"
-                  r"of any kind|of any sort|in any form|whatsoever|"
                   r"smell|flavor|flavour|"
                   r"(?:for|at|in|with) (?:my |the |a )?(?:breakfast|lunch|dinner|snack|meal|it)|please|pls|thanks|"
                   r"for me|today|tonight|lately|these days|anymore|haha|lol|tbh|honestly|ugh|really|though|tho|my|leftovers?)\b", "",
-                  text, flags=re.IGNORECASE)
+                  lx.EMPHATIC_NONE.sub("", text), flags=re.IGNORECASE)
     items = []
     for it in re.split(r"\s*(?:,|:|\band\b|\bn\b|\bor\b|&|/)\s*", text):
         it = re.sub(r"^(?:the|a|an|any|some|eating|having)\s+", "", it.strip(), flags=re.IGNORECASE).strip(" .!?")
@@ -373,7 +368,7 @@ def _statement(clause: str, req: ParsedRequest, question: bool = False) -> bool:
         if m.group("v") and lx.TODAY_ONLY.search(clause):
             continue        # "no soda today": what was not had, not what the person avoids
         hit = hit or bool(req.allergies and _allergies(_group(m)))       # "lactose intolerant so no milk"
-        if EMPHATIC_NONE.search(_group(m)) and (named := _allergies(EMPHATIC_NONE.sub("", _group(m)))):
+        if lx.EMPHATIC_NONE.search(_group(m)) and (named := _allergies(lx.EMPHATIC_NONE.sub("", _group(m)))):
             _add(req.allergies, named)       # "no nuts of any kind": read the safe way, as an allergy
             hit = True
         held = normalize_allergies(req.allergies)

@@ -59,22 +59,25 @@ def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
         + ~protein
 
 
-def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> np.ndarray:
+def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> tuple[np.ndarray, np.ndarray | None]:
     """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
     dressing, desserts and plain loaves or rolls only for a snack. When the ask says what the home has ("we have
-    salmon and potatoes"), the dishes that use the most of it, as long as ``k`` of them pass."""
+    salmon and potatoes"), the dishes that use the most of it, as long as ``k`` of them pass. Returns the pool and,
+    when the ask wants ingredients, each pool recipe's :func:`wanted_share` (``None`` otherwise)."""
     r = ctx.recipes
     hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max) & ~r.not_a_dish
     if target.meal != "snack":
         hard &= ~r.dessert & ~r.bread_loaf
     meal = r.meal[target.meal]
     pool = np.flatnonzero(hard & meal if (hard & meal).any() else hard)
-    if ctx.from_home and ctx.wanted and len(pool):
-        share = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+    if not ctx.wanted:
+        return pool, None
+    share = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+    if ctx.from_home:
         for level in sorted(set(share[share > 0].tolist()), reverse=True):
             if (share >= level).sum() >= k:
-                return pool[share >= level]
-    return pool
+                return pool[share >= level], share[share >= level]
+    return pool, share
 
 
 def mean_query(vectors: np.ndarray | None, rows: np.ndarray) -> np.ndarray | None:
@@ -97,10 +100,11 @@ def query_scores(foods, recipes, rows: np.ndarray, prose: np.ndarray, alpha: flo
 
 
 def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: MealTarget, s: np.ndarray,
-            anchors: np.ndarray | None = None) -> dict:
+            anchors: np.ndarray | None = None, shares: np.ndarray | None = None) -> dict:
     """The re-scoring terms over ``pool`` for the recommended food ``rows``; returns the score and the terms the
     cascade's tiers read. ``anchors``: the foods a recipe may share to count as overlapping in the tiers (the
-    recommended ones by default); the overlap score counts the recommended ones only."""
+    recommended ones by default); the overlap score counts the recommended ones only. ``shares``: the pool's
+    :func:`wanted_share`, when :func:`recipe_pool` has it already (computed here otherwise)."""
     f, r = ctx.foods, ctx.recipes
     ing = r.ing[pool]
     anchors = rows if anchors is None else anchors
@@ -128,8 +132,9 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
         repeat = (ing @ eaten) / n_ing
     wanted = 0.0
     if ctx.wanted:
-        wanted = (W_WANTED_HOME if ctx.from_home else W_WANTED) * wanted_share([r.ingredient_text[i] for i in pool],
-                                                                              ctx.wanted)
+        if shares is None:
+            shares = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+        wanted = (W_WANTED_HOME if ctx.from_home else W_WANTED) * shares
     score = (s + W_OVERLAP * shown / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
              + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat + wanted)
     return {"score": score, "overlap": overlap, "shown": shown, "loose_overlap": loose_overlap, "pantry": pantry}
@@ -150,7 +155,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     foods shown but not which recipes qualify for the strict tier (with the drawn foods alone, 18 of 227 dev
     meals fell to a macro-relaxed tier that the plain order had filled strictly)."""
     r = ctx.recipes
-    pool = recipe_pool(ctx, target, k)
+    pool, shares = recipe_pool(ctx, target, k)
     if not len(food_rows):
         return NO_RECIPE | {"reason": "no food passed the hard constraints"}
     if not len(pool):
@@ -160,7 +165,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     s = query_scores(ctx.foods, r, rows, ctx.encoder.encode([prose], query=True)[0], ctx.alpha, pool)
     anchors = rows if not anchor_rows else np.unique(np.concatenate([rows, np.asarray(anchor_rows, dtype=np.int64)]))
     widened = len(anchors) > len(np.unique(rows))      # the anchors add foods beyond the ones shown
-    t = rescore(ctx, pool, rows, target, s, anchors)
+    t = rescore(ctx, pool, rows, target, s, anchors, shares)
     no_dislike = without_dislikes([r.ingredient_text[i] for i in pool], r.allergen[pool], ctx.cons.dislikes, r.meat[pool])
     misses = macro_misses(ctx, target)[pool]
     macro = misses == 0
