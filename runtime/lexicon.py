@@ -382,6 +382,12 @@ WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+
                         r"(?:down|over|up) at (?:the|a|my)\b|(?:at|around) (?:one|two|three|four|five|six|seven|eight|nine|"
                         r"ten|eleven|twelve)(?: thirty| fifteen| forty[- ]five)? ?(?:am|pm|a\.m\.|p\.m\.|o'?clock)|"
                         r"(?:because|cause|cuz|since) (?:my|i|i'm|it)\b)\b.*$", re.IGNORECASE)
+# food eaten on another day ("had chili yesterday", "a massive steak last night"): not today's intake
+PAST_DAY = re.compile(r"\b(?:yesterday|last night|the night before|the other (?:day|night)|over the weekend|"
+                      r"last (?:week|weekend|monday|tuesday|wednesday|thursday|friday|saturday|sunday)|"
+                      r"(?:two|three|four|a few|a couple of|couple|\d+) days ago)\b", re.IGNORECASE)
+# ... unless the clause also speaks of today ("skipped dinner last night; this morning only a coffee")
+TODAY_WORDS = re.compile(r"\b(?:today|this morning|tonight|this afternoon|this evening|now|just|so far)\b", re.IGNORECASE)
 # the part of a food that was eaten, said after it ("a burger but only ate half of it", "pizza, had a third")
 PART_SHARES = {"half": 0.5, "a half": 0.5, "a third": 1 / 3, "a quarter": 0.25, "two thirds": 2 / 3,
                "three quarters": 0.75, "most": 0.75}
@@ -416,10 +422,19 @@ PASTA_WITH = re.compile(r"\b(?:spaghetti|pasta|linguine|linguini|fettuccine|penn
                         r"tortellini|ravioli|gnocchi)\s+(?:with|w/?|in)\s+(?:\w+\s+){0,2}?(?:sauce|meatballs|pesto|"
                         r"marinara|bolognese|alfredo|carbonara|clams)\b", re.IGNORECASE)
 DISH_NOUNS = r"(?:sandwich|sub|wrap|omelet|omelette|pizza|salad|soup|pie|toast|bagel|burrito|quesadilla|roll|casserole|stew|curry|bowl)"
+# what a dish is eaten beside, not made with: "curry with rice", "soup with a roll" are two foods
+SIDE_DISH = (r"(?:(?:white|brown|basmati|jasmine|fried|steamed|garlic|sourdough|spanish|mexican|sweet potato)\s+)?"
+             r"(?:rice|naan|bread|toast|fries|chips|crackers|rolls?|potatoes|mash|quinoa|couscous|tortillas?|pita|"
+             r"cornbread|biscuits?)\b")
 # a dish described with its own ingredients is one food ("a spinach omelette with feta", "a croissant sandwich w
 # ham n cheese"), up to the next list item that has its own article or number ("..., and a coffee")
-DISH_WITH = re.compile(r"\b(?:sandwich|wrap|omelet|omelette|salad|burrito|bowl|quesadilla|panini|sub|tacos?|pizza|"
-                       r"crepe|frittata)\s+(?:with|w/?)\s+(?:(?!\b(?:and|n|with|w|plus|along with|&)\s+(?:a|an|some|the|"
+DISH_WITH = re.compile(r"\b(?:(?:sandwich|wrap|omelet|omelette|salad|burrito|bowl|quesadilla|panini|sub|tacos?|pizza|"
+                       r"crepe|frittata)\s+(?:with|w/?)|"
+                       # a dish whose ingredients follow it: "a smoothie with banana and oat milk", "tofu scramble
+                       # with spinach", "pad thai w shrimp", "a thai chicken curry w coconut milk"
+                       rf"(?:smoothie|shake|scramble|stir[- ]fry|pad thai|alfredo|stroganoff|curry|soup|stew|chili|"
+                       rf"fajitas?|ramen|pho)\s+(?:made\s+)?(?:with|w/?)(?!\s+(?:a\s+|some\s+|a\s+side\s+of\s+)?{SIDE_DISH}))"
+                       r"\s+(?:(?!\b(?:and|n|with|w|plus|along with|&)\s+(?:a|an|some|the|"
                        r"my|one|two|three|\d+)\b)[\w' &-]){1,120}?(?=\s*(?:$|[,;+]|\b(?:and|n|with|w|plus|along with|&)\s+"
                        r"(?:a|an|some|the|my|one|two|three|\d+)\b))", re.IGNORECASE)
 # what a hot drink is taken "with" is a splash or a spoonful, not a cup of its own: "coffee with milk" logs a

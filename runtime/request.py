@@ -31,7 +31,8 @@ from runtime.meal_parser import COUNT_UNITS, DESCRIPTORS, SIZES, Mention, one_ty
 @dataclass
 class Clause:
     text: str
-    kind: str          # intake, statement, negation, ask, directive (for the robot), filler, not_understood
+    kind: str          # intake, statement, negation, past (another day's food), ask, directive (for the robot),
+    #                    filler, not_understood
 
 
 @dataclass
@@ -433,14 +434,19 @@ def _only_ask_words(clause: str) -> bool:
     return not words
 
 
+PAST = "past"          # the meal of a span eaten on another day: noted, not today's intake
+
+
 def _meal_spans(clause: str) -> list[tuple[str, str | None]]:
     """The clause cut at its meal markers: each food span with the meal it belongs to ("X for breakfast and Y
-    for lunch": X at breakfast, Y at lunch; "for breakfast I had X": the marker leads)."""
+    for lunch": X at breakfast, Y at lunch; "for breakfast I had X": the marker leads); :data:`PAST` for the food
+    of another day ("last night")."""
     out, last = [], 0
     markers = list(lx.MEAL_MARKER.finditer(clause))
     for i, m in enumerate(markers):
         word = m.group("m1") or m.group("m2") or m.group("m4")
         meal = lx.MEAL_WORDS[word.lower()] if word else lx.TIME_MEALS[m.group("t").lower()]
+        meal = PAST if lx.PAST_DAY.search(m.group(0)) else meal       # "pizza last night": another day's dinner
         before = clause[last:m.start()]
         if _content(lx.EAT_LEAD.sub(" ", before)):
             out.append((before, meal))
@@ -460,6 +466,10 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
     when any was found."""
     found = False
     for span, span_meal in _meal_spans(clause):
+        if span_meal == PAST:
+            if _content(lx.EAT_LEAD.sub(" ", span)):
+                req.notes.append(f"eaten on another day, not counted in today's intake: '{span.strip(' ,.')}'")
+            continue
         span_meal = span_meal or meal or ("snack" if re.search(r"\bsnack(?:ed|ing) on\b", span, re.IGNORECASE) else None)
         # "a burger but only ate half of it": the part eaten scales the food before it
         part = lx.PART_EATEN.search(span)
@@ -484,6 +494,9 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
             if re.match(r"\s*the\s", piece, re.IGNORECASE) and not lx.WHERE_WHEN.sub("", " on " + piece).strip():
                 continue                    # "cherry popsicle on the porch": the list split left the place alone
             piece = lx.WHERE_WHEN.sub("", piece)
+            if lx.PAST_DAY.search(piece):       # "pizza last night and oatmeal this morning": only the oatmeal
+                req.notes.append(f"eaten on another day, not counted in today's intake: '{piece.strip()}'")
+                continue
             piece = lx.POSSESSIVE.sub("", piece)          # "a bite of my friend's brownie", "my smoothie"
             if _words(piece) and set(_words(piece)) <= lx.CHAT_WORDS | lx.STOPWORDS:
                 continue                    # "grilled cheese and tomato soup, classic"
@@ -764,6 +777,10 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         if eat and free and eat.end() <= free.start() and _intake(clause[eat.start():], req):
             return "intake"
         return "statement"
+    if lx.PAST_DAY.search(clause) and not lx.TODAY_WORDS.search(clause) and not lx.ASK.search(clause) \
+            and lx.EAT_VERB.search(clause):
+        req.notes.append(f"eaten on another day, not counted in today's intake: '{clause.strip()}'")
+        return "past"                           # "had chili yesterday and regret it"
     # "I didn't finish my sandwich, only had half" (one clause or two): the share of the unfinished food
     unfinished, share = lx.UNFINISHED.search(clause), None
     if unfinished:

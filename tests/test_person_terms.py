@@ -132,3 +132,11 @@ def test_the_share_of_an_unfinished_food():
     (m,) = parse_request("I didnt finish my smoothie, drank maybe a third").mentions
     assert abs(m.quantity - 1 / 3) < 1e-9
     assert parse_request("didn't finish lunch. dinner?").mentions == []
+
+
+def test_the_head_of_a_dish_said_with_its_ingredients_is_the_dish():
+    from runtime.stages.ground import head_missing
+    assert head_missing("kale salad with chickpeas", "Chickpeas, from canned, no added fat") == 1
+    assert head_missing("kale salad with chickpeas", "Kale salad") == 0
+    assert head_missing("smoothie made with soy milk", "Soy milk") == 1
+    assert head_missing("blueberry scone", "Scone, with fruit") == 0       # no "with": the last word, as before

@@ -173,9 +173,34 @@ def test_an_asks_time_words_name_its_meal(text, meal):
     assert req.meals == [meal] and req.intake == []
 
 
-def test_last_night_is_intake_time_not_an_ask():
+def test_last_night_is_another_day_not_an_ask():
     req = parse_request("had pizza last night, what now")
-    assert req.meals == [] and [m.meal for m in req.intake] == ["dinner"]
+    assert req.meals == [] and req.intake == [] and any("another day" in n for n in req.notes)
+
+
+@pytest.mark.parametrize("text, eaten", [
+    ("no spicy food please, had chili yesterday and regret it", []),
+    ("nothing yet today, but i had a massive steak last night", []),
+    ("I had pizza last night and oatmeal this morning", ["oatmeal"]),
+    ("had pasta yesterday, today a banana. lunch?", ["banana"]),
+    ("we had tacos the other day, now a salad for lunch", ["salad"]),
+])
+def test_food_of_another_day_is_noted_not_counted(text, eaten):
+    req = parse_request(text)
+    assert [m.mention.phrase for m in req.intake] == eaten
+    assert any("another day" in n for n in req.notes)
+
+
+@pytest.mark.parametrize("text, items", [
+    ("a smoothie with banana and oat milk", ["smoothie with banana and oat milk"]),
+    ("pad thai w shrimp for dinner", ["pad thai with shrimp"]),
+    ("tofu scramble with spinach", ["tofu scramble with spinach"]),
+    ("chicken curry with rice", ["chicken curry", "rice"]),          # a side is its own food
+    ("lentil soup with a roll", ["lentil soup", "roll"]),
+    ("coffee with milk", ["coffee", "milk"]),
+])
+def test_a_dish_described_with_its_ingredients_is_one_food(text, items):
+    assert [m.mention.phrase for m in parse_request(text).intake] == items
 
 
 @pytest.mark.parametrize("text", ["a 500 calorie lunch please", "500 calorie lunch?", "suggest a 500 calorie lunch"])

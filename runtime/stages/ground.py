@@ -142,9 +142,15 @@ def brand_penalty(phrase: str, name: str) -> float:
     return 0.0 if said & named else 1.0
 
 
+# where a mention that names a dish goes on to say what is in it ("kale salad with chickpeas", "smoothie made w
+# soy milk"): its head noun is the dish's, before these words
+_INGREDIENTS_FOLLOW = re.compile(r"\s(?:made\s+)?(?:with|w/?)\s|\s(?:made|topped|filled|stuffed)\s", re.IGNORECASE)
+
+
 def head_missing(phrase: str, name: str) -> float:
-    """1 when the mention's last content word (its head noun, singular, or one letter off) is not in ``name``."""
-    words = [singular(w) for w in _WORD.findall(phrase.lower()) if w not in _STOP]
+    """1 when the mention's head noun (its last content word, before any "with ..." that lists what the dish
+    holds; singular, or one letter off) is not in ``name``."""
+    words = [singular(w) for w in _WORD.findall(_INGREDIENTS_FOLLOW.split(phrase.lower())[0]) if w not in _STOP]
     if not words:
         return 0.0
     head = words[-1]
