@@ -338,6 +338,58 @@ ALIASES = {
     "cold cut submarine sandwich": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
     "italian cold cut submarine sandwich": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
     "italian submarine sandwich": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    # plain names whose plain USDA form is not what is eaten: peas are eaten cooked, onion rings fried, a pizza is
+    # the cheese pizza of a restaurant (not "Pizza, cheese, stuffed crust"), a bun is a burger bun (not a bao)
+    "peas": "Green peas, NS as to form, cooked", "green peas": "Green peas, NS as to form, cooked",
+    "garden peas": "Green peas, NS as to form, cooked", "onion rings": "Fried onion rings",
+    "pizza": "Pizza, cheese, from restaurant or fast food, NS as to type of crust",
+    "pepperoni pizza": "Pizza with pepperoni, from restaurant or fast food, NS as to type of crust",
+    "pizza pepperoni": "Pizza with pepperoni, from restaurant or fast food, NS as to type of crust",
+    "bun": "Roll, white, hamburger bun", "fried fish": "Fish, NS as to type, fried",
+    "roast potatoes": "Potato, roasted, NFS", "roasted potatoes": "Potato, roasted, NFS",
+    "hot chocolate": "Hot chocolate / cocoa, NFS", "hot choc": "Hot chocolate / cocoa, NFS",
+    "chocolate milk": "Chocolate milk, NFS", "choc milk": "Chocolate milk, NFS",
+    "skinny latte": "Coffee, Latte, nonfat", "nonfat latte": "Coffee, Latte, nonfat",
+    # British, Australian, Canadian and Indian English (the seventh dev set's conventions, REQUESTS.md)
+    "bap": "Roll, white, soft", "barm": "Roll, white, soft", "bread roll": "Roll, white, soft",
+    "bangers": "Pork sausage", "banger": "Pork sausage", "rashers": "Pork, cured, bacon, pre-sliced, cooked, pan-fried",
+    "rasher": "Pork, cured, bacon, pre-sliced, cooked, pan-fried",
+    "bacon sarnie": "Bacon sandwich, with spread", "bacon butty": "Bacon sandwich, with spread",
+    "bacon roll": "Bacon sandwich, with spread", "bacon sandwich": "Bacon sandwich, with spread",
+    "jacket potato": "Potato, baked, peel eaten", "jacket potato with cheese": "Potato, baked, peel eaten, with cheese",
+    "baked potato with cheese": "Potato, baked, peel eaten, with cheese",
+    "long black": "Coffee, brewed", "short black": "Coffee, espresso", "filter coffee": "Coffee, brewed",
+    "double double": "Coffee, pre-lightened and pre-sweetened with sugar",
+    "weet-bix": "Cereals ready-to-eat, WEETABIX whole grain cereal",
+    "weetbix": "Cereals ready-to-eat, WEETABIX whole grain cereal",
+    "weetabix": "Cereals ready-to-eat, WEETABIX whole grain cereal",
+    "avo": "Avocado, raw", "smashed avo": "Avocado, raw", "smashed avocado": "Avocado, raw",
+    "digestives": "Graham crackers", "digestive biscuits": "Graham crackers", "digestive": "Graham crackers",
+    "anzac biscuits": "Cookie, oatmeal", "anzac biscuit": "Cookie, oatmeal",
+    "cheese toastie": "Grilled cheese sandwich, NFS", "toastie": "Grilled cheese sandwich, NFS",
+    "toasted cheese sandwich": "Grilled cheese sandwich, NFS",
+    "ham and cheese toastie": "Hot ham and cheese sandwich, on bun",
+    "salt and vinegar crisps": "Potato chips, other flavored", "salt and vinegar chips": "Potato chips, other flavored",
+    "fish fingers": "Fish stick, patty or nugget from restaurant, home, or other place",
+    "fish finger": "Fish stick, patty or nugget from restaurant, home, or other place",
+    "oven chips": "Potato, french fries, from frozen, baked", "prawn crackers": "Shrimp chips",
+    "cottage pie": "Shepherd's pie with beef", "sausage roll": "Pig in a blanket",
+    "mince pie": "Pie, mince, two crust", "hot cross bun": "Roll, sweet, with fruit, frosted",
+    "hot cross buns": "Roll, sweet, with fruit, frosted", "spring roll": "Egg roll, meatless",
+    "spring rolls": "Egg roll, meatless", "brown sauce": "Steak sauce", "muesli bar": "Cereal or Granola bar, NFS",
+    "peameal bacon": "Canadian bacon, cooked", "semi skimmed milk": "Milk, reduced fat (2%)",
+    "semi-skimmed milk": "Milk, reduced fat (2%)", "glass of red": "Wine, red", "red wine": "Wine, red",
+    "mulled wine": "Wine, red", "kebab": "Gyro sandwich", "doner kebab": "Gyro sandwich",
+    "masala chai": "Tea, hot, chai, with milk", "chai tea": "Tea, hot, chai, with milk",
+    "lassi": "Yogurt, liquid", "sweet lassi": "Yogurt, liquid", "mango lassi": "Yogurt, liquid",
+    "raita": "Tzatziki dip", "cucumber raita": "Tzatziki dip", "chaas": "Buttermilk",
+    "curd": "Yogurt, plain, whole milk", "rajma": "Kidney beans, NFS", "rajma chawal": "Kidney beans and white rice",
+    "jeera rice": "Rice, white, cooked, fat added, NS as to fat type", "poha": "Rice, white, cooked, fat added, NS as to fat type",
+    "paratha": "Bread, paratha, wheat", "parathas": "Bread, paratha, wheat", "aloo paratha": "Bread, paratha, wheat",
+    "aloo parathas": "Bread, paratha, wheat", "bhature": "Bread, puri, wheat", "bhatura": "Bread, puri, wheat",
+    "puri": "Bread, puri, wheat", "chole": "Chickpeas, from dried, fat added", "chana masala": "Chickpeas, from dried, fat added",
+    "aloo gobi": "Vegetable curry", "khichdi": "Lentil curry with rice",
+    "egg bhurji": "Egg omelet or scrambled egg, with vegetables other than dark green and/or tomatoes, fat added",
 }
 # short informal words read before the list is split ("oj", "pb", "w" for with)
 SHORTHAND = {"oj": "orange juice", "pb": "peanut butter", "pb&j": "pb and j", "pbj": "pb and j", "w": "with",
@@ -845,6 +897,23 @@ RUN_ON_HAD = re.compile(r"(?:" + "|".join(f"(?<=\\b{w})" for w in ("diabetes", "
                        "allergies", "cholesterol", "heart")) + r")\s+(?=(?:just\s+|then\s+|so far\s+)?(?:had|ate|drank)\b)",
                        re.IGNORECASE)
 # hesitations a transcript keeps ("um", "uh"), dropped before anything is read
+# the assistant or robot addressed by name ("robot, suggest a dinner", "hey kitchen", "ok assistant:"), at the start
+# of the request or of a sentence: who is asked, not a food
+ADDRESS = re.compile(r"(?:^|(?<=[.!?;]\s))\s*(?:(?:hey|hi|hello|ok|okay|yo)\s+)?(?:robot|kitchen|assistant|computer|"
+                     r"nutri-?atlas|atlas)\b\s*[,:!-]?\s*", re.IGNORECASE)
+# a logging command before what was eaten ("log: flat white + a croissant", "add to diary: 2 weet-bix", "note that I
+# had ..."): the food after it is intake
+LOG_COMMAND = re.compile(r"^\s*(?:please\s+)?(?:(?:log|record|track)(?:\s+(?:this|that))?|note(?:\s+down|\s+that)?|"
+                         r"add\s+(?:this\s+)?(?:to|in)\s+(?:my\s+|the\s+)?(?:food\s+)?(?:diary|log|journal|tracker))"
+                         r"\s*(?::|-|\bthat\b|(?=\s+(?:i\b|my\b|breakfast|brekkie|lunch|dinner|supper|snack|tea\b|b\b|l\b|d\b|s\b)))\s*",
+                         re.IGNORECASE)
+# a food diary's line labels: "b: yogurt / l: chili / snack: 2 clementines", "b - oats, l - wrap, d - stir fry"; the
+# British and Australian "tea" meal ("tea: cottage pie", "for my tea") is dinner, "morning tea" a snack
+DIARY_LABEL = re.compile(r"(?:^|(?<=[/\n;|,]))\s*(?P<k>b|l|d|s|bf|tea|morning tea|afternoon tea)\s*(?::|\s-)\s+",
+                         re.IGNORECASE)
+DIARY_MEALS = {"b": "breakfast", "bf": "breakfast", "l": "lunch", "d": "dinner", "s": "snack", "tea": "dinner",
+               "morning tea": "snack", "afternoon tea": "snack"}
+TEA_MEAL = re.compile(r"\bfor (?:my|our|me|his|her) tea\b", re.IGNORECASE)
 HESITATION = re.compile(r"(?<![\w'])(?:u+m+|u+h+|e+r+m*|h+m+|mm+)(?![\w'])[,.]?", re.IGNORECASE)
 # spoken amounts written as the parser reads them: "two percent milk", "three quarters of a cup"
 SPOKEN_AMOUNTS = [(re.compile(r"\b(one|two|zero)\s+percent\b", re.IGNORECASE),

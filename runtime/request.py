@@ -480,6 +480,10 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         body = re.sub(r"^\s*(?:so|well|ok|okay|and|also|then|earlier|today|yesterday)\b[\s,]*", "", body.strip(),
                       flags=re.IGNORECASE)
         body = re.sub(r"\s*\bw/\s*", " with ", body, flags=re.IGNORECASE)
+        # the British dishes named by their parts: "beans on toast" are baked beans, "fish and chips" fried fish
+        # and fries
+        body = re.sub(r"\bbeans on toast\b", "baked beans on toast", body, flags=re.IGNORECASE)
+        body = re.sub(r"\bfish (?:and|&|n) chips\b", "fried fish and fries", body, flags=re.IGNORECASE)
         # "two eggs over easy" are fried eggs ("over" would split the list)
         body = re.sub(r"\beggs?\s+over\s+(?:easy|medium|hard|well)\b", "fried eggs", body, flags=re.IGNORECASE)
         # "turkey and swiss on rye" is a sandwich; "a pb&j on wheat" already says so
@@ -637,6 +641,12 @@ def parse_request(text: str) -> ParsedRequest:
     clean = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"').strip()
     clean = re.sub(r"[\U0001F000-\U0001FAFF\u2600-\u27BF\uFE0F\u200d]+", " ", clean)   # emoji say nothing to act on
     clean = lx.HESITATION.sub(" ", clean)                  # "um", "uh"
+    addressed = lx.ADDRESS.sub(" ", clean).strip()       # "robot, suggest a dinner": who is asked, not a food
+    clean = addressed or "hey"            # the robot addressed and nothing asked: a greeting
+    clean = lx.LOG_COMMAND.sub("", clean)                 # "log: flat white + a croissant"
+    clean = re.sub(r"\s+/\s+", "; ", clean)                # a diary's "b: yogurt / l: chili"
+    clean = lx.DIARY_LABEL.sub(lambda m: f" {lx.DIARY_MEALS[m.group('k').lower()]}: ", clean).strip()
+    clean = lx.TEA_MEAL.sub("for dinner", clean)
     for rx, spoken in lx.SPOKEN_AMOUNTS:
         clean = rx.sub(spoken, clean)
     clean = re.sub(r"[ \t]+", " ", clean)       # one space between words

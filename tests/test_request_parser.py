@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from runtime.lexicon import ALIASES
 from runtime.request import parse_request
 from runtime.request_llm import llm_parse_request
 from runtime.targets import Profile, meal_target, next_meal
@@ -621,7 +622,8 @@ def test_transcribed_speech_run_ons_hesitations_and_spoken_amounts():
     assert parse_request("uh three quarters of a cup of cottage cheese").mentions[0].quantity == 0.75
     assert [m.phrase for m in parse_request("a bowl of pinto beans that's it").mentions] == ["pinto beans"]
     req = parse_request("skipped lunch because of a double shift then had two slices of pizza at eleven pm")
-    assert [(m.phrase, m.quantity) for m in req.mentions] == [("pizza", 2)] and req.not_understood == []
+    # a plain "pizza" is read through the alias table as a restaurant cheese pizza
+    assert [(m.phrase, m.quantity) for m in req.mentions] == [(ALIASES["pizza"], 2)] and req.not_understood == []
     req = parse_request("I'm planning to have salmon tonight but so far today I had just a cup of yogurt")
     assert len(req.mentions) == 1 and "salmon" not in req.mentions[0].phrase.lower()
 
@@ -646,3 +648,40 @@ def test_what_a_child_ate_is_not_the_persons_intake():
     req = parse_request("my kid only ate half his mac and cheese, what's a good snack for him later")
     assert req.mentions == [] and req.meals == ["snack"]
     assert len(parse_request("my son had pizza and I had a salad").mentions) == 1
+
+
+@pytest.mark.parametrize("text, meals, phrases", [
+    ("b: greek yogurt w honey / l: leftover chili / snack: 2 clementines",
+     ["breakfast", "breakfast", "lunch", "snack"], ["greek yogurt", "honey", "leftover chili", "clementines"]),
+    ("b - overnight oats, l - chicken wrap", ["breakfast", "lunch"], ["overnight oats", "chicken wrap"]),
+    ("tea: cottage pie", ["dinner"], ["cottage pie"]),
+    ("had a jacket potato for my tea", ["dinner"], ["jacket potato"]),
+])
+def test_a_food_diary_line_labels_its_meals(text, meals, phrases):
+    req = parse_request(text)
+    assert [m.meal for m in req.intake] == meals and [m.mention.phrase for m in req.intake] == phrases
+
+
+@pytest.mark.parametrize("text, eaten, meals", [
+    ("robot, suggest a dinner, low carb", [], ["dinner"]),
+    ("hey kitchen, I had an apple", ["apple"], []),
+    ("robot, log dinner: a large chicken pho", ["chicken pho"], []),
+    ("add to diary: 2 weet-bix and a banana", ["weet-bix", "banana"], []),
+    ("note that I had a toasted cheese sandwich", ["toasted cheese sandwich"], []),
+])
+def test_the_robot_addressed_and_a_logging_command_are_not_food(text, eaten, meals):
+    req = parse_request(text)
+    assert [m.mention.phrase for m in req.intake] == eaten and req.meals == meals and req.not_understood == []
+
+
+def test_only_addressing_the_robot_is_a_greeting():
+    req = parse_request("hey robot")
+    assert req.intake == [] and req.meals == []
+
+
+@pytest.mark.parametrize("text, phrases", [
+    ("fish and chips at the pub", ["fried fish", "fries"]),
+    ("beans on toast", ["baked beans", "toast"]),
+])
+def test_british_dishes_named_by_their_parts(text, phrases):
+    assert [m.mention.phrase for m in parse_request(text).intake] == phrases
