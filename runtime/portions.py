@@ -143,6 +143,8 @@ def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
 
 
 SOFT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:soft drink|carbonated|cola\b|soda\b)", re.IGNORECASE)
+SMOOTHIE = re.compile(r"\bsmoothie", re.IGNORECASE)
+SMOOTHIE_ML = 355.0       # 12 fl oz, the weight of FNDDS's "Quantity not specified" for its smoothies (324 g)
 HANDFUL_UNITS = {"handful", "handfuls"}
 # a mouthful, whatever the food: a bite or a forkful about 15 g, a sip about 15 ml
 MOUTHFUL_G = {"bite": 15.0, "bites": 15.0, "forkful": 15.0, "forkfuls": 15.0, "sip": 15.0, "sips": 15.0}
@@ -161,6 +163,8 @@ def _drink_serving(name: str) -> tuple[float, str] | None:
         return ML_PER["cup"], "1 cup"
     if SOFT_DRINK.search(name):
         return CONTAINER_ML["can"], f"can = {CONTAINER_ML['can']:g} ml"
+    if SMOOTHIE.search(name):     # "a smoothie": 12 fl oz, not a smoothie chain's 32 oz "medium"
+        return SMOOTHIE_ML, f"smoothie = {SMOOTHIE_ML:g} ml"
     return None
 
 

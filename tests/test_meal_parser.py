@@ -135,3 +135,11 @@ def test_handfuls_and_hot_drinks():
     assert grams_for(one("cream"), cream, name="Cream, fluid, light (coffee cream or table cream)")[0] == 15
     soda = [Portion("fl oz", 1, 30, "f"), Portion("medium drink", 1, 495, "f")]
     assert grams_for(one("a diet coke"), soda, name="Soft drink, cola, diet")[0] == pytest.approx(355, rel=0.02)
+
+
+def test_a_smoothie_is_twelve_ounces_not_a_chain_medium():
+    smoothie = [Portion("fl oz", 1, 27, "fndds"), Portion("cup", 1, 216, "fndds"), Portion("medium", 1, 864, "fndds"),
+                Portion("large", 1, 1080, "fndds"), Portion("Quantity not specified", 1, 324, "fndds")]
+    g, how = grams_for(one("a smoothie"), smoothie, name="Fruit smoothie, NFS")
+    assert g == pytest.approx(355 / 29.5735 * 27, rel=1e-3) and "smoothie" in how
+    assert grams_for(one("a large smoothie"), smoothie, name="Fruit smoothie, NFS")[0] == 1080   # a size said wins
