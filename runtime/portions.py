@@ -239,7 +239,10 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         if size:
             sized = [p for p in cands if size in p.measure.lower()]
             cands = sized or cands
-        cands = sorted(cands, key=lambda p: _size_rank(p.measure))     # "slice, regular" before "slice, snack-size"
+        # "slice, regular" before "slice, snack-size"; with no size said, FNDDS's own unspecified piece ("piece,
+        # NFS": 119 g of a restaurant pizza) before the piece of a named size ("piece, medium pizza": 86 g)
+        cands = sorted(cands, key=lambda p: (not (not size and re.search(r"\bNFS\b", p.measure)),
+                                             _size_rank(p.measure)))
         if cands:
             return q * _per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
         if m.unit in CONTAINER_ML:

@@ -143,3 +143,10 @@ def test_a_smoothie_is_twelve_ounces_not_a_chain_medium():
     g, how = grams_for(one("a smoothie"), smoothie, name="Fruit smoothie, NFS")
     assert g == pytest.approx(355 / 29.5735 * 27, rel=1e-3) and "smoothie" in how
     assert grams_for(one("a large smoothie"), smoothie, name="Fruit smoothie, NFS")[0] == 1080   # a size said wins
+
+
+def test_an_unsized_slice_is_fndds_unspecified_piece():
+    pizza = [Portion("piece, NFS", 1, 119, "fndds"), Portion("piece, small pizza", 1, 80, "fndds"),
+             Portion("piece, medium pizza", 1, 86, "fndds"), Portion("piece, large pizza", 1, 119, "fndds")]
+    assert grams_for(one("two slices of pizza"), pizza)[0] == 238
+    assert grams_for(one("two small slices of pizza"), pizza)[0] == 160        # a size said still picks its piece
