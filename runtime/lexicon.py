@@ -346,6 +346,24 @@ ALIASES = {
     "pepperoni pizza": "Pizza with pepperoni, from restaurant or fast food, NS as to type of crust",
     "pizza pepperoni": "Pizza with pepperoni, from restaurant or fast food, NS as to type of crust",
     "bun": "Roll, white, hamburger bun", "fried fish": "Fish, NS as to type, fried",
+    "burger": "Hamburger, NFS", "ham sandwich": "Ham sandwich on white",
+    "chicken sandwich": "Chicken fillet sandwich, NFS",
+    "grilled chicken sandwich": "Chicken fillet sandwich, grilled, on white bun",
+    "shake": "Milk shake, fast food, flavors other than chocolate",
+    "vanilla shake": "Milk shake, fast food, flavors other than chocolate",
+    "chocolate shake": "Milk shake, fast food, chocolate",
+    "brown rice": "Rice, brown, cooked, no added fat", "steamed broccoli": "Broccoli, fresh, cooked, no added fat",
+    "veggie omelet": "Egg omelet or scrambled egg, with vegetables other than dark green and/or tomatoes, NS as to fat",
+    "veggie omelette": "Egg omelet or scrambled egg, with vegetables other than dark green and/or tomatoes, NS as to fat",
+    "vegetable omelet": "Egg omelet or scrambled egg, with vegetables other than dark green and/or tomatoes, NS as to fat",
+    "vegetable omelette": "Egg omelet or scrambled egg, with vegetables other than dark green and/or tomatoes, NS as to fat",
+    "spaghetti": "Pasta, cooked", "meatballs": "Meatballs, NS as to type of meat, with sauce",
+    "chicken caesar salad": "Chicken or turkey caesar garden salad, chicken and/or turkey, lettuce, tomato, cheese, "
+                            "no dressing",
+    "grilled chicken salad": "Chicken or turkey garden salad, chicken and/or turkey, tomato and/or carrots, other "
+                             "vegetables, no dressing",
+    "chicken wrap": "Chicken fillet wrap sandwich, grilled, from fast food", "cake": "Cake or cupcake, NFS",
+    "sub": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
     "roast potatoes": "Potato, roasted, NFS", "roasted potatoes": "Potato, roasted, NFS",
     "hot chocolate": "Hot chocolate / cocoa, NFS", "hot choc": "Hot chocolate / cocoa, NFS",
     "chocolate milk": "Chocolate milk, NFS", "choc milk": "Chocolate milk, NFS",
@@ -877,6 +895,7 @@ STOPWORDS = {"except", "besides", "a", "an", "the", "and", "or", "of", "for", "t
 _WORD = re.compile(r"[a-zà-ÿ']+", re.IGNORECASE)
 CLAUSE_SPLIT = re.compile(
     r"(?<!\d)[.!?;]+(?!\d)|(?<=\d)[.!?;]+(?=\s)|\n+|"
+    r"\s+-\s+(?=(?:i\s+)?(?:just\s+)?(?:had|ate|drank)\b)|"        # "tree nut allergy - had a pb sandwich"
     r"(?:,\s*|\s+)(?:and|but|so|also|plus|then)\s+(?=(?:i|i'm|im|i've|ive|i'd|i am|my|we|we're|can you|could you|"
     r"please|what|suggest|recommend|give|plan|any|how about|help|tell|no\b|not\b|nothing|skipped|allergic|i have|"
     r"had|ate|just had|drank)\b)|"
@@ -894,9 +913,8 @@ RUN_ON_EAT = re.compile(r"(?<=[a-z0-9'])" + "".join(f"(?<!\\b{w})" for w in (
                         r"(?:had|ate|drank|am eating|was eating|eat today|have had)\b)", re.IGNORECASE)
 RUN_ON_HAD = re.compile(r"(?:" + "|".join(f"(?<=\\b{w})" for w in ("diabetes", "diabetic", "pressure", "celiac", "coeliac",
                        "vegan", "vegetarian", "pescatarian", "diet", "intolerant", "kidneys", "disease", "allergy",
-                       "allergies", "cholesterol", "heart")) + r")\s+(?=(?:just\s+|then\s+|so far\s+)?(?:had|ate|drank)\b)",
+                       "allergies", "cholesterol", "heart")) + r")\s+(?=(?:just\s+|then\s+|so far\s+)?(?:had|ate|drank)\b|so\s+(?:just|only)\b(?![^.!?]*(?:\?|\b(?:please|pls|plz|suggest|ideas?|recommend|should|can|could|want|need)\b)))",
                        re.IGNORECASE)
-# hesitations a transcript keeps ("um", "uh"), dropped before anything is read
 # the assistant or robot addressed by name ("robot, suggest a dinner", "hey kitchen", "ok assistant:"), at the start
 # of the request or of a sentence: who is asked, not a food
 ADDRESS = re.compile(r"(?:^|(?<=[.!?;]\s))\s*(?:(?:hey|hi|hello|ok|okay|yo)\s+)?(?:robot|kitchen|assistant|computer|"
@@ -914,6 +932,7 @@ DIARY_LABEL = re.compile(r"(?:^|(?<=[/\n;|,]))\s*(?P<k>b|l|d|s|bf|tea|morning te
 DIARY_MEALS = {"b": "breakfast", "bf": "breakfast", "l": "lunch", "d": "dinner", "s": "snack", "tea": "dinner",
                "morning tea": "snack", "afternoon tea": "snack"}
 TEA_MEAL = re.compile(r"\bfor (?:my|our|me|his|her) tea\b", re.IGNORECASE)
+# hesitations a transcript keeps ("um", "uh"), dropped before anything is read
 HESITATION = re.compile(r"(?<![\w'])(?:u+m+|u+h+|e+r+m*|h+m+|mm+)(?![\w'])[,.]?", re.IGNORECASE)
 # spoken amounts written as the parser reads them: "two percent milk", "three quarters of a cup"
 SPOKEN_AMOUNTS = [(re.compile(r"\b(one|two|zero)\s+percent\b", re.IGNORECASE),

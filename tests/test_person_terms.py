@@ -56,8 +56,9 @@ def test_a_mention_named_in_full_passes_the_gate_only_where_the_name_names_a_foo
 
 
 def test_part_eaten_sizes_and_places():
-    (m,) = parse_request("ordered a burger but only ate half of it, no fries").mentions
-    assert m.phrase == "burger" and m.quantity == 0.5
+    (im,) = parse_request("ordered a burger but only ate half of it, no fries").intake
+    assert im.mention.phrase == "burger" and im.mention.quantity == 0.5
+    assert im.query == "Hamburger, NFS"                  # a plain burger, not a chain's
     req = parse_request("ate a cheeseburger and medium fries at like 8pm")
     assert [m.phrase for m in req.mentions] == ["cheeseburger", "Potato, french fries, NFS"]
     req = parse_request("grabbed a bag of peanuts from the vending machine")

@@ -685,3 +685,20 @@ def test_only_addressing_the_robot_is_a_greeting():
 ])
 def test_british_dishes_named_by_their_parts(text, phrases):
     assert [m.mention.phrase for m in parse_request(text).intake] == phrases
+
+
+@pytest.mark.parametrize("text, eaten", [
+    ("lactose intolerant so just a black coffee and a banana for brekkie", ["black coffee", "banana"]),
+    ("tree nut allergy (peanuts are fine) - had a peanut butter sandwich at lunch", ["peanut butter sandwich"]),
+    ("I'm diabetic so just a salad for lunch please", []),           # an ask, not food eaten
+])
+def test_food_eaten_said_after_a_statement_in_one_clause(text, eaten):
+    assert [m.mention.phrase for m in parse_request(text).intake] == eaten
+
+
+def test_plain_us_names_go_to_plain_foods_through_the_alias_table():
+    queries = {t: parse_request(f"I had {t}").intake[0].query for t in ("a burger", "a ham sandwich", "a shake",
+                                                                          "steamed broccoli", "spaghetti")}
+    assert queries == {"a burger": "Hamburger, NFS", "a ham sandwich": "Ham sandwich on white",
+                       "a shake": "Milk shake, fast food, flavors other than chocolate",
+                       "steamed broccoli": "Broccoli, fresh, cooked, no added fat", "spaghetti": "Pasta, cooked"}
