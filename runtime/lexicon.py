@@ -261,7 +261,7 @@ ALIASES = {
     "lasagne": "Lasagna with meat", "lasagna": "Lasagna with meat",
     "basmati rice": "Rice, white, cooked, no added fat", "jasmine rice": "Rice, white, cooked, no added fat",
     "long grain rice": "Rice, white, cooked, no added fat", "sushi rice": "Rice, white, cooked, no added fat",
-    "protein shake": "Nutritional powder mix, high protein, NFS", "whey protein": "Nutritional powder mix, whey based, NFS",
+    "protein shake": "Nutritional drink or shake, high protein, ready-to-drink, NFS", "whey protein": "Nutritional powder mix, whey based, NFS",
     "whey protein shake": "Nutritional powder mix, whey based, NFS", "protein powder": "Nutritional powder mix, high protein, NFS",
     "mountain dew": "Soft drink, fruit flavored, caffeine containing", "quiche lorraine": "Quiche with meat, poultry or fish",
     "gyro": "Gyro sandwich", "lamb gyro": "Gyro sandwich", "cold brew": "Iced Coffee, brewed",
@@ -364,6 +364,20 @@ ALIASES = {
                              "vegetables, no dressing",
     "chicken wrap": "Chicken fillet wrap sandwich, grilled, from fast food", "cake": "Cake or cupcake, NFS",
     "sub": "Cold cut sumarine sandwich, with cheese, lettuce, tomato and spread",
+    "sausage links": "Pork sausage, link/patty, cooked, pan-fried",
+    "sausage link": "Pork sausage, link/patty, cooked, pan-fried",
+    "breakfast sausage": "Pork sausage, link/patty, cooked, pan-fried",
+    "breakfast sandwich": "Egg, cheese, and bacon on English muffin",
+    "turkey sub": "Turkey submarine sandwich, with cheese, lettuce, tomato and spread",
+    "turkey submarine sandwich": "Turkey submarine sandwich, with cheese, lettuce, tomato and spread",
+    "chicken tikka masala": "Chicken curry", "tikka masala": "Chicken curry", "butter chicken": "Chicken curry",
+    "chicken curry": "Chicken curry", "salmon fillet": "Salmon, cooked, NS as to cooking method",
+    "beef stew": "Beef stew with potatoes and vegetables including carrots, broccoli, and/or dark-green leafy; gravy",
+    "corn on the cob": "Corn, sweet, yellow, cooked, boiled, drained, without salt",
+    "fettuccine alfredo": "Pasta with cream sauce, restaurant", "fettucine alfredo": "Pasta with cream sauce, restaurant",
+    "pasta alfredo": "Pasta with cream sauce, restaurant", "cupcake": "Cake or cupcake, NFS",
+    "candy bar": "Milk chocolate candy, plain", "chocolate bar": "Milk chocolate candy, plain",
+    "dark chocolate": "Dark chocolate candy", "baked sweet potato": "Sweet potato, baked, peel eaten, no added fat",
     "roast potatoes": "Potato, roasted, NFS", "roasted potatoes": "Potato, roasted, NFS",
     "hot chocolate": "Hot chocolate / cocoa, NFS", "hot choc": "Hot chocolate / cocoa, NFS",
     "chocolate milk": "Chocolate milk, NFS", "choc milk": "Chocolate milk, NFS",
@@ -486,7 +500,7 @@ COMPOUND_DISHES = re.compile(
     r"spaghetti and meatballs|bangers and mash|cookies and cream|salt and (?:vinegar|pepper)|half and half|"
     r"(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese|beef and broccoli|chicken and dumplings|liver and onions|"
     r"split pea (?:soup )?(?:and|with) ham(?: soup)?|"
-    r"ham and cheese|pork and beans|chips and salsa|(?:chicken|ham|tuna|egg|turkey|"
+    r"ham and cheese|pork and beans|chips and salsa|corn on the cob|(?:chicken|ham|tuna|egg|turkey|"
     r"cheese|peanut butter|bacon) (?:salad )?(?:sandwich|sub|wrap|melt|roll))\b", re.IGNORECASE)
 PASTA_WITH = re.compile(r"\b(?:spaghetti|pasta|linguine|linguini|fettuccine|penne|noodles|macaroni|rigatoni|ziti|"
                         r"tortellini|ravioli|gnocchi)\s+(?:with|w/?|in)\s+(?:\w+\s+){0,2}?(?:sauce|meatballs|pesto|"

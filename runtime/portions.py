@@ -143,8 +143,10 @@ def _countlike(portions: list[Portion], phrase: str = "") -> list[Portion]:
 
 
 SOFT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:soft drink|carbonated|cola\b|soda\b)", re.IGNORECASE)
-SMOOTHIE = re.compile(r"\bsmoothie", re.IGNORECASE)
-SMOOTHIE_ML = 355.0       # 12 fl oz, the weight of FNDDS's "Quantity not specified" for its smoothies (324 g)
+# a smoothie or a ready-to-drink protein shake said without a unit: 12 fl oz (FNDDS's "Quantity not specified" for its
+# smoothies weighs 324 g), not a chain's 32 oz "medium" or a 17 fl oz "bottle or box"
+SMOOTHIE = re.compile(r"\bsmoothie|^nutritional drink or shake", re.IGNORECASE)
+SMOOTHIE_ML = 355.0
 HANDFUL_UNITS = {"handful", "handfuls"}
 # a mouthful, whatever the food: a bite or a forkful about 15 g, a sip about 15 ml
 MOUTHFUL_G = {"bite": 15.0, "bites": 15.0, "forkful": 15.0, "forkfuls": 15.0, "sip": 15.0, "sips": 15.0}
@@ -163,7 +165,7 @@ def _drink_serving(name: str) -> tuple[float, str] | None:
         return ML_PER["cup"], "1 cup"
     if SOFT_DRINK.search(name):
         return CONTAINER_ML["can"], f"can = {CONTAINER_ML['can']:g} ml"
-    if SMOOTHIE.search(name):     # "a smoothie": 12 fl oz, not a smoothie chain's 32 oz "medium"
+    if SMOOTHIE.search(name):     # "a smoothie", "a protein shake": 12 fl oz
         return SMOOTHIE_ML, f"smoothie = {SMOOTHIE_ML:g} ml"
     return None
 

@@ -483,6 +483,9 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
         # the British dishes named by their parts: "beans on toast" are baked beans, "fish and chips" fried fish
         # and fries
         body = re.sub(r"\bbeans on toast\b", "baked beans on toast", body, flags=re.IGNORECASE)
+        # "peanut butter toast", "avocado toast": toast and what is spread on it
+        body = re.sub(r"\b(peanut butter|pb|avocado|smashed avo|avo|jam|nutella|vegemite|marmite|butter|cream cheese)"
+                      r"\s+toast\b", r"toast with \1", body, flags=re.IGNORECASE)
         body = re.sub(r"\bfish (?:and|&|n) chips\b", "fried fish and fries", body, flags=re.IGNORECASE)
         # "two eggs over easy" are fried eggs ("over" would split the list)
         body = re.sub(r"\beggs?\s+over\s+(?:easy|medium|hard|well)\b", "fried eggs", body, flags=re.IGNORECASE)

@@ -150,3 +150,10 @@ def test_an_unsized_slice_is_fndds_unspecified_piece():
              Portion("piece, medium pizza", 1, 86, "fndds"), Portion("piece, large pizza", 1, 119, "fndds")]
     assert grams_for(one("two slices of pizza"), pizza)[0] == 238
     assert grams_for(one("two small slices of pizza"), pizza)[0] == 160        # a size said still picks its piece
+
+
+def test_a_protein_shake_is_twelve_ounces_not_a_bottle_or_box():
+    shake = [Portion("cup", 1, 256, "fndds"), Portion("fl oz", 1, 32, "fndds"),
+             Portion("Quantity not specified", 1, 256, "fndds"), Portion("bottle or box, NFS", 1, 544, "fndds")]
+    g, _ = grams_for(one("a protein shake"), shake, name="Nutritional drink or shake, high protein, ready-to-drink, NFS")
+    assert g == pytest.approx(355 / 29.5735 * 32, rel=1e-3)

@@ -69,7 +69,8 @@ def test_part_eaten_sizes_and_places():
 
 def test_what_the_person_was_doing_is_not_a_food():
     req = parse_request("two bananas and a protein shake right after lifting weights")
-    assert [m.phrase for m in req.mentions] == ["bananas", "Nutritional powder mix, high protein, NFS"]
+    # a protein shake is the ready-to-drink shake (the annotations' reading), not its powder
+    assert [m.phrase for m in req.mentions] == ["bananas", "Nutritional drink or shake, high protein, ready-to-drink, NFS"]
     req = parse_request("sipped a chai latte on the train")
     assert len(req.mentions) == 1
     req = parse_request("two eggs over easy, hash browns & wheat toast")

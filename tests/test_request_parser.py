@@ -637,7 +637,8 @@ def test_dishes_named_whole_statements_into_had_and_not_hungry_then_only():
         lx.ALIASES["beef and broccoli"]
     assert [im.query for im in parse_request("liver and onions with mashed potatoes").intake][0] == \
         lx.ALIASES["liver and onions"]
-    assert parse_request("had a turkey sub").mentions[0].phrase == "turkey submarine sandwich"
+    # the sandwich word is read ("sub" -> "submarine sandwich"), then the alias table names the plain turkey sub
+    assert parse_request("had a turkey sub").mentions[0].phrase == ALIASES["turkey submarine sandwich"]
     req = parse_request("I'm eighty with high blood pressure and sugar diabetes had one slice of toast and a cup of tea")
     assert set(req.conditions) == {"diabetes", "hypertension"} and len(req.mentions) == 2
     assert len(parse_request("not hungry today only drank two glasses of water and a cup of broth").mentions) == 2
@@ -702,3 +703,12 @@ def test_plain_us_names_go_to_plain_foods_through_the_alias_table():
     assert queries == {"a burger": "Hamburger, NFS", "a ham sandwich": "Ham sandwich on white",
                        "a shake": "Milk shake, fast food, flavors other than chocolate",
                        "steamed broccoli": "Broccoli, fresh, cooked, no added fat", "spaghetti": "Pasta, cooked"}
+
+
+@pytest.mark.parametrize("text, phrases", [
+    ("peanut butter toast", ["toast", "peanut butter"]),
+    ("avocado toast and a coffee", ["toast", "avocado", "coffee"]),
+    ("corn on the cob", ["corn on the cob"]),
+])
+def test_toast_named_by_its_spread_and_corn_on_the_cob(text, phrases):
+    assert [m.mention.phrase for m in parse_request(text).intake] == phrases
