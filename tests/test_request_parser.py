@@ -476,7 +476,7 @@ def test_planned_denied_and_greeting_words_are_not_food():
                  "was going to make pancakes but ran out of flour so nothing yet"):
         assert not any("vegetarian" in m.phrase or "pancake" in m.phrase or "breakfast" in m.phrase or
                        "flour" in m.phrase for m in parse_request(text).mentions), text
-    assert [m.phrase for m in parse_request("i was gonna have cake but grabbed a fruit cup instead").mentions] == \
+    assert [m.mention.phrase for m in parse_request("i was gonna have cake but grabbed a fruit cup instead").intake] == \
         ["fruit cup"]
     req = parse_request("Ich bin Vegetarierin und mag keinen Fisch. Was gibt es zum Abendessen?")
     assert req.mentions == [] and req.diets == ["vegetarian"]
