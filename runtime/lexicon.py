@@ -378,6 +378,16 @@ ALIASES = {
     "pasta alfredo": "Pasta with cream sauce, restaurant", "cupcake": "Cake or cupcake, NFS",
     "candy bar": "Milk chocolate candy, plain", "chocolate bar": "Milk chocolate candy, plain",
     "dark chocolate": "Dark chocolate candy", "baked sweet potato": "Sweet potato, baked, peel eaten, no added fat",
+    "peanut butter and j": "Peanut butter and jelly sandwich, NFS",
+    "spaghetti with meat sauce": "Spaghetti with meat sauce, frozen entree",
+    "spaghetti and meat sauce": "Spaghetti with meat sauce, frozen entree",
+    "cheese enchiladas": "Enchilada, just cheese, meatless, no beans, red-chile or enchilada sauce",
+    "cheese enchilada": "Enchilada, just cheese, meatless, no beans, red-chile or enchilada sauce",
+    "black bean soup": "Black bean soup, home recipe, canned or ready-to-serve",
+    "blueberry scone": "Scone, with fruit", "glazed donut": "Doughnuts, yeast-leavened, glazed, enriched (includes honey buns)",
+    "glazed doughnut": "Doughnuts, yeast-leavened, glazed, enriched (includes honey buns)",
+    "steamed carrots": "Carrots, NS as to form, cooked", "cooked carrots": "Carrots, NS as to form, cooked",
+    "fruit salad": "Fruit salad, fresh or raw,  excluding citrus fruits, no dressing",
     "ramen": "Ramen bowl, NFS", "bowl of ramen": "Ramen bowl, NFS", "tonkotsu ramen": "Ramen bowl, NFS",
     "instant ramen": "Soup, ramen noodles, water added", "cup noodles": "Soup, ramen noodles, water added",
     "roll": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
@@ -487,6 +497,9 @@ WHERE_WHEN = re.compile(r"\s+(?:right\s+|just\s+|straight\s+)?(?:pre|post)[\s-]+
                         r"(?:down|over|up) at (?:the|a|my)\b|(?:at|around) (?:one|two|three|four|five|six|seven|eight|nine|"
                         r"ten|eleven|twelve)(?: thirty| fifteen| forty[- ]five)? ?(?:am|pm|a\.m\.|p\.m\.|o'?clock)|"
                         r"(?:because|cause|cuz|since) (?:my|i|i'm|it)\b)\b.*$", re.IGNORECASE)
+# a unit said without a number at the start of a food ("handful of pretzels", "mug of tea"): one of it
+BARE_UNIT = re.compile(r"^\s*(?=(?:handful|mug|cup|glass|bowl|slice|plate|piece|bottle|can|tin|scoop|spoonful|bag|"
+                       r"packet|box|pint|serving|portion|square|wedge|stick|bar|tub|pot|jar)\s+of\s)", re.IGNORECASE)
 # food eaten on another day ("had chili yesterday", "a massive steak last night"): not today's intake
 PAST_DAY = re.compile(r"\b(?:yesterday|last night|the night before|the other (?:day|night)|over the weekend|"
                       r"last (?:week|weekend|monday|tuesday|wednesday|thursday|friday|saturday|sunday)|"
@@ -517,7 +530,7 @@ FOREIGN_NEG = {"kein", "keine", "keinen", "keinem", "nicht", "pas", "sin", "senz
 # dish names that contain a list word but are one food
 COMPOUND_DISHES = re.compile(
     r"\b(?:mac(?:aroni)? (?:and|n|&) cheese|fish (?:and|&|n) chips|bread and butter|pb (?:and|&) j|peanut butter "
-    r"(?:and|&) jelly|sweet and sour|surf and turf|franks and beans|biscuits and gravy|chicken and waffles|"
+    r"(?:and|&) jelly|peanut butter (?:and|&|n) j\b|sweet and sour|surf and turf|franks and beans|biscuits and gravy|chicken and waffles|"
     r"spaghetti and meatballs|bangers and mash|cookies and cream|salt and (?:vinegar|pepper)|half and half|"
     r"(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese|beef and broccoli|chicken and dumplings|liver and onions|"
     r"split pea (?:soup )?(?:and|with) ham(?: soup)?|"

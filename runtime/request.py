@@ -501,6 +501,8 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
             if re.match(r"\s*the\s", piece, re.IGNORECASE) and not lx.WHERE_WHEN.sub("", " on " + piece).strip():
                 continue                    # "cherry popsicle on the porch": the list split left the place alone
             piece = lx.WHERE_WHEN.sub("", piece)
+            # a unit with no number is one of it: "handful of pretzels", "mug of tea", "slice of pizza"
+            piece = lx.BARE_UNIT.sub("a ", piece)
             if lx.PAST_DAY.search(piece):       # "pizza last night and oatmeal this morning": only the oatmeal
                 req.notes.append(f"eaten on another day, not counted in today's intake: '{piece.strip()}'")
                 continue

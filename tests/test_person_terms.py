@@ -102,8 +102,8 @@ def test_food_eaten_after_a_skipped_meal_or_a_fast_and_sandwiches_by_their_parts
     assert [m.phrase for m in parse_request("a ham & swiss on wheat").mentions] == ["ham & swiss sandwich"]
     assert [m.phrase for m in parse_request("turkey on rye").mentions] == ["turkey sandwich"]
     assert len(parse_request("a pb&j on wheat").mentions) == 1
-    (m,) = parse_request("spaghetti w/ meat sauce, about 2 cups").mentions
-    assert m.phrase == "spaghetti with meat sauce" and m.quantity == 2
+    (im,) = parse_request("spaghetti w/ meat sauce, about 2 cups").intake
+    assert im.mention.phrase == "spaghetti with meat sauce" and im.mention.quantity == 2
 
 
 def test_unspecified_form_under_another_family_wins_over_a_specific_form():

@@ -712,3 +712,18 @@ def test_plain_us_names_go_to_plain_foods_through_the_alias_table():
 ])
 def test_toast_named_by_its_spread_and_corn_on_the_cob(text, phrases):
     assert [m.mention.phrase for m in parse_request(text).intake] == phrases
+
+
+@pytest.mark.parametrize("text, phrase, unit", [
+    ("handful of pretzels", "pretzels", "handful"),
+    ("mug of tea at my desk", "tea", "mug"),
+    ("slice of pizza", "pizza", "slice"),
+])
+def test_a_unit_said_without_a_number_is_one(text, phrase, unit):
+    (im,) = parse_request(f"I had {text}").intake
+    assert (im.mention.phrase, im.mention.quantity, im.mention.unit) == (phrase, 1, unit)
+
+
+def test_a_pb_and_j_is_one_sandwich():
+    (im, milk) = parse_request("I had a pb and j and a glass of milk").intake
+    assert im.query == "Peanut butter and jelly sandwich, NFS" and milk.mention.phrase == "milk"
