@@ -388,6 +388,12 @@ ALIASES = {
     "glazed doughnut": "Doughnuts, yeast-leavened, glazed, enriched (includes honey buns)",
     "steamed carrots": "Carrots, NS as to form, cooked", "cooked carrots": "Carrots, NS as to form, cooked",
     "fruit salad": "Fruit salad, fresh or raw,  excluding citrus fruits, no dressing",
+    # the English reading of another language's dishes (``FOREIGN_FOODS``) and their plain foods
+    "banana smoothie": "Fruit smoothie, with whole fruit and dairy",
+    "pizza with meat": "Pizza with meat other than pepperoni, from restaurant or fast food, NS as to type of crust",
+    "meat lovers pizza": "Pizza with meat other than pepperoni, from restaurant or fast food, NS as to type of crust",
+    "onion soup": "Onion soup, French", "french onion soup": "Onion soup, French",
+    "pork cutlet, breaded": "Pork steak or cutlet, breaded or floured, fried, NS as to fat eaten",
     "ramen": "Ramen bowl, NFS", "bowl of ramen": "Ramen bowl, NFS", "tonkotsu ramen": "Ramen bowl, NFS",
     "instant ramen": "Soup, ramen noodles, water added", "cup noodles": "Soup, ramen noodles, water added",
     "roll": "Rolls, dinner, plain, commercially prepared (includes brown-and-serve)",
