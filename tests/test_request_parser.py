@@ -589,7 +589,7 @@ def test_breakfast_sandwiches_beers_subs_and_foods_of_other_languages():
     req = parse_request("No café da manhã comi dois ovos mexidos e meio mamão")
     assert [(im.query, im.mention.quantity) for im in req.intake][-1] == ("papaya", 0.5)
     assert [im.query for im in parse_request("Heute Mittag gab es ein Schnitzel und ein Glas Apfelsaft").intake] == \
-        ["pork cutlet, breaded", "apple juice"]
+        [ALIASES["pork cutlet, breaded"], "apple juice"]        # a Schnitzel is a breaded pork cutlet
 
 
 def test_the_time_said_and_what_was_done_are_read_not_eaten():
