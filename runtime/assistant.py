@@ -44,6 +44,9 @@ SUGGESTED_GRAMS = 100.0   # how much of each suggested food the next asked meal 
 # strict tier as full as five did before (patient study: 556 strict lunches before the pools, 515 with five
 # anchors, 589 with ten; chosen on the patient study and the dev request sets, not the test part)
 ANCHOR_FOODS = 10
+# Morning food with no meal named is that morning's breakfast from this much energy on (two eggs and a slice of
+# toast are about 230 kcal; a coffee with milk or a banana, which come before breakfast, are under 110)
+BREAKFAST_EATEN_KCAL = 200.0
 
 
 class Assistant:
@@ -204,11 +207,21 @@ class Assistant:
 
     @staticmethod
     def unlabelled_meal(req: ParsedRequest, grounded: list[GroundedItem], hour: float | None) -> list[str]:
-        """Food eaten with no meal named belongs to the meal before the one asked for (or before the clock's)."""
-        if not any(it.meal is None for it in grounded):
+        """Food eaten with no meal named belongs to the meal before the one asked for (or before the clock's).
+
+        In the morning, with no meal asked, a meal's worth of food (``BREAKFAST_EATEN_KCAL``) is that morning's
+        breakfast and the next meal is lunch: eggs and toast logged at 10:20 had been answered with another
+        breakfast. Less than that (a coffee, a banana) is before breakfast, which is still to come."""
+        loose = [it for it in grounded if it.meal is None]
+        if not loose:
             return []
         hour = hour if hour is not None else _hour_now()
         asked = req.meals[0] if req.meals else meal_by_clock(hour)
+        if not req.meals and asked == "breakfast" and \
+                sum(getattr(it, "nutrients", {}).get("energy_kcal", 0.0) for it in loose) >= BREAKFAST_EATEN_KCAL:
+            for it in loose:
+                it.meal = "breakfast"
+            return ["breakfast"]
         if asked in MEAL_ORDER[:3]:
             before = MEAL_ORDER.index(asked) - 1
             meal = MEAL_ORDER[before] if before >= 0 else None

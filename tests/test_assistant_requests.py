@@ -81,3 +81,13 @@ def test_the_time_the_request_says_picks_the_next_meal(assistant):
     assert item.meal == "snack"
     assert Assistant.unlabelled_meal(parse_request("two coffees, lunch?"), [SimpleNamespace(meal=None)], 15.0) == \
         ["breakfast"]
+    # in the morning with no meal asked, a meal's worth of food is this morning's breakfast (next: lunch); a
+    # coffee is before breakfast, which is still to come
+    eggs = SimpleNamespace(meal=None, nutrients={"energy_kcal": 230.0})
+    assert Assistant.unlabelled_meal(parse_request("had eggs and toast"), [eggs], 10.3) == ["breakfast"]
+    assert eggs.meal == "breakfast"
+    coffee = SimpleNamespace(meal=None, nutrients={"energy_kcal": 40.0})
+    assert Assistant.unlabelled_meal(parse_request("had a coffee"), [coffee], 7.5) == []
+    assert coffee.meal is None
+    assert Assistant.unlabelled_meal(parse_request("had eggs, what for breakfast?"),
+                                     [SimpleNamespace(meal=None, nutrients={"energy_kcal": 230.0})], 10.3) == []
