@@ -118,6 +118,9 @@ def _bench_foodness(args: argparse.Namespace) -> int:
     out = HomeLayout.default().reports / "foodness.json"
     write_json(out, report)
     print(json.dumps(report["metrics"], indent=2))
+    g = report["runtime_gate"]
+    print(f"the runtime's gate at {g['threshold']}: {g['food_accepted']:.1%} of food phrases kept, "
+          f"{g['non_food_accepted']:.1%} of non-food phrases let through (balanced accuracy {g['balanced_accuracy']:.3f})")
     print(f"report: {out}")
     return 0
 

@@ -82,9 +82,14 @@ def run_foodness(grounder, requests_jsonl: Path, nutribench_items: list[Path], n
     neg = np.array([float(s[0]) for s in grounder.rank_phrases([query_text(p) for p in non_foods], k=10)[1]])
     metrics = calibrate(pos, neg)
     t = metrics["threshold"]
+    from runtime.assistant import MIN_FOOD_CONFIDENCE      # the gate the runtime applies, against the calibration
+
+    gate = {"threshold": MIN_FOOD_CONFIDENCE, "food_accepted": float((pos >= MIN_FOOD_CONFIDENCE).mean()),
+            "non_food_accepted": float((neg >= MIN_FOOD_CONFIDENCE).mean())}
+    gate["balanced_accuracy"] = (gate["food_accepted"] + 1 - gate["non_food_accepted"]) / 2
     rejected = sorted(((float(s), p) for p, s in zip(foods, pos) if s < t))[:20]
     accepted = sorted(((float(s), p) for p, s in zip(non_foods, neg) if s >= t), reverse=True)[:20]
-    return {"metrics": metrics, "retrieval": grounder.mode, "config": {"n": n, "seed": seed, "requests": str(requests_jsonl),
+    return {"metrics": metrics, "runtime_gate": gate, "retrieval": grounder.mode, "config": {"n": n, "seed": seed, "requests": str(requests_jsonl),
                                                                      "nutribench_items": [str(p) for p in nutribench_items]},
             "shares_rows_with": "the request benchmark's dev part and NutriBench's item names (positives)",
             "foods_rejected": [{"phrase": p, "score": round(s, 4)} for s, p in rejected],
