@@ -14,10 +14,14 @@ from hypothesis.configuration import set_hypothesis_home_dir
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 # Tests write only under temporary folders: the project home is a fresh temporary folder (the home the
-# command line would use stays reachable as NUTRI_ATLAS_BUILD_HOME for the slow full-build tests), and
-# hypothesis keeps no example database in the repository.
+# command line would use stays reachable as NUTRI_ATLAS_BUILD_HOME for the slow full-build tests), so is
+# Dagster's, and hypothesis keeps no example database in the repository.
 os.environ.setdefault("NUTRI_ATLAS_BUILD_HOME", os.environ.get("NUTRI_ATLAS_HOME", ""))
 os.environ["NUTRI_ATLAS_HOME"] = tempfile.mkdtemp(prefix="nutri-atlas-test-home-")
+# a Dagster instance a test starts (the partitioned benchmark runs) writes its event log and telemetry here,
+# not under the DAGSTER_HOME the Makefile exports (the repository's .nutri_atlas/dagster)
+os.environ["DAGSTER_HOME"] = os.path.join(os.environ["NUTRI_ATLAS_HOME"], "dagster")
+os.makedirs(os.environ["DAGSTER_HOME"], exist_ok=True)
 set_hypothesis_home_dir(tempfile.mkdtemp(prefix="nutri-atlas-test-hypothesis-"))
 settings.register_profile("nutri_atlas", database=None)
 settings.load_profile("nutri_atlas")
