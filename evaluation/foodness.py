@@ -60,19 +60,23 @@ def query_text(phrase: str) -> str:
     return ALIASES.get(p.lower().strip(), p) or p
 
 
+def rates_at(pos: np.ndarray, neg: np.ndarray, threshold: float) -> dict[str, float]:
+    """What a gate at ``threshold`` keeps: the share of food phrases accepted, of non-food phrases let through,
+    and their balanced accuracy."""
+    tpr, fpr = float((pos >= threshold).mean()), float((neg >= threshold).mean())
+    return {"threshold": float(threshold), "food_accepted": tpr, "non_food_accepted": fpr,
+            "balanced_accuracy": (tpr + 1 - fpr) / 2}
+
+
 def calibrate(pos: np.ndarray, neg: np.ndarray) -> dict[str, float]:
     """The threshold maximizing balanced accuracy (midpoint between adjacent scores), with its rates."""
     cuts = np.unique(np.concatenate([pos, neg]))
     mids = np.concatenate([[cuts[0] - 1e-6], (cuts[:-1] + cuts[1:]) / 2, [cuts[-1] + 1e-6]])
-    tpr = np.array([(pos >= t).mean() for t in mids])
-    fpr = np.array([(neg >= t).mean() for t in mids])
-    best = int(np.argmax(tpr - fpr))
+    best = max(mids, key=lambda t: (r := rates_at(pos, neg, t))["food_accepted"] - r["non_food_accepted"])
     from sklearn.metrics import roc_auc_score
 
     auc = float(roc_auc_score(np.concatenate([np.ones(len(pos)), np.zeros(len(neg))]), np.concatenate([pos, neg])))
-    return {"threshold": float(mids[best]), "food_accepted": float(tpr[best]), "non_food_accepted": float(fpr[best]),
-            "balanced_accuracy": float((tpr[best] + 1 - fpr[best]) / 2), "auc": auc,
-            "n_food": float(len(pos)), "n_non_food": float(len(neg))}
+    return {**rates_at(pos, neg, best), "auc": auc, "n_food": float(len(pos)), "n_non_food": float(len(neg))}
 
 
 def run_foodness(grounder, requests_jsonl: Path, nutribench_items: list[Path], n: int = 600, seed: int = 0) -> dict:
@@ -84,9 +88,7 @@ def run_foodness(grounder, requests_jsonl: Path, nutribench_items: list[Path], n
     t = metrics["threshold"]
     from runtime.assistant import MIN_FOOD_CONFIDENCE      # the gate the runtime applies, against the calibration
 
-    gate = {"threshold": MIN_FOOD_CONFIDENCE, "food_accepted": float((pos >= MIN_FOOD_CONFIDENCE).mean()),
-            "non_food_accepted": float((neg >= MIN_FOOD_CONFIDENCE).mean())}
-    gate["balanced_accuracy"] = (gate["food_accepted"] + 1 - gate["non_food_accepted"]) / 2
+    gate = rates_at(pos, neg, MIN_FOOD_CONFIDENCE)
     rejected = sorted(((float(s), p) for p, s in zip(foods, pos) if s < t))[:20]
     accepted = sorted(((float(s), p) for p, s in zip(non_foods, neg) if s >= t), reverse=True)[:20]
     return {"metrics": metrics, "runtime_gate": gate, "retrieval": grounder.mode, "config": {"n": n, "seed": seed, "requests": str(requests_jsonl),

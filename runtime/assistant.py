@@ -217,8 +217,7 @@ class Assistant:
             return []
         hour = hour if hour is not None else _hour_now()
         asked = req.meals[0] if req.meals else meal_by_clock(hour)
-        if not req.meals and asked == "breakfast" and \
-                sum(getattr(it, "nutrients", {}).get("energy_kcal", 0.0) for it in loose) >= BREAKFAST_EATEN_KCAL:
+        if not req.meals and asked == "breakfast" and totals(loose)["energy_kcal"] >= BREAKFAST_EATEN_KCAL:
             for it in loose:
                 it.meal = "breakfast"
             return ["breakfast"]

@@ -147,6 +147,7 @@ SOFT_DRINK = re.compile(r"^(?:beverages,\s*)?(?:soft drink|carbonated|cola\b|sod
 # smoothies weighs 324 g), not a chain's 32 oz "medium" or a 17 fl oz "bottle or box"
 SMOOTHIE = re.compile(r"\bsmoothie|^nutritional drink or shake", re.IGNORECASE)
 SMOOTHIE_ML = 355.0
+UNSPECIFIED = re.compile(r"\bNFS\b")      # FNDDS's "not further specified" in a portion's measure
 HANDFUL_UNITS = {"handful", "handfuls"}
 # a mouthful, whatever the food: a bite or a forkful about 15 g, a sip about 15 ml
 MOUTHFUL_G = {"bite": 15.0, "bites": 15.0, "forkful": 15.0, "forkfuls": 15.0, "sip": 15.0, "sips": 15.0}
@@ -243,8 +244,7 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
             cands = sized or cands
         # "slice, regular" before "slice, snack-size"; with no size said, FNDDS's own unspecified piece ("piece,
         # NFS": 119 g of a restaurant pizza) before the piece of a named size ("piece, medium pizza": 86 g)
-        cands = sorted(cands, key=lambda p: (not (not size and re.search(r"\bNFS\b", p.measure)),
-                                             _size_rank(p.measure)))
+        cands = sorted(cands, key=lambda p: (bool(size) or not UNSPECIFIED.search(p.measure), _size_rank(p.measure)))
         if cands:
             return q * _per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
         if m.unit in CONTAINER_ML:

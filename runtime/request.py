@@ -437,6 +437,11 @@ def _only_ask_words(clause: str) -> bool:
 PAST = "past"          # the meal of a span eaten on another day: noted, not today's intake
 
 
+def _note_past(req: ParsedRequest, text: str) -> None:
+    """Food of another day is told back, not counted (a meal span, a list piece or a whole clause)."""
+    req.notes.append(f"eaten on another day, not counted in today's intake: '{text}'")
+
+
 def _meal_spans(clause: str) -> list[tuple[str, str | None]]:
     """The clause cut at its meal markers: each food span with the meal it belongs to ("X for breakfast and Y
     for lunch": X at breakfast, Y at lunch; "for breakfast I had X": the marker leads); :data:`PAST` for the food
@@ -468,7 +473,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
     for span, span_meal in _meal_spans(clause):
         if span_meal == PAST:
             if _content(lx.EAT_LEAD.sub(" ", span)):
-                req.notes.append(f"eaten on another day, not counted in today's intake: '{span.strip(' ,.')}'")
+                _note_past(req, span.strip(' ,.'))
             continue
         span_meal = span_meal or meal or ("snack" if re.search(r"\bsnack(?:ed|ing) on\b", span, re.IGNORECASE) else None)
         # "a burger but only ate half of it": the part eaten scales the food before it
@@ -504,7 +509,7 @@ def _intake(clause: str, req: ParsedRequest, meal: str | None = None) -> bool:
             # a unit with no number is one of it: "handful of pretzels", "mug of tea", "slice of pizza"
             piece = lx.BARE_UNIT.sub("a ", piece)
             if lx.PAST_DAY.search(piece):       # "pizza last night and oatmeal this morning": only the oatmeal
-                req.notes.append(f"eaten on another day, not counted in today's intake: '{piece.strip()}'")
+                _note_past(req, piece.strip())
                 continue
             piece = lx.POSSESSIVE.sub("", piece)          # "a bite of my friend's brownie", "my smoothie"
             if _words(piece) and set(_words(piece)) <= lx.CHAT_WORDS | lx.STOPWORDS:
@@ -794,7 +799,7 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         return "statement"
     if lx.PAST_DAY.search(clause) and not lx.TODAY_WORDS.search(clause) and not lx.ASK.search(clause) \
             and lx.EAT_VERB.search(clause):
-        req.notes.append(f"eaten on another day, not counted in today's intake: '{clause.strip()}'")
+        _note_past(req, clause.strip())
         return "past"                           # "had chili yesterday and regret it"
     # "I didn't finish my sandwich, only had half" (one clause or two): the share of the unfinished food
     unfinished, share = lx.UNFINISHED.search(clause), None
