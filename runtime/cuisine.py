@@ -73,6 +73,17 @@ ALIASES: list[tuple[str, str]] = [
     (r"infusions?|herbal tea|herb tea|mat[eé]", "tea, herb, brewed"),
     (r"fermented (?:black )?tea", "tea, black, brewed"),
     (r"ghee", "butter oil, anhydrous (ghee)"),
+    # names the encoder reads as another food ("raw egg" as a raw yolk, "semi-skimmed" as skim, "broiled fish" as
+    # fish broth, "cowpeas" as their leafy tips, "salty sticks" as a cocktail)
+    (r"raw (?:chicken |hen'?s? )?eggs?", "egg, whole, raw"),
+    (r"(?:chicken|hen'?s?) eggs?(?! whites?| yolks?)", "egg, whole"),
+    (r"semi[- ]skim(?:med)? milk", "milk, reduced fat (2%)"),
+    (r"broiled fish", "fish, baked or broiled, cooked, dry heat"),
+    (r"cowpeas?(?! lea| tips?| pods?)", "cowpeas, common, mature seeds"),
+    (r"(?:cooked|boiled) lentils", "lentils, mature seeds, cooked, boiled"),
+    (r"coffee beans?", "coffee, brewed"),
+    (r"salt(?:y|ed)? sticks|pretzel sticks", "pretzels, hard"),
+    (r"corn ?bread", "bread, cornbread"),
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
     (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
@@ -114,6 +125,12 @@ DISHES: list[Dish] = [
          (("flour, cassava", 0.35), ("water, tap", 0.65)), 300),
     Dish("rice porridge", r"rice porridge|congee|jook|chok|lugaw|arroz caldo|rice gruel|kanji",
          (("rice, white, cooked", 0.30), ("water, tap", 0.70)), 300),
+    # a cornmeal mush: about one part meal to four of water by mass
+    Dish("polenta", r"polenta|m[aă]m[aă]lig[aă]", (("cornmeal, whole-grain, yellow", 0.20), ("water, tap", 0.80)), 250),
+    # glutinous rice soaked and steamed over water, not boiled in it, keeps about 40 % water, against the 77 % of
+    # the boiled "cooked" form USDA lists
+    Dish("steamed glutinous rice", r"steamed (?:sticky|glutinous) rice|(?:sticky|glutinous) rice,? steamed|khao niew|"
+         r"khao niao", (("rice, white, glutinous, uncooked", 0.60), ("water, tap", 0.40)), 150),
     Dish("injera", r"injera|enjera", (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 150),
     Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",
          (("wheat flour, white, all-purpose, enriched", 0.45), ("sugars, granulated", 0.08),

@@ -88,7 +88,8 @@ MEAL_CONTEXT = re.compile(
     r"(?:breakfast|brunch|lunch|dinner|supper|snack|dessert|meal|afternoon snack|evening snack|midday meal|lunchtime|dinnertime)"
     r"(?:\s+(?:today|tonight|this morning|this afternoon|this evening))?)\b"
     r"|\b(?:a|an|my|today's|this)\s+(?:\w+\s+)?(?:breakfast|brunch|lunch|dinner|supper|snack|meal)"
-    r"\s+(?:consisting of|that consists of|which consists of|that includes|that included|which includes|including|of|with|made up of)\b"
+    r"\s+(?:consisting of|that consists of|which consists of|that consisted of|which consisted of|that includes|"
+    r"that included|which includes|that comprised|including|of|with|made up of)\b"
     r"|\b(?:breakfast|brunch|lunch|dinner|supper|snack)\s*(?:today|tonight)?\s*(?:is|was|includes|included|consists of)\b",
     re.IGNORECASE)
 LEAD_IN = re.compile(
@@ -133,7 +134,10 @@ def _move_postfix_weights(t: str) -> str:
 NOT_FOODS = {"crust", "thin crust", "thick crust", "regular crust", "skin", "the skin", "its skin", "skin eaten",
              "the skin eaten", "topping", "toppings", "side", "drink", "meal", "food", "dish", "serving", "portion",
              "water added", "no added salt", "without added salt", "salt added", "extra meat", "breakfast", "lunch",
-             "dinner", "supper", "brunch", "snack"}
+             "dinner", "supper", "brunch", "snack",
+             # what holds or gathers the foods, cut loose from them ("a mix of 20 g ...", "a hearty bowl")
+             "mix", "blend", "medley", "combination", "assortment", "variety", "plate", "bowl", "dinner plate",
+             "breakfast plate", "lunch plate", "hearty bowl", "big bowl", "full plate"}
 
 
 DESCRIPTORS = {"raw", "cooked", "boiled", "fresh", "fried", "baked", "roasted", "grilled", "steamed", "plain",
@@ -175,6 +179,17 @@ def _to_float(s: str) -> float:
     return total
 
 
+# "chives that were steamed", "rice that I boiled", "maize flour which I've boiled": the state the clause gives,
+# before the food ("steamed chives"), as USDA's names and the encoder read it
+RELATIVE_STATE = re.compile(r"^(?P<food>.+?)\s+(?:that|which)\s+(?:(?:i|i've|i have|i had|we|were|was|are|is|had|"
+                            r"has|have|been|just|freshly)\s+)+(?P<state>[a-z]+ed)\b(?P<rest>.*)$", re.IGNORECASE)
+
+
+def _state_first(p: str) -> str:
+    m = RELATIVE_STATE.match(p)
+    return f"{m.group('state')} {m.group('food')}{m.group('rest')}".strip() if m else p
+
+
 def _clean_phrase(p: str) -> str:
     p = p.strip(" ,;:.!?\"'“”")
     prev = None
@@ -183,7 +198,7 @@ def _clean_phrase(p: str) -> str:
         p = LEAD_IN.sub("", p).strip()
         p = TRAIL.sub("", p).strip()
     p = re.sub(r"^(?:of|the)\s+", "", p, flags=re.IGNORECASE)
-    return p.strip(" ,;:.!?\"'“”")
+    return _state_first(p.strip(" ,;:.!?\"'“”"))
 
 
 def _quantity(m: re.Match) -> tuple[float | None, str | None, str, str | None, float | None]:

@@ -196,3 +196,30 @@ def test_plainness_prefers_fndds_unspecified_forms_and_restaurant_versions_are_p
     assert brand_penalty("salad with grilled chicken", "McDONALD'S, Bacon Ranch Salad with Grilled Chicken") == 1.0
     assert brand_penalty("mcdonald's salad", "McDONALD'S, Bacon Ranch Salad with Grilled Chicken") == 0.0
     assert brand_penalty("salad with grilled chicken", "Chicken or turkey garden salad") == 0.0
+
+
+def test_metric_meal_wordings_the_parser_reads_as_food_first():
+    # a state given in a relative clause comes before the food, as USDA's names and the encoder read it
+    assert [m.phrase for m in parse_meal("7.9 grams of chives that were steamed and 20 g of rice that I boiled")] \
+        == ["steamed chives", "boiled rice"]
+    assert parse_meal("30 g of maize flour which I've boiled")[0].phrase == "boiled maize flour"
+    assert parse_meal("50 g of rice that has vegetables in it")[0].phrase == "rice that has vegetables in it"
+    # the meal a sentence names, and what gathers the foods, are not foods
+    assert [m.phrase for m in parse_meal("I just had a lunch that consisted of 242.7g of cabbage, 100g of chicken")] \
+        == ["cabbage", "chicken"]
+    for text in ("a mix of 20 g of rice and 30 g of beans", "I had a dinner plate with 20 g of rice and 30 g of beans"):
+        assert [m.phrase for m in parse_meal(text)] == ["rice", "beans"]
+
+
+def test_aliases_for_names_the_encoder_reads_as_another_food():
+    assert alias_phrase("raw chicken egg") == "egg, whole, raw"
+    assert alias_phrase("boiled hen egg") == "boiled egg, whole"
+    assert alias_phrase("chicken egg whites") == "chicken egg whites"
+    assert alias_phrase("semi-skimmed milk") == "milk, reduced fat (2%)"
+    assert alias_phrase("boiled cowpeas") == "boiled cowpeas, common, mature seeds"
+    assert alias_phrase("cowpea leaves") == "cowpea leaves"
+    assert alias_phrase("salty sticks") == "pretzels, hard"
+    assert alias_phrase("corn bread") == "bread, cornbread"
+    assert match_dish("polenta").name == "polenta"
+    assert match_dish("steamed glutinous rice").name == "steamed glutinous rice"
+    assert match_dish("glutinous rice") is None          # the boiled form stays USDA's cooked glutinous rice
