@@ -84,6 +84,7 @@ ALIASES: list[tuple[str, str]] = [
     (r"coffee beans?", "coffee, brewed"),
     (r"salt(?:y|ed)? sticks|pretzel sticks", "pretzels, hard"),
     (r"corn ?bread", "bread, cornbread"),
+    (r"polished(?= (?:\w+ )?rice)", "white"),
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
     (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
@@ -129,7 +130,7 @@ DISHES: list[Dish] = [
     Dish("polenta", r"polenta|m[aă]m[aă]lig[aă]", (("cornmeal, whole-grain, yellow", 0.20), ("water, tap", 0.80)), 250),
     # glutinous rice soaked and steamed over water, not boiled in it, keeps about 40 % water, against the 77 % of
     # the boiled "cooked" form USDA lists
-    Dish("steamed glutinous rice", r"steamed (?:sticky|glutinous) rice|(?:sticky|glutinous) rice,? steamed|khao niew|"
+    Dish("steamed glutinous rice", r"steamed (?:\w+ )?(?:sticky|glutinous) rice|(?:sticky|glutinous) rice,? steamed|sticky rice|khao niew|"
          r"khao niao", (("rice, white, glutinous, uncooked", 0.60), ("water, tap", 0.40)), 150),
     Dish("injera", r"injera|enjera", (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 150),
     Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",

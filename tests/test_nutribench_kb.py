@@ -221,5 +221,7 @@ def test_aliases_for_names_the_encoder_reads_as_another_food():
     assert alias_phrase("salty sticks") == "pretzels, hard"
     assert alias_phrase("corn bread") == "bread, cornbread"
     assert match_dish("polenta").name == "polenta"
-    assert match_dish("steamed glutinous rice").name == "steamed glutinous rice"
+    for steamed in ("steamed glutinous rice", "steamed polished glutinous rice", "sticky rice"):
+        assert match_dish(steamed).name == "steamed glutinous rice"
+    assert alias_phrase("polished rice") == "white rice"
     assert match_dish("glutinous rice") is None          # the boiled form stays USDA's cooked glutinous rice
