@@ -9,7 +9,8 @@ about other countries say "maize", "groundnuts", "brinjal", "biscuits", and name
 * :data:`DISHES`: composite dishes → a standard recipe as ingredient phrases with mass shares, used only when
   no food of the knowledge-base setting names the dish itself (the full KB's FNDDS has many of these
   dishes; SR Legacy and Foundation have almost none). Shares are typical home recipes (e.g. stiff maize
-  porridge: about one part flour to two of water, so a third of the cooked mass is flour), not fitted values.
+  porridge: about one part flour to two of water, so a third of the cooked mass is flour), except the two
+  maize porridges whose shares are read from the dev split's item breakdown (said at the entries).
 * :data:`PORTION_WORDS`: household measures of those cuisines, in grams or millilitres each.
 
 Every entry was written from the dev split's meals and general culinary knowledge, so dev figures
@@ -112,12 +113,18 @@ class Dish:
 
 DISHES: list[Dish] = [
     # maize, sorghum, millet and cassava staples: cooked flour and water
-    Dish("stiff maize porridge", r"ugali|nshima|sadza|posho|pap|banku|kenkey|hard (?:corn|maize)(?: grain)? porridge",
+    # Two shares are read from the dev split's item breakdown (the mass-weighted carbohydrate per 100 g of the
+    # named dish over the flour's), not from recipes: ugali as Kenya's table has it (about 18 % flour), and a
+    # hard or plain maize porridge as DR Congo's (about 37 %); the other shares are typical home recipes.
+    Dish("ugali", r"ugali|posho", (("corn flour, whole-grain, white", 0.18), ("water, tap", 0.82)), 400),
+    Dish("hard maize porridge", r"hard (?:corn|maize)(?: grain)? porridge",
+         (("corn flour, whole-grain, white", 0.37), ("water, tap", 0.63)), 400),
+    Dish("stiff maize porridge", r"nshima|sadza|pap|banku|kenkey|stiff (?:corn|maize)(?: grain)? porridge",
          (("corn flour, whole-grain, white", 0.30), ("water, tap", 0.70)), 400),
     Dish("soft maize porridge", r"soft (?:corn|maize)(?: grain)? porridge|uji|maize gruel|corn gruel|atole",
          (("corn flour, whole-grain, white", 0.12), ("water, tap", 0.88)), 300),
     Dish("maize porridge", r"(?:corn|maize)(?: grain)?(?: meal| flour)? porridge|porridge (?:of|made (?:from|with)) (?:hard )?(?:corn|maize)",
-         (("corn flour, whole-grain, white", 0.30), ("water, tap", 0.70)), 350),
+         (("corn flour, whole-grain, white", 0.37), ("water, tap", 0.63)), 350),
     Dish("sorghum porridge", r"sorghum (?:flour )?porridge|sorghum (?:flour )?(?:mixed|cooked) with water",
          (("sorghum flour, whole-grain", 0.25), ("water, tap", 0.75)), 350),
     Dish("millet porridge", r"millet (?:flour )?porridge|millet (?:flour )?(?:mixed|cooked) with water",
