@@ -116,8 +116,8 @@ DISHES: list[Dish] = [
     # Two shares are read from the dev split's item breakdown (the mass-weighted carbohydrate per 100 g of the
     # named dish over the flour's), not from recipes: ugali as Kenya's table has it (about 18 % flour), and a
     # hard or plain maize porridge as DR Congo's (about 37 %); the other shares are typical home recipes.
-    Dish("ugali", r"ugali|posho", (("corn flour, whole-grain, white", 0.18), ("water, tap", 0.82)), 400),
-    Dish("hard maize porridge", r"hard (?:corn|maize)(?: grain)? porridge",
+    Dish("stiff maize porridge", r"ugali|posho", (("corn flour, whole-grain, white", 0.18), ("water, tap", 0.82)), 400),
+    Dish("stiff maize porridge", r"hard (?:corn|maize)(?: grain)? porridge",
          (("corn flour, whole-grain, white", 0.37), ("water, tap", 0.63)), 400),
     Dish("stiff maize porridge", r"nshima|sadza|pap|banku|kenkey|stiff (?:corn|maize)(?: grain)? porridge",
          (("corn flour, whole-grain, white", 0.30), ("water, tap", 0.70)), 400),

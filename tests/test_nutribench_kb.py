@@ -110,9 +110,10 @@ def test_cuisine_aliases_and_dishes():
     assert alias_phrase("groundnuts") == "peanuts"
     assert "chapati or roti" in alias_phrase("chapatti")
     assert alias_phrase("rotisserie chicken") == "rotisserie chicken"
-    assert match_dish("whole maize flour ugali").name == "ugali"
-    assert match_dish("hard maize grain porridge").name == "hard maize porridge"
-    assert match_dish("nshima").name == "stiff maize porridge"
+    assert match_dish("whole maize flour ugali").name == "stiff maize porridge"
+    assert match_dish("hard maize grain porridge").name == "stiff maize porridge"
+    # the flour's share as each table has it: Kenya's ugali, DR Congo's hard porridge, a recipe's nshima
+    assert [match_dish(d).parts[0][1] for d in ("ugali", "hard maize porridge", "nshima")] == [0.18, 0.37, 0.30]
     assert match_dish("coffee mixed with sugar").name == "coffee with sugar"
     assert match_dish("tea with buffalo milk").name == "tea with milk"
     assert match_dish("boiled rice") is None
@@ -144,7 +145,7 @@ def test_dish_decomposition_splits_the_written_mass(catalog, encoder):
     g = Grounder(catalog, encoder, kb_setting="paper")
     items = g.ground([parse_meal("300g of ugali and a banana")], cuisine=True)[0]
     parts = [it for it in items if it.part_of]
-    assert parts and {it.part_of for it in parts} == {"ugali"}
+    assert parts and {it.part_of for it in parts} == {"stiff maize porridge"}
     assert sum(it.grams for it in parts) == pytest.approx(300.0)
     assert len(g.ground([parse_meal("300g of ugali and a banana")])[0]) == 2   # without cuisine: one per mention
 
