@@ -109,6 +109,7 @@ class Dish:
     pattern: str                         # words that name the dish in a mention
     parts: tuple[tuple[str, float], ...]  # (ingredient phrase, share of the dish's mass)
     typical_g: float = 250.0             # the mass of one serving when the meal gives no amount
+    always: bool = False                 # the knowledge base's food of that name is another preparation of it
 
 
 DISHES: list[Dish] = [
@@ -136,9 +137,10 @@ DISHES: list[Dish] = [
     # a cornmeal mush: about one part meal to four of water by mass
     Dish("polenta", r"polenta|m[aă]m[aă]lig[aă]", (("cornmeal, whole-grain, yellow", 0.20), ("water, tap", 0.80)), 250),
     # glutinous rice soaked and steamed over water, not boiled in it, keeps about 40 % water, against the 77 % of
-    # the boiled "cooked" form USDA lists
-    Dish("steamed glutinous rice", r"steamed (?:\w+ )?(?:sticky|glutinous) rice|(?:sticky|glutinous) rice,? steamed|sticky rice|khao niew|"
-         r"khao niao", (("rice, white, glutinous, uncooked", 0.60), ("water, tap", 0.40)), 150),
+    # the boiled "cooked" form USDA lists; sticky rice named without a cooking word is the steamed dish
+    Dish("steamed glutinous rice", r"steamed (?:\w+ )?(?:sticky|glutinous) rice|(?:sticky|glutinous) rice,? steamed|"
+         r"(?<!cooked )(?<!boiled )(?:sticky|glutinous)(?: white)? rice(?! flour| cakes?| porridge)|khao niew|khao niao",
+         (("rice, white, glutinous, uncooked", 0.60), ("water, tap", 0.40)), 150, always=True),
     Dish("injera", r"injera|enjera", (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 150),
     Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",
          (("wheat flour, white, all-purpose, enriched", 0.45), ("sugars, granulated", 0.08),

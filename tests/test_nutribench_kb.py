@@ -226,4 +226,6 @@ def test_aliases_for_names_the_encoder_reads_as_another_food():
     for steamed in ("steamed glutinous rice", "steamed polished glutinous rice", "sticky rice"):
         assert match_dish(steamed).name == "steamed glutinous rice"
     assert alias_phrase("polished rice") == "white rice"
-    assert match_dish("glutinous rice") is None          # the boiled form stays USDA's cooked glutinous rice
+    assert match_dish("coconut leaf-wrapped glutinous rice").name == "steamed glutinous rice"
+    assert match_dish("cooked glutinous white rice") is None     # the boiled form stays USDA's cooked glutinous rice
+    assert match_dish("glutinous rice flour") is None

@@ -432,7 +432,7 @@ class Grounder:
         for j, m in enumerate(flat):
             dish = match_dish(m.phrase) if cuisine else None
             top = self.catalog.names[int(rows[j, 0])]
-            if dish is not None and not names_dish(top, dish) and lexical_overlap(queries[j], top) < 1.0:
+            if dish is not None and (dish.always or not names_dish(top, dish) and lexical_overlap(queries[j], top) < 1.0):
                 if m.grams_as_written is not None:
                     grams = m.grams_as_written
                 elif m.unit_kind == "volume":
