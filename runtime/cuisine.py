@@ -92,11 +92,38 @@ ALIASES: list[tuple[str, str]] = [
 ]
 _ALIAS_RE = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in ALIASES]
 
+# SR Legacy's words for what FNDDS names plainly, used only with the paper KB (SR Legacy + Foundation), whose
+# vocabulary they are: there "chocolate milk" had grounded to a thick milk shake, "milk" to human milk, "beer" to
+# a light beer, a fruit soft drink to a caffeinated citrus one and "iced tea" to an unsweetened one. Written
+# from the dev split's USA meals (the full KB grounds them to FNDDS's foods).
+SR_ALIASES: list[tuple[str, str]] = [
+    (r"(?:low[- ]?fat|1%) chocolate milk", "milk, chocolate, lowfat"),
+    (r"(?:reduced[- ]fat|2%) chocolate milk", "milk, chocolate, fluid, commercial, reduced fat"),
+    (r"(?:fat[- ]free|nonfat|skim) chocolate milk", "milk, chocolate, fat free"),
+    (r"whole (?:chocolate|strawberry|flavou?red) milk", "milk, chocolate, fluid, commercial, whole"),
+    # a flavoured milk SR Legacy lists only as chocolate milk; a plain one as its reduced-fat form, nearest FNDDS's
+    # "NFS" in sugar
+    (r"(?:chocolate|strawberry|flavou?red) milk", "milk, chocolate, fluid, commercial, reduced fat"),
+    (r"^milk$", "milk, reduced fat, fluid, 2% milkfat"),
+    (r"(?<!light )(?<!root )(?<!ginger )beers?(?! battered| cheese| bread)", "alcoholic beverage, beer, regular, all"),
+    (r"diet ginger ale", "beverages, carbonated, low calorie, other than cola or pepper, without caffeine"),
+    (r"(?:caffeine[- ]free )?fruit(?:[- ]flavou?red)? (?:soft drinks?|sodas?)", "beverages, carbonated, lemon-lime soda, no caffeine"),
+    (r"pepper-type soft drink", "beverages, carbonated, pepper-type, contains caffeine"),
+    (r"^(?:(?:caffeine[- ]free|regular) )?(?:soft drinks?|sodas?|carbonated beverage, cola|colas?)$",
+     "beverages, carbonated, cola, regular"),
+    (r"(?:iced|bottled) green tea|green iced tea", "beverages, tea, green, ready-to-drink, sweetened"),
+    (r"(?:iced|bottled) (?:black )?tea", "beverages, tea, black, ready-to-drink, lemon, sweetened"),
+    (r"sweetened almond milk", "beverages, almond milk, sweetened, vanilla flavor, ready-to-drink"),
+    (r"(?:meatless |bean )burrito(?: (?:filled )?with beans)?|burrito with beans", "fast foods, burrito, with beans"),
+]
+_SR_ALIAS_RE = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in SR_ALIASES]
 
-def alias_phrase(phrase: str) -> str:
-    """``phrase`` with the words of other cuisines replaced by USDA's words ("maize porridge" → "corn porridge")."""
+
+def alias_phrase(phrase: str, sr_words: bool = False) -> str:
+    """``phrase`` with the words of other cuisines replaced by USDA's words ("maize porridge" → "corn porridge");
+    with ``sr_words`` (the paper KB), also FNDDS's plain names by SR Legacy's (:data:`SR_ALIASES`)."""
     out = phrase
-    for rx, rep in _ALIAS_RE:
+    for rx, rep in _ALIAS_RE + (_SR_ALIAS_RE if sr_words else []):
         out = rx.sub(rep, out)
     return out
 

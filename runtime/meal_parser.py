@@ -104,7 +104,8 @@ TRAIL = re.compile(r"(?:[\s,;:.!]|\b(?:and|with|plus|along|also|a|an|the|of|some
                    r"had|have|having|drinking|eating|drank|ate|enjoying|from|that's about|that is about|about|my)\b)+$",
                    re.IGNORECASE)
 SPLIT = re.compile(r"[,;!?]|\.(?!\d)|\band\s+(?:had|have|drank|ate|drinking|eating|having|enjoying|i)\b|\band\b(?=\s+(?:a|an|some|\d|one|two|three|half))|\bwith\b(?=\s+(?:a|an|some|\d|one|two|three|half)\b)"
-                   r"|\balong with\b|\bpaired with\b|\bplus\b|\bas well as\b|\bI also\b|\btogether with\b|\balongside\b",
+                   r"|\balong with\b|\bpaired with\b|\bplus\b|\bas well as\b|\bI also\b|\btogether with\b|\balongside\b"
+                   r"|\band (?:then )?(?:grabbed|poured|dipped|enjoyed|added|finished|topped|washed)\b",
                    re.IGNORECASE)
 
 
@@ -126,8 +127,22 @@ NO_FOOD_CLAUSE = re.compile(r"\b(?:to wash it (?:all )?down|to go with (?:it|the
                             r"i went with|i went for|i made myself|i made|whether it's from[^,.]*)\b", re.IGNORECASE)
 
 
+_ARTICLE = re.compile(r"\b(?P<prev>[\w']+)\s+(?:a|an|the|my|some|one)\s+", re.IGNORECASE)
+# words after which an article is inside the food's name ("hot dog on a white bun", "cone in a waffle cone")
+_IN_NAME = {"on", "in", "with", "of", "from", "and", "or", "into", "onto", "inside", "over", "under", "topped",
+            "filled", "for", "like", "as", "to", "at", "than", "plus"}
+
+
 def _move_postfix_weights(t: str) -> str:
-    return POSTFIX_WEIGHT.sub(lambda m: f" {m.group('q1') or m.group('q2')} of {m.group('food').strip()}", t)
+    """ "I enjoyed a burrito weighing 110 grams" -> "I enjoyed 110 grams of burrito": the weight goes before the
+    food, which starts after the first article that follows a word of the sentence, not of the food's name
+    ("I enjoyed" is not the food weighed; "a hot dog on a white bun" is one food)."""
+    def moved(m: re.Match) -> str:
+        food = m.group("food").strip()
+        cut = next((a for a in _ARTICLE.finditer(food) if a.group("prev").lower() not in _IN_NAME), None)
+        before, food = (food[:cut.start("prev") + len(cut.group("prev"))], food[cut.end():]) if cut else ("", food)
+        return f"{before} {m.group('q1') or m.group('q2')} of {food.strip()}"
+    return POSTFIX_WEIGHT.sub(moved, t)
 
 
 # descriptor phrases that the splitter can cut loose from their food ("pizza with a thin crust")

@@ -34,6 +34,10 @@ _WEIGHT_MEASURE = re.compile(r"^(?:oz|ounce|lb|pound|g|gram|grams|kg)\b", re.IGN
 # Rounded from USDA household weights of typical members (e.g. 1 cup all-purpose flour = 125 g -> 0.53 g/ml;
 # 1 cup vegetable oil = 218 g -> 0.92; 1 cup chopped raw spinach/kale ~ 30-67 g -> 0.25; 1 cup sugar = 200 g).
 CATEGORY_DENSITY = [
+    # airy snacks, by name as well (SR Legacy files them all under "Snacks"): 1 cup popped popcorn ~ 8-11 g,
+    # potato or tortilla chips ~ 20-28 g, small pretzels ~ 45-60 g
+    (r"popcorn", 0.04), (r"potato chips|tortilla chips|corn chips|\bchips\b|crisps|cheese puffs|onion rings", 0.1),
+    (r"pretzel", 0.22),
     (r"fats and oils|\boil\b", 0.92), (r"spices and herbs", 0.5), (r"cereal grains|pasta|rice|grain", 0.75),
     (r"baked products|bread|flour|crackers|cookies|cake", 0.5), (r"nut and seed|nuts|seeds", 0.6),
     (r"sweets|sugar|candy|syrup|honey", 0.85), (r"leafy|lettuce|greens|spinach|kale|herbs", 0.25),

@@ -229,3 +229,34 @@ def test_aliases_for_names_the_encoder_reads_as_another_food():
     assert match_dish("coconut leaf-wrapped glutinous rice").name == "steamed glutinous rice"
     assert match_dish("cooked glutinous white rice") is None     # the boiled form stays USDA's cooked glutinous rice
     assert match_dish("glutinous rice flour") is None
+
+
+def test_a_weight_after_the_food_goes_to_the_food_not_to_the_verb_before_it():
+    def phrases(text):
+        return [(m.phrase, m.grams_as_written) for m in parse_meal(text)]
+    assert phrases("I enjoyed a fast food breakfast burrito weighing 110 grams and dipped it in 10.5 grams of red "
+                   "salsa.") == [("fast food breakfast burrito", 110.0), ("red salsa", 10.5)]
+    assert phrases("For my snack, I poured myself 240 grams of tap water and grabbed a raw orange weighing 154 "
+                   "grams.") == [("tap water", 240.0), ("raw orange", 154.0)]
+    assert phrases("For lunch, I’ll be eating a raw apple weighing 200 grams along with 240 grams of tap water.") \
+        == [("raw apple", 200.0), ("tap water", 240.0)]
+    # an article after "on", "in", "with" is inside the food's name
+    assert phrases("For lunch, I'm having a plain beef hot dog sandwich on a white bun weighing 102.0g.") \
+        == [("plain beef hot dog sandwich on a white bun", 102.0)]
+    assert phrases("a soft serve vanilla ice cream cone in a waffle cone (255.0g)") \
+        == [("soft serve vanilla ice cream cone in a waffle cone", 255.0)]
+
+
+def test_sr_words_only_for_the_paper_kb_and_airy_snacks_by_volume():
+    from runtime.portions import category_density
+    assert alias_phrase("chocolate milk") == "chocolate milk"                  # the full KB has FNDDS's own
+    assert alias_phrase("chocolate milk", sr_words=True) == "milk, chocolate, fluid, commercial, reduced fat"
+    assert alias_phrase("low-fat chocolate milk", sr_words=True) == "milk, chocolate, lowfat"
+    assert alias_phrase("milk", sr_words=True) == "milk, reduced fat, fluid, 2% milkfat"
+    assert alias_phrase("coconut milk", sr_words=True) == "coconut milk"
+    assert alias_phrase("root beer", sr_words=True) == "root beer"
+    assert alias_phrase("green iced tea", sr_words=True) == "beverages, tea, green, ready-to-drink, sweetened"
+    assert "low calorie" in alias_phrase("diet cola", sr_words=True)
+    assert category_density("Snacks", "Snacks, potato chips, plain, salted")[0] == 0.1
+    assert category_density("Popcorn", "Popcorn, microwave, plain")[0] == 0.04
+    assert category_density("Vegetable oils", "Oil, olive")[0] == 0.92

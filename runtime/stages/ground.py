@@ -370,7 +370,7 @@ class Grounder:
         cuisines are first put in USDA's words (``runtime/cuisine.py``) and the wet-state check is on; with
         ``person`` (a person's own words) the head-noun and unasked-qualifier checks are on."""
         if cuisine:
-            phrases = [alias_phrase(p) for p in phrases]
+            phrases = [alias_phrase(p, self.kb_setting == "paper") for p in phrases]
         extra = None
         if person:
             # a person's words: misspellings read as the knowledge base's words, and the foods that contain every
@@ -416,7 +416,7 @@ class Grounder:
         flat = [m for ms in mentions_per_meal for m in ms]
         if not flat:
             return [[] for _ in mentions_per_meal]
-        queries = [alias_phrase(m.phrase) if cuisine else m.phrase for m in flat]
+        queries = [alias_phrase(m.phrase, self.kb_setting == "paper") if cuisine else m.phrase for m in flat]
         k = max(k, CUISINE_K) if cuisine else k
         rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine, person=person)
         if cuisine:
