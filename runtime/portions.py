@@ -204,6 +204,20 @@ def _size_rank(measure: str) -> int:
 PACKAGE_UNITS = {"bag", "bags", "packet", "packets", "package", "packages", "pouch", "pouches", "box", "boxes", "tub",
                  "container", "containers"}
 PACKAGE_G = 50.0
+# a bag of chips, popcorn or pretzels a person eats is a single-serving bag (small 1 oz, medium 2 oz, large 3 oz,
+# the sizes USDA's survey portions give), not SR Legacy's 6- or 7-oz retail bag
+SNACK_BAG_G = {"small": 28.0, "medium": 57.0, "large": 85.0}
+AIRY_DENSITY = 0.25          # at or under this bulk density (g/ml) a food is an airy snack
+
+
+def _snack_bag(m: Mention, category: str, name: str, per_bag: float | None) -> tuple[float, str] | None:
+    """Grams of one single-serving bag of an airy snack, where the food's own bag portion is a retail bag."""
+    if m.unit not in ("bag", "bags") or category_density(category, name)[0] > AIRY_DENSITY:
+        return None
+    if per_bag is not None and per_bag <= SNACK_BAG_G["large"]:
+        return None
+    g = SNACK_BAG_G.get(m.size or "medium", SNACK_BAG_G["medium"])
+    return (m.quantity or 1.0) * g, f"{m.size or 'medium'} single-serving bag = {g:g} g"
 
 
 def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str = "") -> tuple[float, str]:
@@ -249,6 +263,9 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         # "slice, regular" before "slice, snack-size"; with no size said, FNDDS's own unspecified piece ("piece,
         # NFS": 119 g of a restaurant pizza) before the piece of a named size ("piece, medium pizza": 86 g)
         cands = sorted(cands, key=lambda p: (bool(size) or not UNSPECIFIED.search(p.measure), _size_rank(p.measure)))
+        bag = _snack_bag(m, category, name, _per_unit(cands[0]) if cands else None)
+        if bag is not None:
+            return bag
         if cands:
             return q * _per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
         if m.unit in CONTAINER_ML:

@@ -260,3 +260,15 @@ def test_sr_words_only_for_the_paper_kb_and_airy_snacks_by_volume():
     assert category_density("Snacks", "Snacks, potato chips, plain, salted")[0] == 0.1
     assert category_density("Popcorn", "Popcorn, microwave, plain")[0] == 0.04
     assert category_density("Vegetable oils", "Oil, olive")[0] == 0.92
+
+
+def test_a_bag_of_chips_is_a_single_serving_bag_not_a_retail_one():
+    from runtime.kb import Portion
+    from runtime.portions import grams_for
+    retail = [Portion("bag (6 oz)", 1.0, 170.0, "sr"), Portion("oz", 1.0, 28.35, "sr")]
+    chips = ("Snacks", "Snacks, potato chips, plain, salted")
+    assert grams_for(parse_meal("a bag of potato chips")[0], retail, *chips)[0] == 57.0
+    assert grams_for(parse_meal("a small bag of potato chips")[0], retail, *chips)[0] == 28.0
+    # a food that is not an airy snack keeps its own bag, and so does a single-serving bag of chips
+    assert grams_for(parse_meal("a bag of peanuts")[0], retail, "Legumes", "Peanuts, roasted")[0] == 170.0
+    assert grams_for(parse_meal("a bag of potato chips")[0], [Portion("bag", 1.0, 43.0, "sr")], *chips)[0] == 43.0
