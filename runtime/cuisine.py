@@ -137,6 +137,7 @@ class Dish:
     parts: tuple[tuple[str, float], ...]  # (ingredient phrase, share of the dish's mass)
     typical_g: float = 250.0             # the mass of one serving when the meal gives no amount
     always: bool = False                 # the knowledge base's food of that name is another preparation of it
+    weighed_only: bool = False           # only for a mention given in grams (a count keeps its food's portion)
 
 
 DISHES: list[Dish] = [
@@ -234,13 +235,34 @@ def sandwich_dish(phrase: str) -> Dish | None:
     return Dish("sandwich", "sandwich", ((bread_phrase, 0.5), *((f, 0.5 / len(fillings)) for f in fillings)), 150)
 
 
+# "lettuce salad with olive oil", "potato stew with chicken and vegetable oil", "kale boiled with oil": a food and
+# the oil it was dressed or cooked with. The oil's share is a typical home one: a tenth of a dressed salad's mass,
+# a twentieth of a stew, soup or cooked vegetable's.
+WITH_OIL = re.compile(r"^(?P<base>.*?[a-z].*?)(?:\s+(?:made|cooked|prepared|dressed|drizzled|fried|boiled|sauteed|"
+                      r"sautéed|combined|mixed))?\s+(?:with|in|and)\s+(?:some\s+|a little\s+|a bit of\s+)?"
+                      r"(?P<oil>(?:extra[- ]virgin\s+)?(?:[a-z-]+\s+){0,2}oil)\s*$", re.IGNORECASE)
+OIL_SHARE = {"salad": 0.10, "other": 0.05}
+
+
+def oil_dish(phrase: str) -> Dish | None:
+    """A food named with the oil it was cooked or dressed with, as the food and that oil, or ``None``."""
+    m = WITH_OIL.match(phrase.strip())
+    if not m or re.search(r"\boil\b", m.group("base"), re.IGNORECASE):
+        return None
+    base = re.sub(r"\s+(?:with|and)$", "", m.group("base").strip(), flags=re.IGNORECASE)
+    oil = m.group("oil").strip()
+    oil = "vegetable oil" if oil.lower() in ("oil", "cooking oil", "some oil") else oil
+    share = OIL_SHARE["salad" if re.search(r"\bsalad\b", base, re.IGNORECASE) else "other"]
+    return Dish(phrase.strip(), "", ((base, 1.0 - share), (oil, share)), 250, weighed_only=True)
+
+
 def match_dish(phrase: str) -> Dish | None:
     """The dish a mention names (on its USDA-worded form), or ``None``."""
     p = alias_phrase(phrase)
     for d, rx in _DISH_RE:
         if rx.search(phrase) or rx.search(p):
             return d
-    return sandwich_dish(phrase)
+    return sandwich_dish(phrase) or oil_dish(phrase)
 
 
 # Household measures of other cuisines (grams of the food, or millilitres for a liquid), one each.

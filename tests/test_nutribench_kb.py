@@ -272,3 +272,18 @@ def test_a_bag_of_chips_is_a_single_serving_bag_not_a_retail_one():
     # a food that is not an airy snack keeps its own bag, and so does a single-serving bag of chips
     assert grams_for(parse_meal("a bag of peanuts")[0], retail, "Legumes", "Peanuts, roasted")[0] == 170.0
     assert grams_for(parse_meal("a bag of potato chips")[0], [Portion("bag", 1.0, 43.0, "sr")], *chips)[0] == 43.0
+
+
+def test_a_food_named_with_its_oil_is_the_food_and_the_oil_when_weighed(catalog, encoder):
+    assert match_dish("lettuce salad with olive oil").parts == (("lettuce salad", 0.9), ("olive oil", 0.1))
+    assert match_dish("potato stew with chicken and vegetable oil").parts == \
+        (("potato stew with chicken", 0.95), ("vegetable oil", 0.05))
+    assert match_dish("boiled kale with oil").parts[1] == ("vegetable oil", 0.05)
+    assert match_dish("olive oil") is None
+    g = Grounder(catalog, encoder, kb_setting="paper")
+    weighed = g.ground([parse_meal("200 g of lettuce salad with olive oil")], cuisine=True)[0]
+    assert [(it.part_of, round(it.grams)) for it in weighed] == [("lettuce salad with olive oil", 180),
+                                                                 ("lettuce salad with olive oil", 20)]
+    # a counted food keeps its own portion: "one fried egg cooked in oil" is not 250 g of egg
+    counted = g.ground([parse_meal("one fried egg cooked in oil")], cuisine=True)[0]
+    assert len(counted) == 1 and counted[0].part_of is None
