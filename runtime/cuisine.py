@@ -85,6 +85,11 @@ ALIASES: list[tuple[str, str]] = [
     (r"coffee beans?", "coffee, brewed"),
     (r"salt(?:y|ed)? sticks|pretzel sticks", "pretzels, hard"),
     (r"corn ?bread", "bread, cornbread"),
+    (r"(?:skim(?:med)?|non-?fat|low[- ]fat) (?:powdered milk|milk powder|dried milk|dry milk)",
+     "milk, dry, nonfat, not reconstituted"),
+    (r"(?:full[- ]cream |full[- ]fat |whole |instant )?(?:powdered milk|milk powder|dried milk|dry milk)",
+     "milk, dry, whole, not reconstituted"),
+    (r"(?:rolled |porridge )?oats(?= (?:with|made|cooked|prepared|porridge))", "oatmeal"),
     (r"polished(?= (?:\w+ )?rice)", "white"),
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
@@ -107,7 +112,8 @@ SR_ALIASES: list[tuple[str, str]] = [
     (r"^milk$", "milk, reduced fat, fluid, 2% milkfat"),
     (r"(?<!light )(?<!root )(?<!ginger )beers?(?! battered| cheese| bread)", "alcoholic beverage, beer, regular, all"),
     (r"diet ginger ale", "beverages, carbonated, low calorie, other than cola or pepper, without caffeine"),
-    (r"(?:caffeine[- ]free )?fruit(?:[- ]flavou?red)? (?:soft drinks?|sodas?)", "beverages, carbonated, lemon-lime soda, no caffeine"),
+    (r"(?:caffeine[- ]free )?fruit(?:[- ]flavou?red)? (?:soft drinks?|sodas?)",
+     "beverages, carbonated, lemon-lime soda, no caffeine"),
     (r"pepper-type soft drink", "beverages, carbonated, pepper-type, contains caffeine"),
     (r"^(?:(?:caffeine[- ]free|regular) )?(?:soft drinks?|sodas?|carbonated beverage, cola|colas?)$",
      "beverages, carbonated, cola, regular"),
@@ -163,11 +169,13 @@ DISHES: list[Dish] = [
     Dish("rice porridge", r"rice porridge|congee|jook|chok|lugaw|arroz caldo|rice gruel|kanji",
          (("rice, white, cooked", 0.30), ("water, tap", 0.70)), 300),
     # a cornmeal mush: about one part meal to four of water by mass
-    Dish("polenta", r"polenta|m[aă]m[aă]lig[aă]", (("cornmeal, whole-grain, yellow", 0.20), ("water, tap", 0.80)), 250),
+    Dish("polenta", r"polenta|m[aă]m[aă]lig[aă]", (("cornmeal, whole-grain, yellow", 0.20), ("water, tap", 0.80)),
+         250),
     # glutinous rice soaked and steamed over water, not boiled in it, keeps about 40 % water, against the 77 % of
     # the boiled "cooked" form USDA lists; sticky rice named without a cooking word is the steamed dish
     Dish("steamed glutinous rice", r"steamed (?:\w+ )?(?:sticky|glutinous) rice|(?:sticky|glutinous) rice,? steamed|"
-         r"(?<!cooked )(?<!boiled )(?:sticky|glutinous)(?: white)? rice(?! flour| cakes?| porridge)|khao niew|khao niao",
+         r"(?<!cooked )(?<!boiled )(?:sticky|glutinous)(?: white)? rice(?! flour| cakes?| porridge)|"
+         r"khao niew|khao niao",
          (("rice, white, glutinous, uncooked", 0.60), ("water, tap", 0.40)), 150, always=True),
     Dish("injera", r"injera|enjera", (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 150),
     Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",

@@ -222,6 +222,8 @@ def test_aliases_for_names_the_encoder_reads_as_another_food():
     assert alias_phrase("cowpea leaves") == "cowpea leaves"
     assert alias_phrase("salty sticks") == "pretzels, hard"
     assert alias_phrase("corn bread") == "bread, cornbread"
+    assert alias_phrase("full-cream milk powder") == "milk, dry, whole, not reconstituted"
+    assert alias_phrase("oats with sugar made with milk") == "oatmeal with sugar made with milk"
     assert match_dish("polenta").name == "polenta"
     for steamed in ("steamed glutinous rice", "steamed polished glutinous rice", "sticky rice"):
         assert match_dish(steamed).name == "steamed glutinous rice"

@@ -433,7 +433,8 @@ class Grounder:
             dish = match_dish(m.phrase) if cuisine else None
             dish = None if dish is not None and dish.weighed_only and m.grams_as_written is None else dish
             top = self.catalog.names[int(rows[j, 0])]
-            if dish is not None and (dish.always or not names_dish(top, dish) and lexical_overlap(queries[j], top) < 1.0):
+            if dish is not None and (dish.always or not names_dish(top, dish)
+                                     and lexical_overlap(queries[j], top) < 1.0):
                 if m.grams_as_written is not None:
                     grams = m.grams_as_written
                 elif m.unit_kind == "volume":
