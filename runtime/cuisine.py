@@ -90,6 +90,11 @@ ALIASES: list[tuple[str, str]] = [
     (r"(?:full[- ]cream |full[- ]fat |whole |instant )?(?:powdered milk|milk powder|dried milk|dry milk)",
      "milk, dry, whole, not reconstituted"),
     (r"(?:rolled |porridge )?oats(?= (?:with|made|cooked|prepared|porridge))", "oatmeal"),
+    # poultry "without skin" is its meat, not its skin; a fat level of red meat is lean and fat, not separable fat
+    (r"(?<=chicken )without (?:the )?skin|(?<=turkey )without (?:the )?skin", "meat only"),
+    (r"(?:high|medium|half|low)[- ]fat (beef|pork|lamb|mutton|goat)", r"\1, lean and fat"),
+    (r"(?:fresh )?sour(?:ed)? milk|maas|mabisi|amasi", "yogurt, plain, whole milk"),
+    (r"(?:instant )?coffee powder", "coffee, instant, prepared with water"),
     (r"polished(?= (?:\w+ )?rice)", "white"),
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
@@ -244,23 +249,25 @@ def sandwich_dish(phrase: str) -> Dish | None:
 
 
 # "lettuce salad with olive oil", "potato stew with chicken and vegetable oil", "kale boiled with oil": a food and
-# the oil it was dressed or cooked with. The oil's share is a typical home one: a tenth of a dressed salad's mass,
-# a twentieth of a stew, soup or cooked vegetable's.
+# the oil (or dressing) it was dressed or cooked with. The share is a typical home one: a tenth of an oiled salad's
+# mass, a twentieth of a stew, soup or cooked vegetable's, and 15 % for a dressing.
 WITH_OIL = re.compile(r"^(?P<base>.*?[a-z].*?)(?:\s+(?:made|cooked|prepared|dressed|drizzled|fried|boiled|sauteed|"
                       r"sautéed|combined|mixed))?\s+(?:with|in|and)\s+(?:some\s+|a little\s+|a bit of\s+)?"
-                      r"(?P<oil>(?:extra[- ]virgin\s+)?(?:[a-z-]+\s+){0,2}oil)\s*$", re.IGNORECASE)
-OIL_SHARE = {"salad": 0.10, "other": 0.05}
+                      r"(?P<oil>(?:extra[- ]virgin\s+)?(?:[a-z-]+\s+){0,2}(?:oil|dressing|vinaigrette))\s*$",
+                      re.IGNORECASE)
+OIL_SHARE = {"salad": 0.10, "other": 0.05, "dressing": 0.15}
 
 
 def oil_dish(phrase: str) -> Dish | None:
     """A food named with the oil it was cooked or dressed with, as the food and that oil, or ``None``."""
     m = WITH_OIL.match(phrase.strip())
-    if not m or re.search(r"\boil\b", m.group("base"), re.IGNORECASE):
+    if not m or re.search(r"\b(?:oil|dressing|vinaigrette)\b", m.group("base"), re.IGNORECASE):
         return None
     base = re.sub(r"\s+(?:with|and)$", "", m.group("base").strip(), flags=re.IGNORECASE)
     oil = m.group("oil").strip()
     oil = "vegetable oil" if oil.lower() in ("oil", "cooking oil", "some oil") else oil
-    share = OIL_SHARE["salad" if re.search(r"\bsalad\b", base, re.IGNORECASE) else "other"]
+    share = OIL_SHARE["dressing" if not oil.lower().endswith("oil") else
+                      "salad" if re.search(r"\bsalad\b", base, re.IGNORECASE) else "other"]
     return Dish(phrase.strip(), "", ((base, 1.0 - share), (oil, share)), 250, weighed_only=True)
 
 

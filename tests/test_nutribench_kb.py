@@ -289,3 +289,16 @@ def test_a_food_named_with_its_oil_is_the_food_and_the_oil_when_weighed(catalog,
     # a counted food keeps its own portion: "one fried egg cooked in oil" is not 250 g of egg
     counted = g.ground([parse_meal("one fried egg cooked in oil")], cuisine=True)[0]
     assert len(counted) == 1 and counted[0].part_of is None
+
+
+def test_a_condiment_is_not_what_a_meal_item_means_unless_said():
+    from runtime.stages.ground import condiment_unsaid
+    assert condiment_unsaid("tomato salad", "Salad dressing, bacon and tomato") == 1.0
+    assert condiment_unsaid("Fenugreek leaves Bhaji", "Spices, fenugreek seed") == 1.0
+    assert condiment_unsaid("french dressing", "Salad dressing, french") == 0.0
+    assert condiment_unsaid("pasta with cream sauce", "Sauce, pasta") == 0.0
+    assert condiment_unsaid("tomato", "Tomatoes, raw") == 0.0
+    assert match_dish("mixed salad with French dressing").parts == (("mixed salad", 0.85), ("French dressing", 0.15))
+    assert alias_phrase("raw chicken without skin") == "raw chicken meat only"
+    assert alias_phrase("raw medium fat beef") == "raw beef, lean and fat"
+    assert alias_phrase("potatoes without skin") == "potatoes without skin"

@@ -213,6 +213,23 @@ def names_dish(name: str, dish: Dish) -> bool:
     return words <= nw
 
 
+# what is put on or in a food, named first in USDA's names ("Salad dressing, bacon and tomato", "Spices, fenugreek
+# seed", "Sauce, pasta"): never what a meal's item means unless the mention says it
+CONDIMENT_FAMILIES = re.compile(r"^(?:salad dressings?|dressings?|sauces?|gravy|gravies|spices|seasonings?|toppings?|"
+                                r"syrups?|dips?|marinades?|condiments?)\s*(?:,|$)", re.IGNORECASE)
+
+
+def condiment_unsaid(phrase: str, name: str) -> float:
+    """1 when ``name`` is a condiment or seasoning (:data:`CONDIMENT_FAMILIES`) whose family word the mention does
+    not say ("tomato salad" is not "Salad dressing, bacon and tomato"; cuisine mode)."""
+    m = CONDIMENT_FAMILIES.match(name)
+    if not m:
+        return 0.0
+    fam = {singular(w) for w in _WORD.findall(m.group(0).lower())}
+    said = {singular(w) for w in _WORD.findall(phrase.lower())}
+    return 0.0 if fam & said - {"salad"} else 1.0
+
+
 def grounding_verdict(query: str, name: str, score: float, kb_setting: str,
                       min_score: float = GROUNDED_MIN_SCORE["hybrid"]) -> tuple[bool, str]:
     """Whether a mention counts as grounded to its best food, and if not, why (the per-row reason a report shows)."""
@@ -360,7 +377,9 @@ class Grounder:
                          + NAME_HEAD_PENALTY * name_head_missing(p, names[i])
                          + EXTRA_WORD_PENALTY * extra_words(p, names[i])
                          + WET_PENALTY * wet_conflict(p, names[i], carb[i])     # "wild rice" is eaten cooked
-                         for i in r] for p, r in zip(phrases, rows)]) if person else np.zeros_like(adj)
+                         for i in r] for p, r in zip(phrases, rows)]) if person else \
+            np.array([[NAME_HEAD_PENALTY * condiment_unsaid(p, names[i]) for i in r]
+                      for p, r in zip(phrases, rows)]) if wet_check else np.zeros_like(adj)
         order = np.argsort(-(adj - pen), axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 
