@@ -302,3 +302,14 @@ def test_a_condiment_is_not_what_a_meal_item_means_unless_said():
     assert alias_phrase("raw chicken without skin") == "raw chicken meat only"
     assert alias_phrase("raw medium fat beef") == "raw beef, lean and fat"
     assert alias_phrase("potatoes without skin") == "potatoes without skin"
+
+
+def test_cuisine_mode_orders_below_a_food_the_candidate_adds():
+    from types import SimpleNamespace
+
+    g = Grounder.__new__(Grounder)        # the re-ranking alone, over two names
+    g.catalog = SimpleNamespace(names=["Rice, cooked, with milk", "Rice, cooked, NFS"], per100=np.zeros((2, 1)),
+                                col={"carb_g": 0})
+    rows, scores = np.array([[0, 1]]), np.array([[0.95, 0.93]])
+    assert g.rerank(["boiled rice"], rows, scores, wet_check=True)[0][0, 0] == 1
+    assert g.rerank(["rice pudding with milk"], rows, scores, wet_check=True)[0][0, 0] == 0

@@ -362,7 +362,9 @@ class Grounder:
         ``WET_PENALTY`` for a dry, carbohydrate-dense food named for a drink or a cooked dish, and without it (a
         person's own words, recipe lines) ``STATE_PENALTY`` for a brand the mention does not name. Survey meal
         descriptions name fast-food and packaged foods as eaten, and on NutriBench's dev rows the brand penalty
-        lost 22 rows for 10 won (carbohydrate), so it is off there; re-sort each row."""
+        lost 22 rows for 10 won (carbohydrate), so it is off there. In cuisine mode (``wet_check``) a condiment the
+        mention does not name and a food the candidate adds ("Rice, cooked, with milk" for "boiled rice") order
+        the candidates without changing their scores, as the person-mode checks do; re-sort each row."""
         names = self.catalog.names
         carb = self.catalog.per100[:, self.catalog.col["carb_g"]]
         adj = scores + np.array([[LEXICAL_WEIGHT * lexical_overlap(p, names[i]) - STATE_PENALTY *
@@ -378,8 +380,9 @@ class Grounder:
                          + EXTRA_WORD_PENALTY * extra_words(p, names[i])
                          + WET_PENALTY * wet_conflict(p, names[i], carb[i])     # "wild rice" is eaten cooked
                          for i in r] for p, r in zip(phrases, rows)]) if person else \
-            np.array([[NAME_HEAD_PENALTY * condiment_unsaid(p, names[i]) for i in r]
-                      for p, r in zip(phrases, rows)]) if wet_check else np.zeros_like(adj)
+            np.array([[NAME_HEAD_PENALTY * condiment_unsaid(p, names[i])
+                       + ADDITION_PENALTY * unasked_additions(p, names[i])     # "boiled rice" is not rice with milk
+                       for i in r] for p, r in zip(phrases, rows)]) if wet_check else np.zeros_like(adj)
         order = np.argsort(-(adj - pen), axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 
