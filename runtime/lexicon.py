@@ -215,6 +215,12 @@ ALIASES = {
     "shortbread biscuits": "Cookies, shortbread, commercially prepared, plain", "granola": "Granola, homemade", "pasta": "Pasta, cooked",
     "string cheese": "Cheese, Mozzarella, part skim", "cheese stick": "Cheese, Mozzarella, part skim",
     "cereal": "Cereal, ready-to-eat, NFS", "smoothie": "Fruit smoothie, NFS",
+    # staples of other cuisines said by their own names: a maize meal mush, collard greens, glutinous rice
+    "polenta": "Cornmeal mush, no added fat", "ugali": "Cornmeal mush, no added fat",
+    "nshima": "Cornmeal mush, no added fat", "sadza": "Cornmeal mush, no added fat",
+    "posho": "Cornmeal mush, no added fat", "sukuma wiki": "Collards, cooked, boiled, drained, without salt",
+    "sticky rice": "Rice, white, glutinous, unenriched, cooked",
+    "glutinous rice": "Rice, white, glutinous, unenriched, cooked",
     "a salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
     "salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
     "green salad": "Lettuce, salad with assorted vegetables including tomatoes and/or carrots, no dressing",
@@ -554,6 +560,9 @@ SIDE_DISH = (r"(?:(?:white|brown|basmati|jasmine|fried|steamed|garlic|sourdough|
 # ham n cheese"), up to the next list item that has its own article or number ("..., and a coffee")
 DISH_WITH = re.compile(r"\b(?:(?:sandwich|wrap|omelet|omelette|salad|burrito|bowl|quesadilla|panini|sub|tacos?|pizza|"
                        r"crepe|frittata)\s+(?:with|w/?)|"
+                       # a porridge and the liquid it was cooked in: "oatmeal made with milk" (toppings after "with"
+                       # stay foods of their own: "oatmeal w/ blueberries")
+                       r"(?:oatmeal|porridge|grits|polenta|congee)\s+(?:made|cooked|prepared)\s+(?:with|w/?|in)(?=\s)|"
                        # a dish whose ingredients follow it: "a smoothie with banana and oat milk", "tofu scramble
                        # with spinach", "pad thai w shrimp", "a thai chicken curry w coconut milk"
                        rf"(?:smoothie|shake|scramble|stir[- ]fry|pad thai|alfredo|stroganoff|curry|soup|stew|chili|"
@@ -621,7 +630,8 @@ ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we)
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
                  r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"
                  r"something (?:for|to|light|healthy|quick|with|high|low|filling)|make me|"
-                 r"looking for|need (?:a|an|some)|want (?:a|an|some)|ideas|what should|what can|what could|"
+                 r"looking for|need (?:a|an|some)|want (?:a|an|some)|ideas|"
+                 r"(?:breakfast|brunch|lunch|dinner|supper|snack|meal) idea|what should|what can|what could|"
                  r"what do you|tell me)\b", re.IGNORECASE)
 NEGATED_MEAL = re.compile(r"\b(?:skipped|skip|missed|pass on|passing on|didn'?t have|did not have|didn'?t eat|did not eat|haven'?t had|"
                           r"never got|didn'?t get|did not get|never ate|never had|"

@@ -151,8 +151,13 @@ def split_clauses(text: str) -> list[str]:
         if not part:
             continue
         m = lx.ASK.search(part)
-        if m and m.start() > 0 and lx.EAT_VERB.search(part[: m.start()]):
-            out += [part[: m.start()].strip(" ,"), part[m.start():].strip(" ,")]
+        eat = lx.EAT_VERB.search(part[: m.start()]) if m and m.start() > 0 else None
+        if eat:
+            # "had polenta for lunch, vegetarian dinner idea": the ask starts at the comma before it, so what it
+            # asks for ("vegetarian") is not said of the food eaten
+            cut = part.rfind(",", eat.end(), m.start())
+            cut = cut + 1 if cut >= 0 else m.start()
+            out += [part[:cut].strip(" ,"), part[cut:].strip(" ,")]
         else:
             out.append(part)
     return [c for c in out if c]

@@ -727,3 +727,25 @@ def test_a_unit_said_without_a_number_is_one(text, phrase, unit):
 def test_a_pb_and_j_is_one_sandwich():
     (im, milk) = parse_request("I had a pb and j and a glass of milk").intake
     assert im.query == "Peanut butter and jelly sandwich, NFS" and milk.mention.phrase == "milk"
+
+
+def test_an_ask_after_a_comma_is_not_said_of_the_food_eaten_before_it():
+    # "vegetarian" belongs to the dinner asked for: the lunch eaten is still logged
+    r = parse_request("had polenta with cheese for lunch, vegetarian dinner idea?")
+    assert [(i.mention.phrase, i.meal) for i in r.intake] == [("polenta", "lunch"), ("cheese", "lunch")]
+    assert r.diets == ["vegetarian"]
+    assert [c.kind for c in r.clauses] == ["intake", "statement"]
+    r = parse_request("had a salad for lunch, dinner idea?")
+    assert [c.kind for c in r.clauses] == ["intake", "ask"]
+
+
+def test_a_porridge_and_the_liquid_it_was_cooked_in_are_one_food_and_staples_by_their_own_names():
+    r = parse_request("breakfast was oatmeal made with milk and a banana, what should I have for lunch")
+    assert [i.mention.phrase for i in r.intake] == ["oatmeal made with milk", "banana"]
+    # toppings stay foods of their own
+    assert [i.mention.phrase for i in parse_request("oatmeal w/ raisins + a banana").intake] == \
+        ["oatmeal", "raisins", "banana"]
+    queries = {i.mention.phrase: i.query for i in parse_request("had ugali and sukuma wiki, then sticky rice").intake}
+    assert queries == {"ugali": "Cornmeal mush, no added fat",
+                       "sukuma wiki": "Collards, cooked, boiled, drained, without salt",
+                       "sticky rice": "Rice, white, glutinous, unenriched, cooked"}
