@@ -204,8 +204,8 @@ def _size_rank(measure: str) -> int:
 PACKAGE_UNITS = {"bag", "bags", "packet", "packets", "package", "packages", "pouch", "pouches", "box", "boxes", "tub",
                  "container", "containers"}
 PACKAGE_G = 50.0
-# a bag of chips, popcorn or pretzels a person eats is a single-serving bag (small 1 oz, medium 2 oz, large 3 oz,
-# the sizes USDA's survey portions give), not SR Legacy's 6- or 7-oz retail bag
+# a bag of chips, popcorn or pretzels a person eats is a single-serving bag (the 1-, 2- and 3-oz bags sold as one
+# serving; FNDDS's survey portions use the same sizes), not SR Legacy's 6- or 7-oz retail bag
 SNACK_BAG_G = {"small": 28.0, "medium": 57.0, "large": 85.0}
 AIRY_DENSITY = 0.25          # at or under this bulk density (g/ml) a food is an airy snack
 
