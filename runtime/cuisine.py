@@ -100,7 +100,14 @@ ALIASES: list[tuple[str, str]] = [
     (r"table salt|iodi[sz]ed salt", "salt, table"),
     (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
 ]
-_ALIAS_RE = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in ALIASES]
+
+
+def _compiled(aliases: list[tuple[str, str]]) -> list[tuple[re.Pattern, str]]:
+    """Alias patterns as whole-word, case-insensitive regexes, in order."""
+    return [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in aliases]
+
+
+_ALIAS_RE = _compiled(ALIASES)
 
 # SR Legacy's words for what FNDDS names plainly, used only with the paper KB (SR Legacy + Foundation), whose
 # vocabulary they are: there "chocolate milk" had grounded to a thick milk shake, "milk" to human milk, "beer" to
@@ -127,14 +134,14 @@ SR_ALIASES: list[tuple[str, str]] = [
     (r"sweetened almond milk", "beverages, almond milk, sweetened, vanilla flavor, ready-to-drink"),
     (r"(?:meatless |bean )burrito(?: (?:filled )?with beans)?|burrito with beans", "fast foods, burrito, with beans"),
 ]
-_SR_ALIAS_RE = [(re.compile(rf"\b(?:{p})\b", re.IGNORECASE), r) for p, r in SR_ALIASES]
+_PAPER_ALIAS_RE = _ALIAS_RE + _compiled(SR_ALIASES)       # the general aliases, then SR Legacy's words
 
 
 def alias_phrase(phrase: str, sr_words: bool = False) -> str:
     """``phrase`` with the words of other cuisines replaced by USDA's words ("maize porridge" → "corn porridge");
     with ``sr_words`` (the paper KB), also FNDDS's plain names by SR Legacy's (:data:`SR_ALIASES`)."""
     out = phrase
-    for rx, rep in _ALIAS_RE + (_SR_ALIAS_RE if sr_words else []):
+    for rx, rep in _PAPER_ALIAS_RE if sr_words else _ALIAS_RE:
         out = rx.sub(rep, out)
     return out
 
@@ -265,7 +272,7 @@ def oil_dish(phrase: str) -> Dish | None:
         return None
     base = re.sub(r"\s+(?:with|and)$", "", m.group("base").strip(), flags=re.IGNORECASE)
     oil = m.group("oil").strip()
-    oil = "vegetable oil" if oil.lower() in ("oil", "cooking oil", "some oil") else oil
+    oil = "vegetable oil" if oil.lower() in ("oil", "cooking oil") else oil
     share = OIL_SHARE["dressing" if not oil.lower().endswith("oil") else
                       "salad" if re.search(r"\bsalad\b", base, re.IGNORECASE) else "other"]
     return Dish(phrase.strip(), "", ((base, 1.0 - share), (oil, share)), 250, weighed_only=True)

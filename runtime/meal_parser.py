@@ -140,7 +140,7 @@ def _move_postfix_weights(t: str) -> str:
     def moved(m: re.Match) -> str:
         food = m.group("food").strip()
         cut = next((a for a in _ARTICLE.finditer(food) if a.group("prev").lower() not in _IN_NAME), None)
-        before, food = (food[:cut.start("prev") + len(cut.group("prev"))], food[cut.end():]) if cut else ("", food)
+        before, food = (food[:cut.end("prev")], food[cut.end():]) if cut else ("", food)
         return f"{before} {m.group('q1') or m.group('q2')} of {food.strip()}"
     return POSTFIX_WEIGHT.sub(moved, t)
 

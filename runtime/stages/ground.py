@@ -227,7 +227,21 @@ def condiment_unsaid(phrase: str, name: str) -> float:
         return 0.0
     fam = {singular(w) for w in _WORD.findall(m.group(0).lower())}
     said = {singular(w) for w in _WORD.findall(phrase.lower())}
-    return 0.0 if fam & said - {"salad"} else 1.0
+    return 0.0 if fam & (said - {"salad"}) else 1.0        # "salad" alone does not name a salad dressing
+
+
+def person_order_penalty(phrase: str, name: str, carb_per_100g: float) -> float:
+    """How far a person's own words push candidate ``name`` down the order: head noun, unsaid qualifiers, foods
+    and words the name adds, and a dry food for a cooked one ("wild rice" is eaten cooked)."""
+    return (HEAD_PENALTY * head_missing(phrase, name) + QUALIFIER_PENALTY * unasked_qualifiers(phrase, name)
+            + ADDITION_PENALTY * unasked_additions(phrase, name) + NAME_HEAD_PENALTY * name_head_missing(phrase, name)
+            + EXTRA_WORD_PENALTY * extra_words(phrase, name) + WET_PENALTY * wet_conflict(phrase, name, carb_per_100g))
+
+
+def cuisine_order_penalty(phrase: str, name: str, carb_per_100g: float) -> float:
+    """How far a meal description's mention pushes candidate ``name`` down the order: a condiment it does not
+    name, and a food the name adds ("boiled rice" is not rice with milk)."""
+    return NAME_HEAD_PENALTY * condiment_unsaid(phrase, name) + ADDITION_PENALTY * unasked_additions(phrase, name)
 
 
 def grounding_verdict(query: str, name: str, score: float, kb_setting: str,
@@ -355,6 +369,10 @@ class Grounder:
         rows = idx if self.pool is None else self.pool[idx]
         return rows, scores
 
+    def cuisine_query(self, phrase: str) -> str:
+        """A meal description's mention in USDA's words; with the paper KB, in SR Legacy's too."""
+        return alias_phrase(phrase, sr_words=self.kb_setting == "paper")
+
     def rerank(self, phrases: list[str], rows: np.ndarray, scores: np.ndarray,
                wet_check: bool = False, person: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Re-score the hybrid top-k: plus ``LEXICAL_WEIGHT`` × word overlap, minus ``STATE_PENALTY`` per food-state
@@ -367,22 +385,18 @@ class Grounder:
         the candidates without changing their scores, as the person-mode checks do; re-sort each row."""
         names = self.catalog.names
         carb = self.catalog.per100[:, self.catalog.col["carb_g"]]
-        adj = scores + np.array([[LEXICAL_WEIGHT * lexical_overlap(p, names[i]) - STATE_PENALTY *
-                                  state_penalty(p, names[i]) - FAMILY_PENALTY * family_mismatch(p, names[i])
-                                  - (WET_PENALTY * wet_conflict(p, names[i], carb[i]) if wet_check
-                                     else STATE_PENALTY * brand_penalty(p, names[i]))
-                                  for i in r] for p, r in zip(phrases, rows)])
-        # a person's words: the head-noun and qualifier checks order the candidates but leave their scores, which
-        # the food-ness gate reads, as they were
-        pen = np.array([[HEAD_PENALTY * head_missing(p, names[i]) + QUALIFIER_PENALTY * unasked_qualifiers(p, names[i])
-                         + ADDITION_PENALTY * unasked_additions(p, names[i])
-                         + NAME_HEAD_PENALTY * name_head_missing(p, names[i])
-                         + EXTRA_WORD_PENALTY * extra_words(p, names[i])
-                         + WET_PENALTY * wet_conflict(p, names[i], carb[i])     # "wild rice" is eaten cooked
-                         for i in r] for p, r in zip(phrases, rows)]) if person else \
-            np.array([[NAME_HEAD_PENALTY * condiment_unsaid(p, names[i])
-                       + ADDITION_PENALTY * unasked_additions(p, names[i])     # "boiled rice" is not rice with milk
-                       for i in r] for p, r in zip(phrases, rows)]) if wet_check else np.zeros_like(adj)
+
+        def table(term) -> np.ndarray:
+            return np.array([[term(p, names[i], carb[i]) for i in r] for p, r in zip(phrases, rows)])
+
+        adj = scores + table(lambda p, n, c: LEXICAL_WEIGHT * lexical_overlap(p, n)
+                             - STATE_PENALTY * state_penalty(p, n) - FAMILY_PENALTY * family_mismatch(p, n)
+                             - (WET_PENALTY * wet_conflict(p, n, c) if wet_check
+                                else STATE_PENALTY * brand_penalty(p, n)))
+        # a person's words (and, fewer of them, a meal description's) have checks that order the candidates but
+        # leave their scores, which the food-ness gate reads, as they were
+        pen = table(person_order_penalty) if person else table(cuisine_order_penalty) if wet_check \
+            else np.zeros_like(adj)
         order = np.argsort(-(adj - pen), axis=1, kind="stable")
         return np.take_along_axis(rows, order, axis=1), np.take_along_axis(adj, order, axis=1)
 
@@ -392,7 +406,7 @@ class Grounder:
         cuisines are first put in USDA's words (``runtime/cuisine.py``) and the wet-state check is on; with
         ``person`` (a person's own words) the head-noun and unasked-qualifier checks are on."""
         if cuisine:
-            phrases = [alias_phrase(p, self.kb_setting == "paper") for p in phrases]
+            phrases = [self.cuisine_query(p) for p in phrases]
         extra = None
         if person:
             # a person's words: misspellings read as the knowledge base's words, and the foods that contain every
@@ -438,7 +452,7 @@ class Grounder:
         flat = [m for ms in mentions_per_meal for m in ms]
         if not flat:
             return [[] for _ in mentions_per_meal]
-        queries = [alias_phrase(m.phrase, self.kb_setting == "paper") if cuisine else m.phrase for m in flat]
+        queries = [self.cuisine_query(m.phrase) if cuisine else m.phrase for m in flat]
         k = max(k, CUISINE_K) if cuisine else k
         rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine, person=person)
         if cuisine:
