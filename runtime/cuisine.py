@@ -133,6 +133,17 @@ SR_ALIASES: list[tuple[str, str]] = [
     (r"(?:iced|bottled) (?:black )?tea", "beverages, tea, black, ready-to-drink, lemon, sweetened"),
     (r"sweetened almond milk", "beverages, almond milk, sweetened, vanilla flavor, ready-to-drink"),
     (r"(?:meatless |bean )burrito(?: (?:filled )?with beans)?|burrito with beans", "fast foods, burrito, with beans"),
+    # plain names SR Legacy words otherwise: a bun is a hamburger or hot dog roll, a hot dog a frankfurter, a
+    # sparkling water club soda, a decaffeinated cola a cola without caffeine
+    (r"^(?:(?:plain|white|regular|soft) )?(?:(?:hot ?dog|hamburger|burger|sandwich) )?(?:buns?|rolls?)$",
+     "rolls, hamburger or hotdog, plain"),
+    (r"^(?:(?:plain|regular) )?(?:beef |pork |turkey |chicken )?(?:hot ?dogs?|wieners?|franks?)$",
+     "frankfurter, beef, heated"),
+    (r"^(?:unsweetened )?(?:carbonated|sparkling|soda) water$|^seltzer(?: water)?$|^club soda$",
+     "beverages, carbonated, club soda"),
+    (r"(?:decaffeinated|decaf|caffeine[- ]free) colas?", "beverages, carbonated, cola, without caffeine"),
+    (r"^hard ciders?$", "beverages, amber, hard cider"),
+    (r"^(?:chicken )?noodle soup$", "soup, chicken noodle, canned, prepared with equal volume water"),
 ]
 _PAPER_ALIAS_RE = _ALIAS_RE + _compiled(SR_ALIASES)       # the general aliases, then SR Legacy's words
 
@@ -204,6 +215,10 @@ DISHES: list[Dish] = [
          (("tea, black, brewed", 0.78), ("milk, whole", 0.18), ("sugars, granulated", 0.04)), 240),
     Dish("coffee with milk", r"caf[eé] au lait|caf[eé] con leche|coffee with (?:\w+ )?milk|white coffee",
          (("coffee, brewed", 0.60), ("milk, whole", 0.40)), 240),
+    # espresso drinks: a shot or two of espresso and steamed milk, by volume about a fifth and a third espresso;
+    # 12 fl oz when no size is said
+    Dish("latte", r"(?:caf(?:f[eè]|e) )?lattes?", (("coffee, brewed, espresso", 0.2), ("milk, reduced fat", 0.8)), 350),
+    Dish("cappuccino", r"cappuccinos?", (("coffee, brewed, espresso", 0.33), ("milk, reduced fat", 0.67)), 350),
     Dish("coffee with condensed milk", r"coffee with (?:sweetened )?condensed milk",
          (("coffee, brewed", 0.85), ("milk, canned, condensed, sweetened", 0.15)), 240),
 ]

@@ -45,7 +45,7 @@ COUNT_UNITS = ["slice", "slices", "piece", "pieces", "can", "cans", "bottle", "b
                "pat", "pats", "sprig", "sprigs", "clove", "cloves", "leaf", "leaves", "square", "squares",
                "pouch", "pouches", "order", "orders", "spoonful", "spoonfuls", "dollop", "drizzle", "pinch",
                "dash", "splash", "sprinkle", "cube", "cubes", "bag", "bags", "tub", "carafe", "pitcher", "drumstick",
-               "bite", "bites", "sip", "sips", "forkful", "forkfuls", "pot", "pots", "punnet", "tray", "stack", "stacks"]
+               "bite", "bites", "sip", "sips", "tube", "tubes", "forkful", "forkfuls", "pot", "pots", "punnet", "tray", "stack", "stacks"]
 SIZES = ["extra small", "extra large", "small", "medium", "large", "regular", "jumbo", "mini", "big", "thin",
          "thick", "individual", "snack-size", "fun size", "king size", "standard", "huge", "massive", "giant",
          "tall", "tiny", "little", "generous", "hefty", "venti", "grande"]
@@ -76,12 +76,17 @@ _NUM = r"(?:\d+\s+\d+/\d+|\d+/\d+|\d+(?:\.\d+)?|[½⅓⅔¼¾⅛⅕]|\d+\s*[½�
 _WORDNUM = "|".join(sorted((re.escape(w) for w in NUMBER_WORDS), key=len, reverse=True))
 _UNIT = "|".join(sorted((re.escape(u) for u in list(UNITS) + COUNT_UNITS), key=len, reverse=True))
 _SIZE = "|".join(sorted((re.escape(s) for s in SIZES), key=len, reverse=True))
+# words between a size and its unit that say what the package is for ("a small single serving bag", "a snack-sized
+# tub", "a school-sized container"): the unit is the bag, tub or container
+_PACKAGING = r"single[- ]serv(?:e|ing)|single|snack[- ]siz(?:e|ed)|snack size|school[- ]siz(?:e|ed)|kids?[- ]siz(?:e|ed)|" \
+             r"child[- ]siz(?:e|ed)|lunch[- ]siz(?:e|ed)|two-bar|individual|fun[- ]size"
 QUANTITY_RE = re.compile(
     rf"(?<![\w.%])(?:(?P<num>{_NUM})(?![\d.])(?!\s*-?\s*(?:%|percent|inch|inches|in\b|\"|year|years|minutes|x\b|calories?|kcal|cal\b|proof|th\b|st\b|nd\b|rd\b|day|days|hours?))"
-    rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?:(?<!\bon )|(?=an?\s+(?:{_UNIT})\b))(?<!\blike )"
+    rf"(?:\s*(?:-|to|–)\s*(?P<num2>{_NUM}))?|(?<!\bfrom )(?<!\bat )(?<!\bin )(?:(?<!\bon )|(?=an?\s+(?:(?:{_SIZE})\s+)?(?:{_UNIT})\b))(?<!\blike )"
     rf"(?<!\bthan )(?<!\babout )(?P<word>{_WORDNUM})\b)"
     rf"(?:\s+(?P<inner>{_NUM})\s*-?\s*(?P<innerunit>{_UNIT})\b)?"
-    rf"\s*-?\s*(?:(?P<size>{_SIZE})\s+)?(?:(?P<unit>{_UNIT})\b(?![- ]?siz)\.?)?(?:\s+of\b)?",   # not "bite-size"
+    rf"\s*-?\s*(?:(?P<size>{_SIZE})\s+)?(?:(?:{_PACKAGING})\s+(?=(?:{_UNIT})\b))?"
+    rf"(?:(?P<unit>{_UNIT})\b(?![- ]?siz)\.?)?(?:\s+of\b)?",   # not "bite-size"
     re.IGNORECASE)
 MEAL_CONTEXT = re.compile(
     r"\b(?:(?:for|as|at|during|with)\s+(?:my\s+|a\s+|an\s+|the\s+|today's\s+|this\s+)?(?:quick\s+|light\s+|late\s+|early\s+|mid-morning\s+|afternoon\s+|evening\s+|morning\s+|school\s+)?"

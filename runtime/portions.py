@@ -220,6 +220,23 @@ def _snack_bag(m: Mention, category: str, name: str, per_bag: float | None) -> t
     return (m.quantity or 1.0) * g, f"{m.size or 'medium'} single-serving bag = {g:g} g"
 
 
+# grams_for's methods that weigh by no portion of the food: the default, a generic package, a density, or the
+# food's first portion whatever it is
+FALLBACK_METHOD = re.compile(r"^(?:default |first portion |volume at |[a-z]+ = [\d.]+ (?:g \(a snack package|ml at ))")
+
+
+def weighed_as_said(m: Mention, method: str) -> bool:
+    """Whether ``method`` (from :func:`grams_for`) weighed mention ``m`` by a portion of the food for what was
+    said: not a fallback, and for a count with a unit ("a tube of yogurt", "an ear of corn") a portion that names
+    the unit (or its alias), not merely the food's first count-like one."""
+    if FALLBACK_METHOD.match(method):
+        return False
+    if m.unit_kind == "count" and m.unit and m.unit not in MOUTHFUL_G and m.unit not in HANDFUL_UNITS:
+        low = method.lower()
+        return any(_word_in(w, low) for w in UNIT_ALIASES.get(m.unit, [m.unit]))
+    return True
+
+
 def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str = "") -> tuple[float, str]:
     """Grams for mention ``m`` given the matched food's portions (and its category and name, used for the
     density fallback), with the method used."""

@@ -313,3 +313,103 @@ def test_cuisine_mode_orders_below_a_food_the_candidate_adds():
     rows, scores = np.array([[0, 1]]), np.array([[0.95, 0.93]])
     assert g.rerank(["boiled rice"], rows, scores, wet_check=True)[0][0, 0] == 1
     assert g.rerank(["rice pudding with milk"], rows, scores, wet_check=True)[0][0, 0] == 0
+
+
+def _one_category_grounder(catalog, encoder) -> Grounder:
+    """A paper-KB grounder over a copy of the catalog whose foods are all in one USDA category."""
+    import copy
+
+    cat = copy.copy(catalog)
+    cat.categories = ["Test category"] * len(catalog.categories)
+    g = Grounder(cat, encoder, kb_setting="paper")
+    assert len(g.pool) >= 4
+    return g
+
+
+def test_an_amount_the_match_has_no_portion_for_is_weighed_by_a_near_candidates_portion(catalog, encoder):
+    from runtime.meal_parser import Mention
+
+    g = _one_category_grounder(catalog, encoder)
+    best, other, near, far = g.pool.tolist()[:4]
+    g.catalog.categories[other] = "Another category"
+    g.portions = {**g.portions, best: [], near: [Portion("packet", 1.0, 9.0, "sr28")],
+                  other: [Portion("packet", 1.0, 500.0, "sr28")], far: [Portion("packet", 1.0, 12.0, "sr28")]}
+    packet = Mention("ketchup", 1.0, "packet", "count", None, None, "a packet of ketchup")
+    rows, scores = np.array([best, other, near, far]), np.array([0.9, 0.89, 0.85, 0.85])
+    grams, how = g.grams_of(packet, rows, scores)
+    # the nearest candidate of the same category with a packet, not the other category's nearer one
+    assert grams == 9.0 and catalog.names[near] in how and "the match has none" in how
+    # a candidate scored too far below the match lends nothing (and two foods with a packet make no median)
+    grams, how = g.grams_of(packet, rows, np.array([0.9, 0.89, 0.70, 0.70]))
+    assert how.startswith("packet = 50 g (a snack package")
+    # the match's own portion for the unit wins over any candidate's
+    g.portions[best] = [Portion("packet", 1.0, 14.0, "sr28")]
+    assert g.grams_of(packet, rows, scores) == (14.0, "portion '1 packet'")
+    # a mass as written is never replaced
+    weighed = Mention("ketchup", 20.0, "g", "mass", None, 20.0, "20 g of ketchup")
+    assert g.grams_of(weighed, rows, scores)[0] == 20.0
+
+
+def test_a_unit_no_candidate_has_is_the_median_of_that_unit_in_the_matchs_category(catalog, encoder):
+    from runtime.meal_parser import Mention
+
+    g = _one_category_grounder(catalog, encoder)
+    rows = g.pool.tolist()[:4]
+    g.portions = {rows[0]: [Portion("cup", 1.0, 245.0, "sr28")],
+                  rows[1]: [Portion("tube", 1.0, 50.0, "sr28")], rows[2]: [Portion("tubes", 2.0, 120.0, "sr28")],
+                  rows[3]: [Portion("tube", 1.0, 64.0, "sr28")]}
+    tube = Mention("yogurt", 1.0, "tube", "count", None, None, "a tube of yogurt")
+    grams, how = g.grams_of(tube, np.array([rows[0]]), np.array([0.9]))
+    assert grams == 60.0 and "median 'tube' portion of 3" in how
+    # under three foods with the unit there is no median: the match's own portion stays
+    del g._unit_grams
+    g.portions.pop(rows[3])
+    assert g.grams_of(tube, np.array([rows[0]]), np.array([0.9]))[0] == 245.0
+    # a retail unit takes no category median ("a package of peanuts" is not SR Legacy's 14-oz jar)
+    assert g.category_unit_grams(g.catalog.categories[rows[0]], "tube") is None
+
+
+def test_a_package_word_between_the_size_and_its_unit():
+    got = [(m.phrase, m.unit, m.size) for t in ("a small single serving bag of potato chips",
+                                                 "a snack-sized tub of pretzels", "a tube of low-fat yogurt",
+                                                 "one school-sized container of grape juice",
+                                                 "I'm snacking on a small bag of plain potato chips")
+           for m in parse_meal(t)]
+    assert got == [("potato chips", "bag", "small"), ("pretzels", "tub", None), ("low-fat yogurt", "tube", None),
+                   ("grape juice", "container", None), ("plain potato chips", "bag", "small")]
+    # "a single serving of" is still a serving, and "on a" before a food stays in its name
+    assert [(m.phrase, m.unit) for m in parse_meal("a single serving of chips")] == [("chips", "serving")]
+    assert [m.phrase for m in parse_meal("a hot dog on a white bun")] == ["hot dog on a white bun"]
+
+
+def test_a_plain_name_ending_in_y_finds_its_plural_family(catalog, encoder):
+    import copy
+
+    cat = copy.copy(catalog)
+    g0 = Grounder(catalog, encoder, kb_setting="paper")
+    row = g0.pool.tolist()[0]
+    cat.names = list(catalog.names)
+    cat.names[row] = "Jellies"
+    g = Grounder(cat, encoder, kb_setting="paper")
+    assert g.plain_row("jelly") == row          # "jelly" is "Jellies", not a name with "jelly" in it
+
+
+def test_sr_words_for_buns_franks_sparkling_water_and_espresso_drinks():
+    assert alias_phrase("white bun", sr_words=True) == "rolls, hamburger or hotdog, plain"
+    assert alias_phrase("beef hot dog", sr_words=True) == "frankfurter, beef, heated"
+    assert alias_phrase("hot dog sandwich", sr_words=True) == "hot dog sandwich"   # the sandwich is a dish
+    assert alias_phrase("white bun") == "white bun"                                 # the full KB has FNDDS's own
+    assert alias_phrase("unsweetened carbonated water", sr_words=True) == "beverages, carbonated, club soda"
+    assert alias_phrase("sweetened carbonated water", sr_words=True) == "sweetened carbonated water"
+    assert alias_phrase("decaf cola", sr_words=True) == "beverages, carbonated, cola, without caffeine"
+    assert match_dish("nonfat latte").name == "latte" and match_dish("a medium cappuccino").name == "cappuccino"
+    assert match_dish("latte").parts[0] == ("coffee, brewed, espresso", 0.2)
+
+
+def test_a_sandwich_is_decomposed_unless_the_food_names_the_mentioned_sandwich():
+    dish = match_dish("plain hot dog sandwich on a white bun")
+    assert dish.name == "sandwich"
+    assert names_dish("Hot dog sandwich, beef, on white bun", dish, "plain hot dog sandwich on a white bun")
+    # "sandwich" alone is in an ice-cream sandwich too
+    assert not names_dish("Ice cream cookie sandwich", dish, "plain hot dog sandwich on a white bun")
+    assert names_dish("Ice cream cookie sandwich", dish)          # without the mention: the dish's words only

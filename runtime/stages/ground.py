@@ -25,7 +25,7 @@ from runtime.catalog import BRAND, NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
 from runtime.cuisine import Dish, alias_phrase, match_dish
 from runtime.meal_parser import Mention, one_typo, singular
-from runtime.portions import grams_for
+from runtime.portions import grams_for, weighed_as_said
 from runtime.retrieval import hybrid_scores, top_k
 from runtime.stages.person_terms import (FoodVocabulary, content_words, extra_words, name_head_missing,
                                          unasked_additions)
@@ -96,6 +96,18 @@ CUISINE_K = 30        # cuisine mode re-ranks a deeper top-k, so a cooked form r
 # 0.70 hybrid, 46 % miss by over 7.5 g carb against 16 % above 0.90; text-only scores run lower, and under 0.60
 # 25 % miss against 9 % above 0.90).
 GROUNDED_MIN_SCORE = {"hybrid": 0.70, "text-only": 0.60}
+# an amount the match has no portion for is weighed by the portions of the nearest of the next BORROW_K
+# candidates in the same USDA category, scored within BORROW_MARGIN of the match, that has one
+# (``Grounder.grams_of``)
+BORROW_K = 10
+BORROW_MARGIN = 0.10
+# where no such candidate has one either, the median of that unit over the KB's foods of the match's category,
+# when at least this many foods have it
+CATEGORY_UNIT_MIN = 3
+# units whose portions in USDA's tables are as often a retail size (SR Legacy's "1 package (10 oz)", "1 bottle
+# (2 liter)") or a restaurant's as what one person eats: the category median is not taken for them
+RETAIL_UNITS = {"package", "packages", "bag", "bags", "box", "boxes", "jar", "jars", "can", "cans", "bottle",
+                "bottles", "serving", "servings", "order", "orders", "plate", "plates", "bowl", "bowls"}
 _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
          "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
@@ -103,7 +115,12 @@ _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
 
 UNSPECIFIED = re.compile(r",\s*(?:nfs|ns as to)\b", re.IGNORECASE)
 _GENERIC_REST = re.compile(r"^[^,]+(?:,\s*(?:nfs|ns as to [^,]+|cooked|raw|plain|fresh|regular|excluding [^,]+|"
-                           r"lean and fat eaten))+$", re.IGNORECASE)
+                           r"lean and fat eaten|all commercial varieties|all types|all varieties))+$", re.IGNORECASE)
+# SR Legacy's way of naming a food's plain form: the plain word right after the family ("Bagels, plain, enriched,
+# with calcium propionate (...)", "Oranges, raw, navels", "Milk, whole, 3.25% milkfat, with added vitamin D")
+SR_PLAIN = re.compile(r"^[^,]+,\s*(?:raw|plain|whole|regular|cooked|boiled|fresh)\s*(?:,|$)", re.IGNORECASE)
+# a state said before a plain name ("raw orange", "boiled egg"): the plain food in that state
+PLAIN_STATES = {"raw", "fresh", "plain", "cooked", "boiled", "whole", "ripe"}
 
 
 def _plainness(name: str) -> int:
@@ -206,10 +223,17 @@ def unweighed_echo(item: "GroundedItem") -> bool:
     return m.grams_as_written is None and item.part_of is None and (m.quantity is None or not item.grounded)
 
 
-def names_dish(name: str, dish: Dish) -> bool:
-    """Whether a food's name names the dish itself (all content words of the dish's name are in it)."""
+SANDWICH_OVERLAP = 0.5
+
+
+def names_dish(name: str, dish: Dish, phrase: str = "") -> bool:
+    """Whether a food's name names the dish itself (all content words of the dish's name are in it); for a
+    sandwich, also at least ``SANDWICH_OVERLAP`` of the mention's words, since "sandwich" alone is in an ice-cream
+    sandwich as much as in the hot dog sandwich the mention names."""
     words = {singular(w) for w in _WORD.findall(dish.name.lower()) if w not in _STOP}
     nw = {singular(w) for w in _WORD.findall(name.lower())}
+    if dish.name == "sandwich" and phrase and lexical_overlap(phrase, name) < SANDWICH_OVERLAP:
+        return False
     return words <= nw
 
 
@@ -428,11 +452,64 @@ class Grounder:
                                  [p.__dict__ for p in self.portions.get(int(i), [])[:6]]))
         return out
 
+    def grams_of(self, m: Mention, row_ids: np.ndarray, row_scores: np.ndarray) -> tuple[float, str]:
+        """Grams of mention ``m`` as the best food ``row_ids[0]``; where that food has no portion for what was
+        said (only a fallback: a default, a generic package, a density, its first portion, or for "a tube of" a
+        portion that is not a tube), the portion of the
+        nearest candidate of the same USDA category that has one ("a packet of ketchup" weighed as SR Legacy's
+        catsup packet when the restaurant ketchup it grounded to has no portions; "an ear of corn" as a raw
+        ear when frozen kernels were the match). The nutrients stay the best food's."""
+        cat = self.catalog
+        best = int(row_ids[0])
+        grams, method = grams_for(m, self.portions.get(best, []), cat.categories[best], cat.names[best])
+        if m.grams_as_written is not None or weighed_as_said(m, method):
+            return grams, method
+        for r, s in zip(row_ids[1:BORROW_K + 1], row_scores[1:BORROW_K + 1]):
+            r = int(r)
+            if s < row_scores[0] - BORROW_MARGIN or cat.categories[r] != cat.categories[best] \
+                    or not self.portions.get(r):
+                continue
+            g, how = grams_for(m, self.portions[r], cat.categories[r], cat.names[r])
+            if weighed_as_said(m, how):
+                return g, f"{how} of '{cat.names[r]}' (the match has none)"
+        typical = self.category_unit_grams(cat.categories[best], m.unit, m.size) if m.unit_kind == "count" \
+            and m.unit and m.unit not in RETAIL_UNITS else None
+        if typical is not None:
+            g, n = typical
+            return (m.quantity or 1.0) * g, (f"{m.unit} = {g:.0f} g (median '{m.unit}' portion of {n} "
+                                             f"'{cat.categories[best]}' foods; the match has none)")
+        return grams, method
+
+    def category_unit_grams(self, category: str, unit: str, size: str | None = None) -> tuple[float, int] | None:
+        """The median grams of one ``unit`` ("packet", "tube", "container") over the portions of this KB's foods in
+        ``category`` that name it (of that ``size`` where at least ``CATEGORY_UNIT_MIN`` do), and how many foods
+        that is; ``None`` under ``CATEGORY_UNIT_MIN`` foods. Read from the KB setting's own portions (no FNDDS
+        portion reaches the paper KB)."""
+        if not hasattr(self, "_unit_grams"):
+            self._unit_grams: dict[tuple[str, str], list[tuple[str, float]]] = {}
+            for r, ps in self.portions.items():
+                seen = set()
+                for p in ps:
+                    for w in _WORD.findall(p.measure.lower()):
+                        w = singular(w)
+                        if (w, p.measure) in seen or not p.gram_weight:
+                            continue
+                        seen.add((w, p.measure))
+                        self._unit_grams.setdefault((self.catalog.categories[r], w), []).append(
+                            (p.measure.lower(), p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0)))
+        rows = self._unit_grams.get((category, singular(unit)), [])
+        if size:
+            sized = [x for x in rows if size in x[0]]
+            rows = sized if len(sized) >= CATEGORY_UNIT_MIN else rows
+        if len(rows) < CATEGORY_UNIT_MIN:
+            return None
+        return float(np.median([g for _, g in rows])), len(rows)
+
     def _item(self, m: Mention, row_ids: np.ndarray, row_scores: np.ndarray, min_candidate_score: float,
               query: str, part_of: str | None = None) -> GroundedItem:
         cat = self.catalog
         best = int(row_ids[0])
-        grams, method = grams_for(m, self.portions.get(best, []), cat.categories[best], cat.names[best])
+        grams, method = self.grams_of(m, row_ids, row_scores)
         nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[best])}
         ok, reason = grounding_verdict(query, cat.names[best], float(row_scores[0]), self.kb_setting,
                                        GROUNDED_MIN_SCORE[cat.mode])
@@ -460,7 +537,8 @@ class Grounder:
             # person's own words in ``ground_plain``
             for j, q in enumerate(queries):
                 r = self.plain_row(q)
-                if r is not None and PLAIN_NAME.match(self.catalog.names[r]) and int(rows[j, 0]) != r:
+                if r is not None and (PLAIN_NAME.match(self.catalog.names[r]) or SR_PLAIN.match(self.catalog.names[r])) \
+                        and int(rows[j, 0]) != r:
                     rows[j] = np.concatenate([[r], rows[j][rows[j] != r]])[: rows.shape[1]]
                     scores[j] = np.concatenate([[max(float(scores[j, 0]), 1.0)], scores[j][:-1]])
         per_mention: list[list[GroundedItem]] = []
@@ -469,7 +547,7 @@ class Grounder:
             dish = match_dish(m.phrase) if cuisine else None
             dish = None if dish is not None and dish.weighed_only and m.grams_as_written is None else dish
             top = self.catalog.names[int(rows[j, 0])]
-            if dish is not None and (dish.always or not names_dish(top, dish)
+            if dish is not None and (dish.always or not names_dish(top, dish, queries[j])
                                      and lexical_overlap(queries[j], top) < 1.0):
                 if m.grams_as_written is not None:
                     grams = m.grams_as_written
@@ -516,8 +594,11 @@ class Grounder:
             return self._by_name[p]
         if len(p.split()) > 3 or "," in p:
             return None
+        state = None
+        if len(p.split()) > 1 and p.split()[0] in PLAIN_STATES:
+            state, p = p.split()[0], p.split(" ", 1)[1]
         forms = {p, p + "s", p + "es", p[:-1] if p.endswith("s") else p, p[:-2] if p.endswith("es") else p,
-                 p[:-3] + "ies" if p.endswith("y") else p}
+                 p[:-1] + "ies" if p.endswith("y") else p}
         rows = [i for f in forms for i in self._by_head.get(f, [])]
         if not rows:
             return None
@@ -526,9 +607,13 @@ class Grounder:
                                               r"yellow|fresh|ns as to [^,]+))?(?:,|$)", names[i], re.IGNORECASE)
                  and not re.search(r"baby|infant|toddler|dehydrated|dried|powder|canned|frozen|juice|nectar",
                                    names[i], re.IGNORECASE)]
+        if state is not None:
+            plain = [i for i in plain if re.search(rf"\b{state}\b", names[i], re.IGNORECASE)]
         # FNDDS's own unspecified form ("Green beans, NS as to form, cooked"; "Pork chop, NS as to cooking
-        # method") is what a plain name means when the knowledge base has one; else the shortest plain name
-        return min(plain, key=lambda i: (_plainness(names[i]), len(names[i]), names[i])) if plain else None
+        # method") is what a plain name means when the knowledge base has one; else a name in SR Legacy's plain
+        # form ("Bagels, plain, ...", not "Bagels, egg"), else the shortest plain name
+        return min(plain, key=lambda i: (_plainness(names[i]), not SR_PLAIN.match(names[i]), len(names[i]),
+                                         names[i])) if plain else None
 
     def unspecified_row(self, phrase: str, fallback: int) -> int:
         """The shortest name holding every word of ``phrase`` that is FNDDS's unspecified form ("Cheese, cottage,
