@@ -99,6 +99,13 @@ ALIASES: list[tuple[str, str]] = [
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
     (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
+    # sugar boiled into a dish or a drink is the sugar; "high gluten" flour's bread is white bread, not gluten-free
+    (r"^(?:boiled|cooked|melted) (?:white )?sugar$", "sugars, granulated"),
+    (r"\bhigh[- ]gluten(?: white)?(?= bread)", "white"),
+    # Commonwealth English: sweet biscuits are cookies; crisp bread is crispbread; a dal sambar is sambar
+    (r"^sweet (?:plain )?biscuits?$", "cookie, butter or sugar"),
+    (r"^crisp ?breads?$", "crackers, crispbread"),
+    (r"^.*\bsambar$", "sambar, vegetable stew"),
 ]
 
 
@@ -122,12 +129,24 @@ SR_ALIASES: list[tuple[str, str]] = [
     # "NFS" in sugar
     (r"(?:chocolate|strawberry|flavou?red) milk", "milk, chocolate, fluid, commercial, reduced fat"),
     (r"^milk$", "milk, reduced fat, fluid, 2% milkfat"),
+    # fluid milk by its fat level, in SR Legacy's names (the encoder had read "skim milk" as part-skim ricotta and
+    # "2% milk" as producer milk)
+    (r"^(?:a glass of |cold |plain )?(?:(?:low[- ]?fat|1%) milk|milk, low[- ]?fat)$",
+     "milk, lowfat, fluid, 1% milkfat, with added vitamin a and vitamin d"),
+    (r"^(?:a glass of |cold |plain )?(?:(?:reduced[- ]fat|2%) milk|milk, (?:reduced[- ]fat|2%))$",
+     "milk, reduced fat, fluid, 2% milkfat, with added vitamin a and vitamin d"),
+    (r"^(?:a glass of |cold |plain )?(?:(?:skim|skimmed|fat[- ]free|non[- ]?fat) milk|milk, (?:skim|fat[- ]free|nonfat))$",
+     "milk, nonfat, fluid, with added vitamin a and vitamin d (fat free or skim)"),
+    (r"^(?:a glass of |cold |plain )?(?:whole milk|milk, whole(?:, 3\.25% milkfat)?)$",
+     "milk, whole, 3.25% milkfat, with added vitamin d"),
     (r"(?<!light )(?<!root )(?<!ginger )beers?(?! battered| cheese| bread)", "alcoholic beverage, beer, regular, all"),
     (r"diet ginger ale", "beverages, carbonated, low calorie, other than cola or pepper, without caffeine"),
-    (r"(?:caffeine[- ]free )?fruit(?:[- ]flavou?red)? (?:soft drinks?|sodas?)",
+    (r"(?:diet|sugar[- ]free|zero[- ]calorie|low[- ]calorie) (?:caffeine[- ]free )?fruit(?:[- ]flavou?red)? "
+     r"(?:soft drinks?|sodas?)", "beverages, carbonated, low calorie, other than cola or pepper, without caffeine"),
+    (r"(?<!diet )(?<!sugar-free )(?<!sugar free )(?:caffeine[- ]free )?fruit(?:[- ]flavou?red)? (?:soft drinks?|sodas?)",
      "beverages, carbonated, lemon-lime soda, no caffeine"),
     (r"pepper-type soft drink", "beverages, carbonated, pepper-type, contains caffeine"),
-    (r"^(?:(?:caffeine[- ]free|regular) )?(?:soft drinks?|sodas?|carbonated beverage, cola|colas?)$",
+    (r"^(?:(?:caffeine[- ]free|regular) )?(?:soft drinks?|sodas?|carbonated beverage, cola|colas?(?: soft drinks?| sodas?)?)$",
      "beverages, carbonated, cola, regular"),
     (r"(?:iced|bottled) green tea|green iced tea", "beverages, tea, green, ready-to-drink, sweetened"),
     (r"(?:iced|bottled) (?:black )?tea", "beverages, tea, black, ready-to-drink, lemon, sweetened"),
@@ -144,6 +163,22 @@ SR_ALIASES: list[tuple[str, str]] = [
     (r"(?:decaffeinated|decaf|caffeine[- ]free) colas?", "beverages, carbonated, cola, without caffeine"),
     (r"^hard ciders?$", "beverages, amber, hard cider"),
     (r"^(?:chicken )?noodle soup$", "soup, chicken noodle, canned, prepared with equal volume water"),
+    (r"^(?:plain |glazed )?yeast(?:[- ]leavened)? doughnuts?$", "doughnuts, yeast-leavened, glazed, enriched"),
+    (r"^(?:chewy |soft )?granola bars?$", "snacks, granola bars, soft, uncoated, plain"),
+    (r"^(?:a )?xs energy drinks?$|^(?:sugar[- ]free|diet|zero) energy drinks?$", "beverages, energy drink, sugar free"),
+    (r"^cheetos$|^cheese[- ]flavou?red corn (?:snacks|puffs|curls)$", "snacks, corn-based, extruded, puffs or twists, cheese-flavor"),
+    (r"^instant (?:[\w-]+ )*oatmeal$", "cereals, oats, instant, fortified, plain, prepared with water"),
+    (r"^decaf(?:feinated)?(?: brewed)? coffee$", "beverages, coffee, brewed, prepared with tap water, decaffeinated"),
+    (r"^(?:baked|broiled|roasted) chicken breasts?$", "chicken, broilers or fryers, breast, meat and skin, cooked, roasted"),
+    (r"^(?:(?:plain|regular|cooked) )?oatmeal$", "cereals, oats, regular and quick, unenriched, cooked with water"),
+    (r"^vanilla ice cream sandwich$", "ice cream sandwich"),
+    (r"^fried chicken (breast|drumstick|thigh|wing)s?$", r"chicken, broilers or fryers, \1, meat and skin, cooked, fried, batter"),
+    (r"^(?:(?:small|medium|large|soft|crunchy|regular) )?chocolate chip cookies?$",
+     "cookies, chocolate chip, commercially prepared, regular, higher fat, enriched"),
+    (r"^(?:whole[- ]milk |regular )?mozzarella(?: cheese)?$", "cheese, mozzarella, whole milk"),
+    (r"^(?:capri sun|kool-aid jammers?)(?: (?:juice drink|pouch|drink))?$",
+     "beverages, fruit punch drink, without added nutrients, canned"),
+    (r"^(?:powerade|sports drinks?)$", "beverages, coca-cola, powerade, lemon-lime flavored, ready-to-drink"),
 ]
 _PAPER_ALIAS_RE = _ALIAS_RE + _compiled(SR_ALIASES)       # the general aliases, then SR Legacy's words
 
@@ -231,10 +266,12 @@ _BREAD = re.compile(r"\b(?:on|in|with)\s+(?:an?\s+)?(?P<bread>(?:[\w%-]+\s+){0,3
                     r"toast|baguette|pita|tortilla|biscuit|english muffin))\b", re.IGNORECASE)
 
 
-# "a frankfurter on a white bun", "hamburger on a wheat bun": a filling served in a bun or roll is a sandwich
-# too; what sits in the bun is named by its meat, since "hot dog" and "hamburger" alone name the whole sandwich.
+# "a frankfurter on a white bun", "sausage on a biscuit": a filling served in a bun, roll, biscuit, croissant,
+# bagel or English muffin is a sandwich too; what sits in the bun is named by its meat, since "hot dog" and
+# "hamburger" alone name the whole sandwich.
 ON_BUN = re.compile(r"^(?P<filling>.+?)\s+(?:served\s+)?(?:on|in)\s+(?:an?\s+)?(?P<bread>(?:[\w%-]+\s+){0,3}"
-                    r"(?:bun|roll))s?(?P<rest>(?:\s+(?:with|and)\b.*)?)$", re.IGNORECASE)
+                    r"(?:bun|roll|biscuit|croissant|bagel|english muffin))s?(?P<rest>(?:\s+(?:with|and)\b.*)?)$",
+                    re.IGNORECASE)
 _BUN_FILLING = [(re.compile(r"\b(?:hot ?dogs?|wieners?)\b", re.IGNORECASE), "frankfurter"),
                 (re.compile(r"\b(?:cheese|ham)?burgers?\b", re.IGNORECASE), "ground beef patty, cooked")]
 _SPREAD = re.compile(r"^(?:an?\s+|some\s+)?(?:butter|margarine|jam|jelly|honey|cream cheese|peanut butter|nutella|"

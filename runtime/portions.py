@@ -36,7 +36,7 @@ _WEIGHT_MEASURE = re.compile(r"^(?:oz|ounce|lb|pound|g|gram|grams|kg)\b", re.IGN
 CATEGORY_DENSITY = [
     # airy snacks, by name as well (SR Legacy files them all under "Snacks"): 1 cup popped popcorn ~ 8-11 g,
     # potato or tortilla chips ~ 20-28 g, small pretzels ~ 45-60 g
-    (r"popcorn", 0.04), (r"potato chips|tortilla chips|corn chips|\bchips\b|crisps|cheese puffs|onion rings", 0.1),
+    (r"popcorn", 0.04), (r"potato chips|tortilla chips|corn chips|\bchips\b|crisps|cheese puffs|onion rings|\bpuffs\b|twists|curls", 0.1),
     (r"pretzel", 0.22),
     (r"fats and oils|\boil\b", 0.92), (r"spices and herbs", 0.5), (r"cereal grains|pasta|rice|grain", 0.75),
     (r"baked products|bread|flour|crackers|cookies|cake", 0.5), (r"nut and seed|nuts|seeds", 0.6),
@@ -204,6 +204,12 @@ def _size_rank(measure: str) -> int:
 PACKAGE_UNITS = {"bag", "bags", "packet", "packets", "package", "packages", "pouch", "pouches", "box", "boxes", "tub",
                  "container", "containers"}
 PACKAGE_G = 50.0
+# a drink's single-serving packages: a juice container or cup is 4.2 fl oz (125 ml), a drink pouch 6 fl oz
+DRINK_PACKAGE_ML = {"container": 125.0, "containers": 125.0, "pouch": 177.0, "pouches": 177.0}
+DRINK = re.compile(r"\b(?:beverages?|juices?|drinks?|nectar|lemonade|punch|soda|milk)\b", re.IGNORECASE)
+NOT_DRINK = re.compile(r"\b(?:yogh?urts?|cheese|ice creams?|puddings?|desserts?|frozen|cereal|bars?|mix|powder|"
+                       r"syrup|sauce|applesauce|drained|solids|pack)\b",
+                       re.IGNORECASE)
 # a bag of chips, popcorn or pretzels a person eats is a single-serving bag (the 1-, 2- and 3-oz bags sold as one
 # serving; FNDDS's survey portions use the same sizes), not SR Legacy's 6- or 7-oz retail bag
 SNACK_BAG_G = {"small": 28.0, "medium": 57.0, "large": 85.0}
@@ -271,7 +277,9 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
     if m.unit_kind == "count" and m.unit:
         cands = []
         for word in UNIT_ALIASES.get(m.unit, [m.unit]):
-            cands = [p for p in portions if _word_in(word, p.measure)]
+            cands = [p for p in portions if _word_in(word, p.measure)
+                     # SR Legacy's "1 can or bottle (16 fl oz)" is a bottle's size; a can is the container's 12 fl oz
+                     and not (m.unit in ("can", "cans") and _word_in("bottle", p.measure))]
             if cands:
                 break
         if size:
@@ -293,6 +301,15 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
                     f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml via '{p.measure}'"
             d, how = category_density(category, name)
             return q * CONTAINER_ML[m.unit] * d, f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at {how}"
+        if m.unit in DRINK_PACKAGE_ML and (DRINK.search(name) or category == "Beverages") \
+                and not NOT_DRINK.search(name):
+            ml = DRINK_PACKAGE_ML[m.unit]
+            vp = _volume_portion(portions)
+            if vp:
+                p, unit = vp
+                return q * ml / ML_PER[unit] * _per_unit(p), f"{m.unit} of a drink = {ml:g} ml via '{p.measure}'"
+            d, how = category_density(category, name)
+            return q * ml * d, f"{m.unit} of a drink = {ml:g} ml at {how}"
         if m.unit in PACKAGE_UNITS:
             # "a bag of peanuts" is a package, not one peanut: FNDDS's unspecified portion, else a snack package
             qns = [p for p in portions if "quantity not specified" in p.measure.lower()]

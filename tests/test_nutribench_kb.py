@@ -413,3 +413,115 @@ def test_a_sandwich_is_decomposed_unless_the_food_names_the_mentioned_sandwich()
     # "sandwich" alone is in an ice-cream sandwich too
     assert not names_dish("Ice cream cookie sandwich", dish, "plain hot dog sandwich on a white bun")
     assert names_dish("Ice cream cookie sandwich", dish)          # without the mention: the dish's words only
+
+
+def test_sr_words_keep_a_diet_soda_diet_and_name_common_us_foods():
+    assert "low calorie" in alias_phrase("diet fruit-flavored soft drink", sr_words=True)
+    assert alias_phrase("caffeine-free fruit-flavored soft drink", sr_words=True) == \
+        "beverages, carbonated, lemon-lime soda, no caffeine"
+    assert alias_phrase("yeast doughnut", sr_words=True) == "doughnuts, yeast-leavened, glazed, enriched"
+    assert alias_phrase("mozzarella cheese", sr_words=True) == "cheese, mozzarella, whole milk"
+    assert alias_phrase("mozzarella sticks", sr_words=True) == "mozzarella sticks"       # the fried appetizer
+    assert alias_phrase("part-skim mozzarella cheese", sr_words=True) == "part-skim mozzarella cheese"
+    assert "fruit punch" in alias_phrase("Capri Sun pouch", sr_words=True)
+
+
+def test_a_can_is_twelve_ounces_and_a_drink_container_a_juice_cup():
+    from runtime.meal_parser import Mention
+    from runtime.portions import grams_for
+    soda = [Portion("can or bottle (16 fl oz)", 1.0, 493.0, "sr"), Portion("fl oz", 1.0, 30.8, "sr")]
+    can = Mention("root beer", 1.0, "can", "count", None, None, "a can of root beer")
+    grams, how = grams_for(can, soda, "Beverages", "Beverages, carbonated, root beer")
+    assert round(grams) == round(355 / 29.5735 * 30.8) and "can = 355 ml" in how
+    juice = Mention("apple juice", 1.0, "container", "count", None, None, "a container of apple juice")
+    grams, how = grams_for(juice, [Portion("cup", 1.0, 248.0, "sr")], "Fruits and Fruit Juices",
+                           "Apple juice, canned or bottled, unsweetened")
+    assert round(grams) == round(125 / 236.588 * 248) and "of a drink" in how
+    # a container of yogurt is not a juice cup
+    yogurt = Mention("yogurt", 1.0, "container", "count", None, None, "a container of yogurt")
+    assert "of a drink" not in grams_for(yogurt, [], "Dairy and Egg Products", "Yogurt, plain, whole milk")[1]
+
+
+def test_plain_names_inside_a_dish_go_to_their_plain_food(catalog, encoder):
+    import copy
+
+    g0 = Grounder(catalog, encoder, kb_setting="paper")
+    rows = g0.pool.tolist()
+    cat = copy.copy(catalog)
+    cat.names = list(catalog.names)
+    cat.names[rows[0]] = "Jellies"
+    g = Grounder(cat, encoder, kb_setting="paper")
+    r, s = np.array([[rows[1], rows[0], rows[2]]]), np.array([[0.9, 0.8, 0.7]])
+    g._plain_first(["jelly"], r, s)
+    assert r[0, 0] == rows[0] and s[0, 0] >= 1.0
+    items = g.ground([parse_meal("a peanut butter and jelly sandwich")], cuisine=True)[0]
+    assert any(it.part_of == "sandwich" and it.name == "Jellies" for it in items)
+
+
+def test_a_container_of_fruit_in_juice_or_syrup_is_not_a_drink():
+    from runtime.meal_parser import Mention
+    from runtime.portions import grams_for
+    fruit = Mention("canned peaches", 1.0, "container", "count", None, None, "a container of canned peaches")
+    how = grams_for(fruit, [Portion("cup", 1.0, 244.0, "sr")], "Fruits and Fruit Juices",
+                    "Peaches, canned, heavy syrup, drained")[1]
+    assert "of a drink" not in how
+    sauce = Mention("applesauce", 1.0, "pouch", "count", None, None, "a pouch of applesauce")
+    assert "of a drink" not in grams_for(sauce, [], "Fruits and Fruit Juices", "Applesauce, canned, sweetened")[1]
+
+
+def test_sr_words_for_milk_by_fat_level_oatmeal_and_fried_chicken_parts():
+    assert alias_phrase("skim milk", sr_words=True).startswith("milk, nonfat, fluid")
+    assert alias_phrase("low-fat milk", sr_words=True).startswith("milk, lowfat, fluid, 1% milkfat")
+    assert alias_phrase("2% milk", sr_words=True).startswith("milk, reduced fat, fluid, 2% milkfat")
+    assert alias_phrase("whole milk", sr_words=True) == "milk, whole, 3.25% milkfat, with added vitamin d"
+    assert alias_phrase("low-fat chocolate milk", sr_words=True) == "milk, chocolate, lowfat"   # not plain milk
+    assert alias_phrase("oatmeal", sr_words=True).startswith("cereals, oats, regular and quick")
+    assert alias_phrase("fried chicken drumstick", sr_words=True) == \
+        "chicken, broilers or fryers, drumstick, meat and skin, cooked, fried, batter"
+
+
+def test_a_filling_on_a_biscuit_or_english_muffin_is_a_sandwich():
+    assert match_dish("sausage on a biscuit").parts == (("biscuit", 0.45), ("sausage", 0.55))
+    assert match_dish("egg and cheese on an english muffin").parts[0] == ("english muffin", 0.45)
+    assert match_dish("cream cheese on a bagel") is None          # a spread on bread is one food
+
+
+def test_commonwealth_words_and_word_traps_are_aliased():
+    assert alias_phrase("sweet plain biscuits") == "cookie, butter or sugar"
+    assert alias_phrase("biscuits") == "biscuits"                 # a plain biscuit may be the US one
+    assert alias_phrase("crisp bread") == "crackers, crispbread"
+    assert alias_phrase("high gluten white bread") == "white bread"      # not gluten-free bread
+    assert alias_phrase("boiled sugar") == "sugars, granulated"
+    assert alias_phrase("Bengal gram dhal sambar") == "sambar, vegetable stew"
+
+
+def test_sr_words_for_snack_bars_energy_drinks_decaf_and_roast_chicken():
+    assert alias_phrase("chewy granola bar", sr_words=True) == "snacks, granola bars, soft, uncoated, plain"
+    assert alias_phrase("XS energy drink", sr_words=True) == "beverages, energy drink, sugar free"
+    assert alias_phrase("Cheetos", sr_words=True).startswith("snacks, corn-based, extruded, puffs")
+    assert alias_phrase("instant fruit-flavored oatmeal", sr_words=True).startswith("cereals, oats, instant")
+    assert alias_phrase("decaffeinated coffee", sr_words=True).endswith("decaffeinated")
+    assert alias_phrase("cola soft drink", sr_words=True) == "beverages, carbonated, cola, regular"
+    assert alias_phrase("grilled chicken breast", sr_words=True) == "grilled chicken breast"
+
+
+def test_a_sandwich_whose_best_food_adds_a_filling_is_decomposed(catalog, encoder):
+    import copy
+
+    g0 = Grounder(catalog, encoder, kb_setting="paper")
+    cat = copy.copy(catalog)
+    cat.names = list(catalog.names)
+    added, same = g0.pool.tolist()[:2]
+    cat.names[added] = "Sausage, egg and cheese breakfast biscuit"
+    cat.names[same] = "Sausage on biscuit"
+    g = Grounder(cat, encoder, kb_setting="paper")
+
+    def grounded_as(top):
+        r = np.array([top] + [i for i in g.pool.tolist()[:12] if i != top][:9])
+        g.rank_phrases = lambda phrases, k=10, cuisine=False, person=False: (
+            np.tile(r, (len(phrases), 1)), np.tile(np.linspace(0.95, 0.5, len(r)), (len(phrases), 1)))
+        return g.ground([parse_meal("a sausage on a biscuit")], cuisine=True)[0]
+    # the food adds egg and cheese the meal did not name: the sandwich's parts instead
+    assert {it.part_of for it in grounded_as(added)} == {"sandwich"}
+    # a food that is the mentioned sandwich stays one item
+    assert [it.name for it in grounded_as(same)] == ["Sausage on biscuit"]

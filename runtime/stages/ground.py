@@ -107,7 +107,10 @@ CATEGORY_UNIT_MIN = 3
 # units whose portions in USDA's tables are as often a retail size (SR Legacy's "1 package (10 oz)", "1 bottle
 # (2 liter)") or a restaurant's as what one person eats: the category median is not taken for them
 RETAIL_UNITS = {"package", "packages", "bag", "bags", "box", "boxes", "jar", "jars", "can", "cans", "bottle",
-                "bottles", "serving", "servings", "order", "orders", "plate", "plates", "bowl", "bowls"}
+                "bottles", "serving", "servings", "order", "orders", "plate", "plates", "bowl", "bowls",
+                # and a unit that is one size for one food and another for the next in the same category: a
+                # stick of butter is 113 g, a cheese stick 28 g
+                "stick", "sticks"}
 _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
          "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
@@ -224,6 +227,10 @@ def unweighed_echo(item: "GroundedItem") -> bool:
 
 
 SANDWICH_OVERLAP = 0.5
+# a sandwich whose best food adds this many words the mention did not say ("Sausage, egg and cheese breakfast
+# biscuit" for "sausage on a biscuit": 3) is not that sandwich: it is decomposed into its bread and filling. Set
+# on dev: at 2, FNDDS's "Cheeseburger, on white bun, 1 small patty" for "cheeseburger on a white bun" came apart
+SANDWICH_EXTRA = 3
 
 
 def names_dish(name: str, dish: Dish, phrase: str = "") -> bool:
@@ -533,14 +540,7 @@ class Grounder:
         k = max(k, CUISINE_K) if cuisine else k
         rows, scores = self.rank_phrases([m.phrase for m in flat], k, cuisine=cuisine, person=person)
         if cuisine:
-            # a plain name goes to its plain food ("peach" → "Peaches, yellow, raw", not peach pie), as for a
-            # person's own words in ``ground_plain``
-            for j, q in enumerate(queries):
-                r = self.plain_row(q)
-                if r is not None and (PLAIN_NAME.match(self.catalog.names[r]) or SR_PLAIN.match(self.catalog.names[r])) \
-                        and int(rows[j, 0]) != r:
-                    rows[j] = np.concatenate([[r], rows[j][rows[j] != r]])[: rows.shape[1]]
-                    scores[j] = np.concatenate([[max(float(scores[j, 0]), 1.0)], scores[j][:-1]])
+            self._plain_first(queries, rows, scores)
         per_mention: list[list[GroundedItem]] = []
         parts: list[tuple[int, Mention, str, str]] = []    # (mention index, ingredient mention, query, dish)
         for j, m in enumerate(flat):
@@ -548,7 +548,8 @@ class Grounder:
             dish = None if dish is not None and dish.weighed_only and m.grams_as_written is None else dish
             top = self.catalog.names[int(rows[j, 0])]
             if dish is not None and (dish.always or not names_dish(top, dish, queries[j])
-                                     and lexical_overlap(queries[j], top) < 1.0):
+                                     and (lexical_overlap(queries[j], top) < 1.0 or dish.name == "sandwich"
+                                          and extra_words(queries[j], top) >= SANDWICH_EXTRA)):
                 if m.grams_as_written is not None:
                     grams = m.grams_as_written
                 elif m.unit_kind == "volume":
@@ -563,6 +564,7 @@ class Grounder:
             per_mention.append([self._item(m, rows[j], scores[j], min_candidate_score, queries[j])])
         if parts:
             prow, pscore = self.rank_phrases([q for _, _, q, _ in parts], k, cuisine=True)
+            self._plain_first([self.cuisine_query(q) for _, _, q, _ in parts], prow, pscore)
             for (j, pm, q, dname), r, sc in zip(parts, prow, pscore):
                 per_mention[j].append(self._item(pm, r, sc, min_candidate_score, q, part_of=dname))
         out, pos = [], 0
@@ -576,6 +578,16 @@ class Grounder:
             out.append(items)
             pos += len(ms)
         return out
+
+    def _plain_first(self, queries: list[str], rows: np.ndarray, scores: np.ndarray) -> None:
+        """Cuisine mode: a plain name goes first to its plain food ("peach" → "Peaches, yellow, raw", not peach
+        pie; "jelly" in a sandwich → "Jellies"), as for a person's own words in ``ground_plain`` (in place)."""
+        names = self.catalog.names
+        for j, q in enumerate(queries):
+            r = self.plain_row(q)
+            if r is not None and (PLAIN_NAME.match(names[r]) or SR_PLAIN.match(names[r])) and int(rows[j, 0]) != r:
+                rows[j] = np.concatenate([[r], rows[j][rows[j] != r]])[: rows.shape[1]]
+                scores[j] = np.concatenate([[max(float(scores[j, 0]), 1.0)], scores[j][:-1]])
 
     def plain_row(self, phrase: str) -> int | None:
         """The plain food a plain name means: an exact KB name ("Bread, white, toasted"), else the food whose
