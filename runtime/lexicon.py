@@ -598,7 +598,9 @@ ON_BREAD_KIND = re.compile(r"\s+on\s+(?:whole[- ]?)?(?:wheat|white|rye|sourdough
 ON_BUN = re.compile(r"\s+on\s+(?:a|an|the)\s+(?:[\w-]+\s+){0,2}?(?:bun|roll|bagel|english muffin|brioche|ciabatta|"
                     r"focaccia|baguette|pita|croissant|biscuit)\b", re.IGNORECASE)
 SANDWICH_WORDS = (r"\b(?:sandwich\w*|subs?|wraps?|pb\s*(?:&|and|n)\s*j|pbj|blt|burgers?|bagels?|toast|melt|club|panini|hoagie|"
-                  r"hero|roll|bun|pitas?|tacos?|burritos?|quesadillas?|(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese)\b")
+                  r"hero|roll|bun|pitas?|tacos?|burritos?|quesadillas?|(?:bacon|sausage|ham),? egg,? (?:and|n|&) cheese|"
+                  # a hot dog is the sandwich (USDA's "Hot dog sandwich, ... on white bun"): its bun is not a food more
+                  r"hot ?dogs?)\b")
 GOALS = re.compile(r"\b(?:lose|losing|lost) (?:some )?weight|\bweight loss\b|\bon a diet\b|\bdieting\b|\bcutting\b|"
                    r"\bbulking\b|\b(?:gain|build|building) muscle\b|\beat(?:ing)? (?:healthier|healthy|better|clean)\b|"
                    r"\bbe(?:ing)? healthier\b|\bwatching my weight\b|\btraining for\b|\b(?:drop|lose|losing|shed|dropping) "
@@ -629,7 +631,8 @@ ASK = re.compile(r"\b(?:what (?:\w+ ){1,2}(?:should|can|could|do|shall) (?:i|we)
                  r"(?:planning|cooking|making|prepping|fixing|throwing together)\s+(?:a|an|him|her|them|us|me)\s+(?:\w+\s+){0,2}?(?=(?:breakfast|lunch|dinner|supper|snack|brunch)\b)|anything (?:for|to|good|light|healthy|quick|with|i can)|ideas? for|any ideas|plan|what about|what for|"
                  r"what to (?:eat|have|make|cook)|help me (?:pick|choose|plan|with)|i(?:'d| would) like|i want|"
                  r"i need|can (?:you|i) (?:get|have)|could you|can you|how about|options for|thoughts on|"
-                 r"something (?:for|to|light|healthy|quick|with|high|low|filling)|make me|"
+                 r"something (?:for|to|light(?:er)?|health(?:y|ier)|quick(?:er)?|with|high|low|filling|else|different|"
+                 r"small(?:er)?|simple|sweet|savou?ry|warm|hot|cold|fresh)|make me|"
                  r"looking for|need (?:a|an|some)|want (?:a|an|some)|ideas|"
                  r"(?:breakfast|brunch|lunch|dinner|supper|snack|meal) idea|what should|what can|what could|"
                  r"what do you|tell me)\b", re.IGNORECASE)

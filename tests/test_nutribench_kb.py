@@ -525,3 +525,22 @@ def test_a_sandwich_whose_best_food_adds_a_filling_is_decomposed(catalog, encode
     assert {it.part_of for it in grounded_as(added)} == {"sandwich"}
     # a food that is the mentioned sandwich stays one item
     assert [it.name for it in grounded_as(same)] == ["Sausage on biscuit"]
+
+
+def test_a_unit_no_food_of_the_category_has_is_the_median_of_the_foods_family(catalog, encoder):
+    from runtime.meal_parser import Mention
+    import copy
+
+    g0 = Grounder(catalog, encoder, kb_setting="paper")
+    rows = g0.pool.tolist()[:4]
+    cat = copy.copy(catalog)
+    cat.names, cat.categories = list(catalog.names), list(catalog.categories)
+    for r, n, c in zip(rows, ("Yogurt, plain, whole milk", "Yogurt tube", "Yogurt, low fat milk, fruit",
+                              "Yogurt, Greek, fruit"), ("Dairy and Egg Products", "Yogurt", "Yogurt", "Yogurt, Greek")):
+        cat.names[r], cat.categories[r] = n, c
+    g = Grounder(cat, encoder, kb_setting="paper")
+    g.portions = {rows[0]: [Portion("4 oz container", 1.0, 113.0, "sr28")], rows[1]: [Portion("tube", 1.0, 75.0, "sr28")],
+                  rows[2]: [Portion("tube", 1.0, 64.0, "sr28")], rows[3]: [Portion("tube", 1.0, 57.0, "sr28")]}
+    tube = Mention("yogurt", 2.0, "tube", "count", None, None, "two tubes of yogurt")
+    grams, how = g.grams_of(tube, np.array([rows[0]]), np.array([1.0]))
+    assert grams == 128.0 and "'yogurt' foods" in how

@@ -749,3 +749,14 @@ def test_a_porridge_and_the_liquid_it_was_cooked_in_are_one_food_and_staples_by_
     assert queries == {"ugali": "Cornmeal mush, no added fat",
                        "sukuma wiki": "Collards, cooked, boiled, drained, without salt",
                        "sticky rice": "Rice, white, glutinous, unenriched, cooked"}
+
+
+def test_a_hot_dog_on_a_bun_is_one_food_and_something_lighter_asks():
+    r = parse_request("lunch was a hot dog on a bun with a packet of ketchup, dinner?")
+    assert [m.mention.phrase for m in r.intake] == ["hot dog", "ketchup"]
+    # a frankfurter names only the sausage: its bun stays a food of its own
+    assert [m.mention.phrase for m in parse_request("a frankfurter on a bun for lunch, dinner?").intake] == \
+        ["frankfurter", "bun"]
+    r = parse_request("grabbed a sausage on a biscuit for breakfast, something lighter for dinner please")
+    assert [c.kind for c in r.clauses] == ["intake", "ask"] and r.meals == ["dinner"]
+    assert [m.mention.phrase for m in r.intake] == ["sausage", "biscuit"]

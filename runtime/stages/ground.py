@@ -233,6 +233,15 @@ SANDWICH_OVERLAP = 0.5
 SANDWICH_EXTRA = 3
 
 
+FAMILY = "family: "
+
+
+def _family(name: str) -> str:
+    """A food's family: the first word of its name, singular ("Yogurt, plain, whole milk" and "Yogurt tube": yogurt)."""
+    words = _WORD.findall(name.lower())
+    return singular(words[0]) if words else ""
+
+
 def names_dish(name: str, dish: Dish, phrase: str = "") -> bool:
     """Whether a food's name names the dish itself (all content words of the dish's name are in it); for a
     sandwich, also at least ``SANDWICH_OVERLAP`` of the mention's words, since "sandwich" alone is in an ice-cream
@@ -479,17 +488,22 @@ class Grounder:
             g, how = grams_for(m, self.portions[r], cat.categories[r], cat.names[r])
             if weighed_as_said(m, how):
                 return g, f"{how} of '{cat.names[r]}' (the match has none)"
-        typical = self.category_unit_grams(cat.categories[best], m.unit, m.size) if m.unit_kind == "count" \
-            and m.unit and m.unit not in RETAIL_UNITS else None
-        if typical is not None:
-            g, n = typical
-            return (m.quantity or 1.0) * g, (f"{m.unit} = {g:.0f} g (median '{m.unit}' portion of {n} "
-                                             f"'{cat.categories[best]}' foods; the match has none)")
+        if m.unit_kind != "count" or not m.unit or m.unit in RETAIL_UNITS:
+            return grams, method
+        # the category's foods, else (SR Legacy's and FNDDS's categories differ) those of the food's family
+        family = _family(cat.names[best])
+        for group, label in ((cat.categories[best], f"'{cat.categories[best]}' foods"),
+                             (FAMILY + family, f"'{family}' foods")):
+            typical = self.category_unit_grams(group, m.unit, m.size)
+            if typical is not None:
+                g, n = typical
+                return (m.quantity or 1.0) * g, (f"{m.unit} = {g:.0f} g (median '{m.unit}' portion of {n} {label}; "
+                                                 f"the match has none)")
         return grams, method
 
     def category_unit_grams(self, category: str, unit: str, size: str | None = None) -> tuple[float, int] | None:
         """The median grams of one ``unit`` ("packet", "tube", "container") over the portions of this KB's foods in
-        ``category`` that name it (of that ``size`` where at least ``CATEGORY_UNIT_MIN`` do), and how many foods
+        ``category`` (or, as ``FAMILY`` + a family, of that family: :func:`_family`) that name it (of that ``size`` where at least ``CATEGORY_UNIT_MIN`` do), and how many foods
         that is; ``None`` under ``CATEGORY_UNIT_MIN`` foods. Read from the KB setting's own portions (no FNDDS
         portion reaches the paper KB)."""
         if not hasattr(self, "_unit_grams"):
@@ -502,8 +516,9 @@ class Grounder:
                         if (w, p.measure) in seen or not p.gram_weight:
                             continue
                         seen.add((w, p.measure))
-                        self._unit_grams.setdefault((self.catalog.categories[r], w), []).append(
-                            (p.measure.lower(), p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0)))
+                        per = (p.measure.lower(), p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0))
+                        for group in (self.catalog.categories[r], FAMILY + _family(self.catalog.names[r])):
+                            self._unit_grams.setdefault((group, w), []).append(per)
         rows = self._unit_grams.get((category, singular(unit)), [])
         if size:
             sized = [x for x in rows if size in x[0]]
@@ -665,7 +680,7 @@ class Grounder:
                 it.named = self.vocabulary.names_all(f, it.name)
                 out.append(it)
                 continue
-            grams, method = grams_for(m, self.portions.get(r, []), cat.categories[r], cat.names[r])
+            grams, method = self.grams_of(m, np.array([r]), np.array([1.0]))
             nutrients = {kk: float(v) * grams / 100.0 for kk, v in zip(cat.nutrient_keys, cat.per100[r])}
             out.append(GroundedItem(m, cat.ids[r], cat.names[r], str(cat.sources[r]), cat.source_ids[r], grams, method,
                                     1.0, nutrients))
