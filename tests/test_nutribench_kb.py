@@ -365,8 +365,14 @@ def test_a_unit_no_candidate_has_is_the_median_of_that_unit_in_the_matchs_catego
     del g._unit_grams
     g.portions.pop(rows[3])
     assert g.grams_of(tube, np.array([rows[0]]), np.array([0.9]))[0] == 245.0
-    # a retail unit takes no category median ("a package of peanuts" is not SR Legacy's 14-oz jar)
     assert g.category_unit_grams(g.catalog.categories[rows[0]], "tube") is None
+    # a retail unit takes no median even where three foods have it ("a package of peanuts" is not a 16-oz jar)
+    g.portions = {rows[0]: [Portion("cup", 1.0, 245.0, "sr28")],
+                  **{r: [Portion("package", 1.0, 400.0, "sr28")] for r in rows[1:4]}}
+    del g._unit_grams
+    package = Mention("peanuts", 1.0, "package", "count", None, None, "a package of peanuts")
+    assert g.category_unit_grams(g.catalog.categories[rows[0]], "package") == (400.0, 3)
+    assert "median" not in g.grams_of(package, np.array([rows[0]]), np.array([0.9]))[1]
 
 
 def test_a_package_word_between_the_size_and_its_unit():

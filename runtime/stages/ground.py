@@ -106,11 +106,11 @@ BORROW_MARGIN = 0.10
 CATEGORY_UNIT_MIN = 3
 # units whose portions in USDA's tables are as often a retail size (SR Legacy's "1 package (10 oz)", "1 bottle
 # (2 liter)") or a restaurant's as what one person eats: the category median is not taken for them
-RETAIL_UNITS = {"package", "packages", "bag", "bags", "box", "boxes", "jar", "jars", "can", "cans", "bottle",
-                "bottles", "serving", "servings", "order", "orders", "plate", "plates", "bowl", "bowls",
-                # and a unit that is one size for one food and another for the next in the same category: a
-                # stick of butter is 113 g, a cheese stick 28 g
-                "stick", "sticks"}
+NO_MEDIAN_UNITS = {"package", "packages", "bag", "bags", "box", "boxes", "jar", "jars", "can", "cans", "bottle",
+                   "bottles", "serving", "servings", "order", "orders", "plate", "plates", "bowl", "bowls",
+                   # and a unit that is one size for one food and another for the next in the same category: a
+                   # stick of butter is 113 g, a cheese stick 28 g
+                   "stick", "sticks"}
 _STOP = {"of", "with", "and", "the", "a", "an", "in", "on", "from", "my", "some", "for", "to", "or", "made", "style",
          "type", "fresh", "plain", "regular", "homemade", "own", "recipe"}
 _WORD = re.compile(r"[a-zà-ÿ]+(?:-[a-zà-ÿ]+)?")
@@ -488,7 +488,7 @@ class Grounder:
             g, how = grams_for(m, self.portions[r], cat.categories[r], cat.names[r])
             if weighed_as_said(m, how):
                 return g, f"{how} of '{cat.names[r]}' (the match has none)"
-        if m.unit_kind != "count" or not m.unit or m.unit in RETAIL_UNITS:
+        if m.unit_kind != "count" or not m.unit or m.unit in NO_MEDIAN_UNITS:
             return grams, method
         # the category's foods, else (SR Legacy's and FNDDS's categories differ) those of the food's family
         family = _family(cat.names[best])
@@ -502,10 +502,11 @@ class Grounder:
         return grams, method
 
     def category_unit_grams(self, category: str, unit: str, size: str | None = None) -> tuple[float, int] | None:
-        """The median grams of one ``unit`` ("packet", "tube", "container") over the portions of this KB's foods in
-        ``category`` (or, as ``FAMILY`` + a family, of that family: :func:`_family`) that name it (of that ``size`` where at least ``CATEGORY_UNIT_MIN`` do), and how many foods
-        that is; ``None`` under ``CATEGORY_UNIT_MIN`` foods. Read from the KB setting's own portions (no FNDDS
-        portion reaches the paper KB)."""
+        """The median grams of one ``unit`` ("packet", "tube", "container") over the portions that name it among this
+        KB's foods in ``category`` (or, given as ``FAMILY`` + a family, of that family: :func:`_family`), of that
+        ``size`` where at least ``CATEGORY_UNIT_MIN`` are, and how many foods that is; ``None`` under
+        ``CATEGORY_UNIT_MIN`` foods. Read from the KB setting's own portions (no FNDDS portion reaches the paper
+        KB)."""
         if not hasattr(self, "_unit_grams"):
             self._unit_grams: dict[tuple[str, str], list[tuple[str, float]]] = {}
             for r, ps in self.portions.items():
