@@ -75,7 +75,7 @@ def _units_in_measure(measure: str, words: list[str]) -> float:
 _LENGTH_MEASURE = re.compile(r"^(?:-\s*)?(?:inch|in\.|\"|cm)(?:\s|$)", re.IGNORECASE)
 
 
-def _per_unit(p: Portion) -> float:
+def per_unit(p: Portion) -> float:
     if _LENGTH_MEASURE.match(p.measure.strip()):
         return p.gram_weight
     return p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0)
@@ -84,7 +84,7 @@ def _per_unit(p: Portion) -> float:
 def _serving(p: Portion) -> float:
     """One item of a food named without a unit ("a tamale") whose first portion is a mass ("4 oz" = 113 g): the
     portion as listed, the serving its source gives, not one ounce; any other measure: one of its unit."""
-    return p.gram_weight if _WEIGHT_MEASURE.match(p.measure.strip()) else _per_unit(p)
+    return p.gram_weight if _WEIGHT_MEASURE.match(p.measure.strip()) else per_unit(p)
 
 
 def _volume_portion(portions: list[Portion]) -> tuple[Portion, str] | None:
@@ -184,7 +184,7 @@ def _handful(portions: list[Portion], category: str, name: str) -> float:
     vp = _volume_portion(portions)
     if vp:
         p, unit = vp
-        return 0.5 * ML_PER["cup"] / ML_PER[unit] * _per_unit(p)
+        return 0.5 * ML_PER["cup"] / ML_PER[unit] * per_unit(p)
     return 40.0
 
 
@@ -256,12 +256,12 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
             if any(_word_in(w, p.measure) for w in UNIT_WORDS.get(m.unit, [m.unit])) and \
                     (m.unit == "fl oz" or "fl oz" not in p.measure.lower()):
                 # "1 serving child 12 fl oz" weighs 12 fl oz, not one
-                return q * _per_unit(p) / _units_in_measure(p.measure, UNIT_WORDS.get(m.unit, [m.unit])), \
+                return q * per_unit(p) / _units_in_measure(p.measure, UNIT_WORDS.get(m.unit, [m.unit])), \
                     f"portion '{p.amount:g} {p.measure}'"
         vp = _volume_portion(portions)
         if vp:
             p, unit = vp
-            return ml / ML_PER[unit] * _per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
+            return ml / ML_PER[unit] * per_unit(p), f"via portion '{p.amount:g} {p.measure}'"
         d, how = category_density(category, name)
         return ml * d, f"volume at {how} (no volume portion)"
     if m.unit in MOUTHFUL_G:
@@ -273,7 +273,7 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
              and _drink_serving(name or ""))
     if drink:   # "a coffee" is a cup and "a diet coke" a can, not a café's or a fast-food chain's medium
         (p, unit), (ml, how) = _volume_portion(portions), drink
-        return q * ml / ML_PER[unit] * _per_unit(p), f"{how} via '{p.measure}'"
+        return q * ml / ML_PER[unit] * per_unit(p), f"{how} via '{p.measure}'"
     if m.unit_kind == "count" and m.unit:
         cands = []
         for word in UNIT_ALIASES.get(m.unit, [m.unit]):
@@ -288,16 +288,16 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
         # "slice, regular" before "slice, snack-size"; with no size said, FNDDS's own unspecified piece ("piece,
         # NFS": 119 g of a restaurant pizza) before the piece of a named size ("piece, medium pizza": 86 g)
         cands = sorted(cands, key=lambda p: (bool(size) or not UNSPECIFIED.search(p.measure), _size_rank(p.measure)))
-        bag = _snack_bag(m, category, name, _per_unit(cands[0]) if cands else None)
+        bag = _snack_bag(m, category, name, per_unit(cands[0]) if cands else None)
         if bag is not None:
             return bag
         if cands:
-            return q * _per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
+            return q * per_unit(cands[0]), f"portion '{cands[0].amount:g} {cands[0].measure}'"
         if m.unit in CONTAINER_ML:
             vp = _volume_portion(portions)
             if vp:
                 p, unit = vp
-                return q * CONTAINER_ML[m.unit] / ML_PER[unit] * _per_unit(p), \
+                return q * CONTAINER_ML[m.unit] / ML_PER[unit] * per_unit(p), \
                     f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml via '{p.measure}'"
             d, how = category_density(category, name)
             return q * CONTAINER_ML[m.unit] * d, f"{m.unit} = {CONTAINER_ML[m.unit]:g} ml at {how}"
@@ -307,31 +307,31 @@ def grams_for(m: Mention, portions: list[Portion], category: str = "", name: str
             vp = _volume_portion(portions)
             if vp:
                 p, unit = vp
-                return q * ml / ML_PER[unit] * _per_unit(p), f"{m.unit} of a drink = {ml:g} ml via '{p.measure}'"
+                return q * ml / ML_PER[unit] * per_unit(p), f"{m.unit} of a drink = {ml:g} ml via '{p.measure}'"
             d, how = category_density(category, name)
             return q * ml * d, f"{m.unit} of a drink = {ml:g} ml at {how}"
         if m.unit in PACKAGE_UNITS:
             # "a bag of peanuts" is a package, not one peanut: FNDDS's unspecified portion, else a snack package
             qns = [p for p in portions if "quantity not specified" in p.measure.lower()]
             if qns:
-                return q * _per_unit(qns[0]), f"{m.unit} as FNDDS 'Quantity not specified'"
+                return q * per_unit(qns[0]), f"{m.unit} as FNDDS 'Quantity not specified'"
             return q * PACKAGE_G, f"{m.unit} = {PACKAGE_G:g} g (a snack package; no portion for it)"
     if m.unit_kind in ("count", "none") or (m.unit_kind == "count" and m.unit):
         count = _countlike(portions, m.phrase)
         if size:
             sized = [p for p in portions if size in p.measure.lower()]
             if sized:
-                return q * _per_unit(sized[0]), f"portion '{sized[0].amount:g} {sized[0].measure}'"
+                return q * per_unit(sized[0]), f"portion '{sized[0].amount:g} {sized[0].measure}'"
         if m.unit_kind == "none" or m.quantity is None:
             qns = [p for p in portions if "quantity not specified" in p.measure.lower()]
             if qns:
-                return _per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
+                return per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
         if count:
-            return q * _per_unit(count[0]), f"portion '{count[0].amount:g} {count[0].measure}'"
+            return q * per_unit(count[0]), f"portion '{count[0].amount:g} {count[0].measure}'"
         qns = [p for p in portions if "quantity not specified" in p.measure.lower()]
         if qns:
-            return q * _per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
+            return q * per_unit(qns[0]), "typical portion (FNDDS 'Quantity not specified')"
         if portions:
-            per = _serving(portions[0]) if not m.unit and m.quantity in (None, 1.0) else _per_unit(portions[0])
+            per = _serving(portions[0]) if not m.unit and m.quantity in (None, 1.0) else per_unit(portions[0])
             return q * per, f"first portion '{portions[0].amount:g} {portions[0].measure}'"
     return q * DEFAULT_GRAMS, f"default {DEFAULT_GRAMS:g} g (no portion)"

@@ -25,7 +25,7 @@ from runtime.catalog import BRAND, NUTRIENTS, FoodCatalog
 from runtime.config import HomeLayout
 from runtime.cuisine import Dish, alias_phrase, match_dish
 from runtime.meal_parser import Mention, one_typo, singular
-from runtime.portions import grams_for, weighed_as_said
+from runtime.portions import grams_for, per_unit, weighed_as_said
 from runtime.retrieval import hybrid_scores, top_k
 from runtime.stages.person_terms import (FoodVocabulary, content_words, extra_words, name_head_missing,
                                          unasked_additions)
@@ -469,12 +469,12 @@ class Grounder:
         return out
 
     def grams_of(self, m: Mention, row_ids: np.ndarray, row_scores: np.ndarray) -> tuple[float, str]:
-        """Grams of mention ``m`` as the best food ``row_ids[0]``; where that food has no portion for what was
-        said (only a fallback: a default, a generic package, a density, its first portion, or for "a tube of" a
-        portion that is not a tube), the portion of the
-        nearest candidate of the same USDA category that has one ("a packet of ketchup" weighed as SR Legacy's
-        catsup packet when the restaurant ketchup it grounded to has no portions; "an ear of corn" as a raw
-        ear when frozen kernels were the match). The nutrients stay the best food's."""
+        """Grams of mention ``m`` as the best food ``row_ids[0]``. Where that food has no portion for what was said
+        (only a fallback: a default, a generic package, a density, its first portion, or for "a tube of" a portion
+        that is not a tube): the portion of the nearest candidate of the same USDA category that has one ("a
+        packet of ketchup" weighed as SR Legacy's catsup packet when the restaurant ketchup it grounded to has no
+        portions; "an ear of corn" as a raw ear when frozen kernels were the match), else the unit's median over
+        the category's or the family's foods (:meth:`category_unit_grams`). The nutrients stay the best food's."""
         cat = self.catalog
         best = int(row_ids[0])
         grams, method = grams_for(m, self.portions.get(best, []), cat.categories[best], cat.names[best])
@@ -517,7 +517,7 @@ class Grounder:
                         if (w, p.measure) in seen or not p.gram_weight:
                             continue
                         seen.add((w, p.measure))
-                        per = (p.measure.lower(), p.gram_weight / (p.amount if p.amount and p.amount > 0 else 1.0))
+                        per = (p.measure.lower(), per_unit(p))
                         for group in (self.catalog.categories[r], FAMILY + _family(self.catalog.names[r])):
                             self._unit_grams.setdefault((group, w), []).append(per)
         rows = self._unit_grams.get((category, singular(unit)), [])
