@@ -49,6 +49,31 @@ ANCHOR_FOODS = 10
 BREAKFAST_EATEN_KCAL = 200.0
 
 
+
+# after exercise the next meal leans on protein as a high-protein ask does; the ISSN position stand on protein and
+# exercise (Jäger et al. 2017) puts a post-exercise dose at 20-40 g of protein
+POST_WORKOUT_REASON = "after exercise: protein emphasised as for a high-protein ask (20-40 g after training, ISSN 2017)"
+
+
+def occasion_emphasis(req: ParsedRequest) -> list[str]:
+    """The ask's emphasis, with what its occasion adds: a post-workout meal is a high-protein one."""
+    extra = ["high-protein"] if req.occasion == "post-workout" else []
+    return list(dict.fromkeys([*req.emphasis, *extra]))
+
+
+def asked_courses(req: ParsedRequest) -> list[tuple[str | None, str | None]]:
+    """(meal, course) for each meal to suggest, in order: the meals asked for (or the clock's when none is), and a
+    dessert when one is asked for, sized as a snack: after the meals ("dinner and dessert ideas"), or as the asked
+    snack itself ("a dessert-y snack")."""
+    asked: list[tuple[str | None, str | None]] = [(m, None) for m in req.meals]
+    if req.occasion == "dessert":
+        if asked and asked[-1][0] == "snack":
+            asked[-1] = ("snack", "dessert")
+        else:
+            asked.append(("snack", "dessert"))
+    return asked or [(None, None)]
+
+
 class Assistant:
     """Loads every artifact once (read-only) and serves requests; thread-safe for concurrent readers."""
 
@@ -79,7 +104,7 @@ class Assistant:
         if "hypertension" in cons.conditions:
             cons.restrictions.add("low_sodium")
         ctx = RequestContext(self.foods, self.recipes, self.encoder, self.alpha, cons,
-                             available=self.memory.available_food_ids(), emphasis=list(said.emphasis),
+                             available=self.memory.available_food_ids(), emphasis=occasion_emphasis(said),
                              from_home=said.from_home, wanted=list(said.wanted))
         return ctx, (prefs.profile if prefs else {})
 
@@ -162,17 +187,20 @@ class Assistant:
         ctx.eaten_group_grams = sum((self.foods.groups[self.foods.pos[it.food_id]] * float(it.grams) for it in grounded),
                                     np.zeros(self.foods.groups.shape[1]))
         meals = []
-        for wanted in req.meals or [None]:
+        for wanted, course in asked_courses(req):
             target = (llm_meal_target(self.llm, profile, intake, eaten, wanted) if self.llm is not None
                       else meal_target(profile, intake, eaten, wanted, hour))                   # gap analysis
-            target = asked_target(target, req.emphasis, req.limits)
+            target.course = course
+            target = asked_target(target, ctx.emphasis, req.limits)
+            if req.occasion == "post-workout":
+                target.reasons.append(POST_WORKOUT_REASON)
             plain: list[int] = []                  # what Stage 2 shows without its draw: Stage 4's anchors
             foods = rank_foods(ctx, target, k_foods, plain_out=plain, plain_k=ANCHOR_FOODS)    # Stage 2
             subs, scope = (find_substitutes(ctx, foods[0]["food_id"], 3, edible_only=True) if foods
                            else ([], "none"))                                                  # Stage 3
             comp = rank_recipes(ctx, [self.foods.pos[f["food_id"]] for f in foods], target, k_recipes,  # Stage 4
                                 anchor_rows=plain)
-            meals.append({"meal": target.meal, "target": target.to_dict(), "foods": foods,
+            meals.append({"meal": target.meal, "course": course, "target": target.to_dict(), "foods": foods,
                           "substitutes": {"for": foods[0]["food_id"] if foods else None, "scope": scope, "items": subs},
                           **{k: comp.get(k) for k in ("recipes", "tier", "tier_index", "relaxed", "reason")}})
             intake = plus_meal(intake, comp["recipes"])          # the next meal is conditioned on this one
@@ -288,8 +316,9 @@ def explain(answer: dict) -> str:
         parts.append("Noted: " + "; ".join(said) + ".")
     for m in answer["meals"]:
         t = m["target"]
-        plan = ", ".join([t["diet"].replace("_", "-"), *parsed.get("emphasis", [])])     # "balanced, high-protein"
-        parts.append(f"For {t['meal']} the target is about {t['energy_kcal']:.0f} kcal with {t['protein_g']:.0f} g "
+        plan = ", ".join(dict.fromkeys([t["diet"].replace("_", "-"), *parsed.get("emphasis", []),    # "balanced,
+                                        *([parsed["occasion"]] if parsed.get("occasion") == "post-workout" else [])]))
+        parts.append(f"For {t.get('course') or t['meal']} the target is about {t['energy_kcal']:.0f} kcal with {t['protein_g']:.0f} g "
                      f"protein and {t['carb_g']:.0f} g carbohydrate ({plan}; sodium at most "
                      f"{t['sodium_mg_max']:.0f} mg).")
         if m["foods"]:
@@ -300,7 +329,7 @@ def explain(answer: dict) -> str:
             if m["relaxed"]:
                 parts.append(f"To find recipes, relaxed: {', '.join(m['relaxed'])} (tier {m['tier']}).")
         else:
-            parts.append(f"No recipe for {t['meal']}: {m.get('reason') or 'none passed the constraints'}.")
+            parts.append(f"No recipe for {t.get('course') or t['meal']}: {m.get('reason') or 'none passed the constraints'}.")
     if c["allergies"]:
         parts.append(f"Everything shown is free of {', '.join(c['allergies']).replace('_', ' ')} "
                      "(uncertain labels excluded).")

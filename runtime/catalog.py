@@ -137,6 +137,19 @@ SNACK_VEGETABLE_NAME = re.compile(
     r"\b(?:hummus|edamame|salsa|guacamole)\b|\broasted\b.*\b(?:chickpeas|garbanzo)", re.IGNORECASE)
 SNACK_DAIRY_EGG_NAME = re.compile(r"^(?:cheese|yogurt|kefir|cottage cheese)\b|\bhard-?boiled\b|\bdeviled\b|"
                                   r"^egg, whole, cooked, hard", re.IGNORECASE)
+# * a dessert (an ask for one, :data:`runtime.lexicon.OCCASIONS`) is what people have for one: cakes and pies,
+#   cookies, ice cream, puddings, gelatin and sorbets, fruit and yogurt; not candy, sugar, syrup or a pie filling.
+DESSERT_CATEGORY = re.compile(
+    r"^(?:cakes and pies|cookies and brownies|ice cream and frozen dairy desserts|pudding|gelatins, ices, sorbets|"
+    r"yogurt, regular|yogurt, greek|plant-based yogurt|citrus fruits|other fruits and fruit salads|dried fruits|apples|"
+    r"bananas|pears|pineapple|peaches and nectarines|mango and papaya|blueberries and other berries|strawberries|"
+    r"grapes|melons)$")
+# in SR Legacy's wide categories (sweets, fruits, dairy and egg products) the dessert foods by name
+DESSERT_IN_WIDE = re.compile(r"^(?:sweets|fruits and fruit juices|dairy and egg products)$")
+DESSERT_NAME = re.compile(r"^(?:puddings?|ice creams?|frozen (?:yogh?urts?|novelties)|sherbet|sorbets?|gelatin desserts?|"
+                          r"yogh?urt|custards?|flan|rice pudding|[a-z]+(?:, [a-z]+)?, raw)\b", re.IGNORECASE)
+NOT_DESSERT_NAME = re.compile(r"\b(?:fillings?|frostings?|icing|toppings?|mix|dry|powder|baby|babyfood|infant|toddler|"
+                              r"juices?|nectar|concentrate|dough|crust|unprepared|sugar[- ]free syrup)\b", re.IGNORECASE)
 BRAND = re.compile(r"[®™]|\b[A-Z][A-Za-z']*[A-Z]{2,}")     # KELLOGG'S, McDONALD'S, UDI'S: a branded product
 RAW_OK = r"(fruit|vegetable|nut|seed)"   # raw is fine for fruit, vegetables, nuts
 SNACK_CATEGORY = r"fruit|nut|seed|snack|yogurt|cheese|dairy|cereal bars|nutrition bars|vegetables|popcorn|crackers"
@@ -296,7 +309,7 @@ class FoodCatalog:
         return self._serving_grams
 
     def pool_for(self, meal: str) -> np.ndarray:
-        """Stage 2's pool for ``meal`` (breakfast, lunch, dinner, snack) as a row mask: the SQL filter
+        """Stage 2's pool for ``meal`` (breakfast, lunch, dinner, snack, or the dessert course) as a row mask: the SQL filter
         (``meal_ok``) and the meal's own policy (:func:`meal_pool_masks`), computed once per meal."""
         if not hasattr(self, "_meal_pools"):
             self._meal_pools = meal_pool_masks(self.names, self.categories, self.meal_ok)
@@ -376,8 +389,11 @@ def meal_pool_masks(names: list[str], categories: list[str], meal_ok: np.ndarray
                           or (c in BREAKFAST_BY_NAME and bool(re.search(BREAKFAST_BY_NAME[c], n, re.IGNORECASE)))
                           for n, c in zip(names, cats)])
     dinner = main & ~np.array([bool(NOT_DINNER.search(n)) for n in names])
+    dessert = meal_ok & ~drink & np.array([(bool(DESSERT_CATEGORY.search(c))
+                                            or (bool(DESSERT_IN_WIDE.search(c)) and bool(DESSERT_NAME.search(n))))
+                                           and not NOT_DESSERT_NAME.search(n) for n, c in zip(names, cats)])
     return {"breakfast": suggested & breakfast & (~drink | milk | breakfast_drink), "lunch": main, "dinner": dinner,
-            "snack": suggested & snack & (~drink | milk | snack_drink)}
+            "snack": suggested & snack & (~drink | milk | snack_drink), "dessert": dessert}
 
 
 def _is_dish_with_milk(name: str) -> bool:

@@ -113,7 +113,7 @@ def _recommend(args: argparse.Namespace) -> int:
                   f" ({it['meal'] or 'meal not said'})")
     for m in ans["meals"]:
         t = m["target"]
-        con.print(f"[bold]{t['meal'].capitalize()}[/bold] target ({t['diet']}): {t['energy_kcal']:.0f} kcal, "
+        con.print(f"[bold]{(t.get('course') or t['meal']).capitalize()}[/bold] target ({t['diet']}): {t['energy_kcal']:.0f} kcal, "
                   f"P {t['protein_g']:.0f} g, F {t['fat_g']:.0f} g, C {t['carb_g']:.0f} g, sodium <= {t['sodium_mg_max']:.0f} mg")
         for f in m["foods"]:
             con.print(f"  food  {f['name']}  [{f['food_id']}]  score {f['score']:.3f}")

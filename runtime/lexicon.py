@@ -903,6 +903,19 @@ EMPHASIS = {"high-protein": r"high[- ]protein|protein[- ]rich|protein[- ]packed|
                      r"| bread| roast| brown)|low[- ]cal(?:orie)?|something (?:small|tiny|little)|not too heavy|nothing (?:too )?heavy|"
                      r"small (?:lunch|dinner|meal)"}
 _EMPHASIS_RX = {k: re.compile(v, re.IGNORECASE) for k, v in EMPHASIS.items()}
+# what the asked meal is for, beyond its share of the day: a dessert course ("what's for dessert", "something sweet
+# after dinner"), or a meal after exercise ("a post-workout snack", "what should I eat after my run")
+OCCASIONS = {"dessert": r"\bdessert(?:s|-?y)?\b|\bsomething sweet\b|\bsweet (?:treat|tooth)\b|\bpudding for afters\b",
+             "post-workout": r"\bpost[- ]?(?:workout|exercise|training|run|gym|game|match)\b|\brecovery (?:meal|snack|food)\b|"
+                             r"\bafter (?:a |my |the |this )?(?:\w+ )?(?:workout|gym|run|training|exercise|practice|game|match|"
+                             r"swim|ride|hike|lifting|session)\b"}
+OCCASION_RX = {k: re.compile(v, re.IGNORECASE) for k, v in OCCASIONS.items()}
+# a negation before the occasion's words in its clause ("not hungry for dessert", "skipped dessert")
+NEGATED_BEFORE = re.compile(r"\b(?:no|not|never|without|skip(?:ped|ping)?|didn'?t|did not|don'?t|do not|won'?t|can'?t)\b",
+                            re.IGNORECASE)
+# an exercise finished ("just finished a 10k run", "back from the gym"): the next meal is a post-workout one
+EXERCISE_DONE = re.compile(r"\b(?:finished|got back from|came back from|back from|done with|home from|got home from|did)\b"
+                           r"(?!.*\b(?:shift|class|game|match)\b)", re.IGNORECASE)
 # ingredients the ask wants ("dinner ideas with chicken", "something using lentils")
 # words that introduce what a dish should have ("ideas with chicken", "a lunch using leftovers")
 WITH_WORDS = r"with|using|featuring|including|based on|made with"

@@ -68,6 +68,7 @@ class ParsedRequest:
     source: str = "deterministic"
     notes: list[str] = field(default_factory=list)
     hour_now: float | None = None          # the time of day the request says it is ("it's 3pm"), 0-24
+    occasion: str | None = None            # what the asked meal is for: "dessert", "post-workout" (lexicon.OCCASIONS)
 
     @property
     def previous_clause(self) -> str:
@@ -414,6 +415,9 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
         req.meals += [m for m in wanted if m not in req.meals]
     req.limits.update(limits)
     req.emphasis += [e for e in emphasis if e not in req.emphasis]
+    if not intake_clause:      # "had a shake after the gym" is intake, "skipped dessert" no ask for one
+        req.occasion = next((k for k, rx in lx.OCCASION_RX.items() for m in rx.finditer(clause)
+                             if not lx.NEGATED_BEFORE.search(clause[:m.start()])), req.occasion)
     for m in lx.WANTED.finditer(clause):
         x = m.group("x").strip().lower()
         if lx.MICRONUTRIENT.match(x):         # "a breakfast with iron": a nutrient the targets do not carry
@@ -784,6 +788,8 @@ def _classify(clause: str, req: ParsedRequest, question: bool = False) -> str:
         return "filler"
     if lx.ACTIVITY.match(clause) and not lx.ASK.search(clause):
         req.notes.append(f"activity noted: '{clause.strip()}'")
+        if lx.EXERCISE_DONE.search(clause):
+            req.occasion = req.occasion or "post-workout"
         return "filler"       # "just finished a 10k run": what was done, not eaten
     if lx.META_QUESTION.match(clause):
         return "filler"       # "can you hear me", "what can you do": alone, the request is reported as not understood

@@ -107,4 +107,4 @@ def llm_parse_request(client, text: str, max_tokens: int = 400) -> ParsedRequest
                          unspecified_meals=base.unspecified_meals, limits=merge_limits(base.limits, ans.limits),
                          emphasis=ans.emphasis,
                          from_home=ans.from_home, not_understood=ans.not_understood, language=base.language,
-                         source="llm")
+                         source="llm", occasion=base.occasion)

@@ -97,6 +97,7 @@ class MealTarget:
     daily_energy_kcal: float
     reasons: list[str]
     source: str = "deterministic"
+    course: str | None = None        # "dessert": a snack-sized course of sweets, fruit or yogurt
 
     def to_dict(self) -> dict:
         d = asdict(self)

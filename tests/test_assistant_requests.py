@@ -91,3 +91,20 @@ def test_the_time_the_request_says_picks_the_next_meal(assistant):
     assert coffee.meal is None
     assert Assistant.unlabelled_meal(parse_request("had eggs, what for breakfast?"),
                                      [SimpleNamespace(meal=None, nutrients={"energy_kcal": 230.0})], 10.3) == []
+
+
+def test_a_dessert_asked_for_is_a_snack_sized_course_after_the_meals(assistant):
+    alone = assistant.recommend("suggest a dessert", record=False, hour=19.0)
+    assert [(m["meal"], m["course"]) for m in alone["meals"]] == [("snack", "dessert")]
+    assert "For dessert the target" in alone["explanation"]
+    dinner = assistant.recommend("dinner and dessert ideas?", record=False, hour=19.0)
+    assert [(m["meal"], m["course"]) for m in dinner["meals"]] == [("dinner", None), ("snack", "dessert")]
+    assert dinner["meals"][1]["target"]["energy_kcal"] < dinner["meals"][0]["target"]["energy_kcal"]
+
+
+def test_a_meal_after_exercise_leans_on_protein(assistant):
+    plain = assistant.recommend("what should I eat for dinner?", record=False, hour=19.0)
+    after = assistant.recommend("just got back from the gym, what should I eat for dinner?", record=False, hour=19.0)
+    assert after["parsed"]["occasion"] == "post-workout" and plain["parsed"]["occasion"] is None
+    assert after["target"]["protein_g"] > 1.4 * plain["target"]["protein_g"]
+    assert "post-workout" in after["explanation"]

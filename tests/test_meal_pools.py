@@ -222,3 +222,13 @@ def test_an_alcoholic_drink_is_not_suggested(title, lines, drink, alcoholic):
     from runtime.recipe_catalog import is_alcoholic_drink
 
     assert is_alcoholic_drink(title, lines, drink) == alcoholic
+
+
+def test_a_dessert_is_sweets_fruit_or_yogurt_not_candy_juice_or_dough(pools):
+    dessert = pools["dessert"]
+    assert {"Yogurt, Greek, plain, nonfat", "Grapefruit, raw, pink and red, all areas"} <= dessert
+    assert not dessert & {"Fruit, chocolate covered", "Orange juice, raw", "Cookies, oatmeal, refrigerated dough",
+                          "Chicken breast, roasted", "Cheese, cheddar", "Carrots, raw"}
+    sweets = meal_pool_masks(["Ice creams, vanilla", "Pie fillings, apple, canned", "Puddings, rice, ready-to-eat"],
+                             ["Sweets", "Sweets", "Sweets"], np.ones(3, bool))["dessert"]
+    assert sweets.tolist() == [True, False, True]

@@ -760,3 +760,22 @@ def test_a_hot_dog_on_a_bun_is_one_food_and_something_lighter_asks():
     r = parse_request("grabbed a sausage on a biscuit for breakfast, something lighter for dinner please")
     assert [c.kind for c in r.clauses] == ["intake", "ask"] and r.meals == ["dinner"]
     assert [m.mention.phrase for m in r.intake] == ["sausage", "biscuit"]
+
+
+@pytest.mark.parametrize("text,occasion", [
+    ("had 2 tacos al pastor, what's for dessert", "dessert"),
+    ("any low-cal dessert you'd recommend?", "dessert"),
+    ("something sweet but low cal for after dinner", "dessert"),
+    ("I ate a handful of almonds and a banana, what's a good post-workout meal", "post-workout"),
+    ("what should I eat after my run?", "post-workout"),
+    ("just finished a 10k run, what should I eat", "post-workout"),
+    # a negated dessert, or an occasion inside what was eaten, is not what the ask is for
+    ("not hungry for dessert", None),
+    ("skipped dessert, just had the tomato soup and a roll", None),
+    ("no dessert tonight, suggest a dinner", None),
+    ("had a protein shake after the gym", None),
+    ("heading to the gym, what should I eat", None),
+    ("I had cake for dessert", None),
+])
+def test_the_occasion_of_the_ask_is_read(text, occasion):
+    assert parse_request(text).occasion == occasion

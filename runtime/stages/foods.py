@@ -64,7 +64,7 @@ def target_prose(target: MealTarget, emphasis: list[str], wanted: list[str] = ()
     short = []
     if need is not None and need.min() < 0.5:             # some group is covered today: name what is not
         short = [GROUP_PROSE[GROUPS[g]] for g in np.argsort(-need) if need[g] >= 0.5]
-    parts = [f"{target.meal} food" + (f" with {' and '.join(short)}" if short else ""),
+    parts = [f"{target.course or target.meal} food" + (f" with {' and '.join(short)}" if short else ""),
              *(EMPHASIS_PROSE.get(e, e) for e in emphasis),
              *sorted(d.replace("_", " ") for d in diets), *wanted]
     if target.diet == "low_carb":
@@ -93,7 +93,7 @@ def food_pool(ctx: RequestContext, target: MealTarget) -> np.ndarray:
     family they use) or FNDDS foods as eaten, narrowed to what the home has when the request asks for it and the
     home has any such food."""
     f = ctx.foods
-    base = f.pool_for(target.meal) & ctx.allowed_foods()
+    base = f.pool_for(target.course or target.meal) & ctx.allowed_foods()
     if ctx.recipes is not None:     # what people eat: an FNDDS food as eaten, or an ingredient some recipe uses
         used = ctx.recipes.food_popularity > 0     # by its family too: cooked chicken counts
         base &= used | np.array([str(x).startswith("fndds") for x in f.sources])

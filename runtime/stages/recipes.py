@@ -61,14 +61,17 @@ def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
 
 def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> tuple[np.ndarray, np.ndarray | None]:
     """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
-    dressing, desserts and plain loaves or rolls only for a snack. When the ask says what the home has ("we have
-    salmon and potatoes"), the dishes that use the most of it, as long as ``k`` of them pass. Returns the pool and,
-    when the ask wants ingredients, each pool recipe's :func:`wanted_share` (``None`` otherwise)."""
+    dressing, desserts and plain loaves or rolls only for a snack, only desserts for the dessert course. When the
+    ask says what the home has ("we have salmon and potatoes"), the dishes that use the most of it, as long as ``k``
+    of them pass. Returns the pool and, when the ask wants ingredients, each pool recipe's :func:`wanted_share`
+    (``None`` otherwise)."""
     r = ctx.recipes
     hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max) & ~r.not_a_dish
     if target.meal != "snack":
         hard &= ~r.dessert & ~r.bread_loaf
     meal = r.meal[target.meal]
+    if target.course == "dessert":      # a dessert is one of the desserts, of any meal type
+        meal = r.dessert
     pool = np.flatnonzero(hard & meal if (hard & meal).any() else hard)
     if not ctx.wanted:
         return pool, None
