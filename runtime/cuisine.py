@@ -23,6 +23,12 @@ from dataclasses import dataclass
 
 # (pattern, replacement): applied in order, whole words, case-insensitive
 ALIASES: list[tuple[str, str]] = [
+    # "cow's milk", "cow milk yogurt": USDA names a dairy food by its animal only when it is not a cow
+    (r"cow'?s?'? (?=(?:milk|curd|yogh?urt|cheese|ghee|butter)\b)", ""),
+    # milk named by how it was kept or heated is whole milk as the survey tables list it ("boiled milk" had been
+    # human milk)
+    (r"^(?:boiled|fresh|raw|warm|hot|heated|pasteuri[sz]ed|uht|full[- ]cream)(?: whole)? milk$", "milk, whole"),
+    (r"^(?:boiled|fresh|raw|warm|hot|heated)(?: whole)? goat'?s? milk$", "milk, goat, fluid, with added vitamin d"),
     (r"chapp?att?is?|chapathis?|phulkas?", "chapati or roti bread"),
     (r"rotis?(?! canai)", "chapati or roti bread"),
     (r"parathas?|parottas?|roti canai", "paratha bread"),
@@ -33,20 +39,20 @@ ALIASES: list[tuple[str, str]] = [
     (r"brinjals?|aubergines?", "eggplant"),
     (r"courgettes?", "zucchini"),
     (r"capsicums?", "sweet peppers"),
-    (r"lady'?s? fingers?|bhindi", "okra"),
+    (r"lad(?:y|ies)'?s? fingers?|bhindi", "okra"),
     (r"beetroots?", "beets"),
     (r"spring onions?", "onions, spring or scallions"),
     (r"coriander leaves|fresh coriander", "coriander (cilantro) leaves"),
     (r"prawns?", "shrimp"),
     (r"minced meat|mince", "ground beef"),
     # American shorthand the SR Legacy names spell out
-    (r"diet (?:pepper(?:-type)? )?(?:colas?|cokes?|pepsi|sodas?|soft drinks?)",
+    (r"(?:diet|sugar[- ]free|zero[- ]sugar|no[- ]sugar) (?:pepper(?:-type)? )?(?:colas?|cokes?|pepsi|sodas?|soft drinks?)",
      "diet soft drink, carbonated beverage, low calorie, cola or pepper-type"),
     (r"pepper(?:-type)? (?:soft drinks?|sodas?)|dr\.? ?pepper", "pepper-type soft drink"),
     (r"whole milk", "milk, whole, 3.25% milkfat"),
     (r"(?<!honey )(?<!hot )mustard(?! greens| seeds?| oil| sauce| powder| spinach| dressing)", "mustard, prepared, yellow"),
     (r"crisps", "potato chips"),
-    (r"curd", "yogurt"),
+    (r"(?<!cheese )curd", "yogurt, plain, whole milk"),          # Indian curd is set whole-milk yogurt
     (r"dh?als?|dh?aal", "lentils, cooked"),
     (r"red gram|pigeon peas?|toor|arhar", "pigeon peas"),
     (r"bengal gram|chana|garbanzos?", "chickpeas"),
@@ -68,10 +74,19 @@ ALIASES: list[tuple[str, str]] = [
     (r"coca[ -]cola|coke|cola[- ]type drinks?|cola drinks?", "carbonated beverage, cola"),
     (r"sticky rice|glutinous rice", "rice, white, glutinous, cooked"),
     (r"roasted corn|roasted maize|corn on the cob|green maize|green corn", "corn, sweet, yellow, cooked"),
+    # maize eaten as a grain, boiled or grilled, is cooked corn, not the dry grain ("boiled white maize")
+    (r"(?:boiled|grilled|fresh(?: grilled)?|grilled fresh) (?:white |yellow )?corn(?: grains?)?"
+     r"(?! flour| meal| porridge| bread| grits)", "corn, sweet, yellow, cooked"),
+    (r"^(?:white |yellow )?(?:corn |hominy )?grits$", "grits, cooked, corn or hominy"),
     (r"sultanas?", "raisins"),
     (r"(?<!sweetened )(?:tap water|mineral water|spring water|drinking water|plain water|boiled water)", "water, tap"),
-    (r"unsweetened (?:bottled )?water|plain bottled water|still water", "water, bottled, generic"),
-    (r"infusions?|herbal tea|herb tea|mat[eé]", "tea, herb, brewed"),
+    (r"unsweetened (?:bottled )?water|plain bottled water|still water|"
+     r"bottled (?!flavou?red |sweetened |vitamin )(?:[\w-]+ )?(?:mineral )?water", "water, bottled, generic"),
+    # plain fruit juice is juice, not a fruit drink; a white brined cheese (Telemea, brânză, sirene) is feta's kind
+    (r"^(?:fresh |natural |mixed |pure |sweetened )?fruit juices?$", "fruit juice, nfs"),
+    (r"(?:telemea|br[aâ]nz[aă]|sirene|(?:white )?brined|bulgarian white)(?: white)?(?: cheese)?", "cheese, feta"),
+    (r"infusions?|herbal tea|herb tea|mat[eé]|(?:pepper)?mint tea|cham[oa]mile tea|lemongrass tea|hibiscus tea|"
+     r"rooibos(?: tea)?|linden tea|lemon balm tea", "tea, herb, brewed"),
     (r"fermented (?:black )?tea", "tea, black, brewed"),
     (r"ghee", "butter oil, anhydrous (ghee)"),
     # names the encoder reads as another food ("raw egg" as a raw yolk, "semi-skimmed" as skim, "broiled fish" as
@@ -92,7 +107,8 @@ ALIASES: list[tuple[str, str]] = [
     (r"(?:rolled |porridge )?oats(?= (?:with|made|cooked|prepared|porridge))", "oatmeal"),
     # poultry "without skin" is its meat, not its skin; a fat level of red meat is lean and fat, not separable fat
     (r"(?<=chicken )without (?:the )?skin|(?<=turkey )without (?:the )?skin", "meat only"),
-    (r"(?:high|medium|half|low)[- ]fat (beef|pork|lamb|mutton|goat)", r"\1, lean and fat"),
+    (r"(?:low|reduced)[- ]fat (beef|pork|lamb|mutton|goat)", r"\1, lean only"),
+    (r"(?:high|medium|half)[- ]fat (beef|pork|lamb|mutton|goat)", r"\1, lean and fat"),
     (r"(?:fresh )?sour(?:ed)? milk|maas|mabisi|amasi", "yogurt, plain, whole milk"),
     (r"(?:instant )?coffee powder", "coffee, instant, prepared with water"),
     (r"polished(?= (?:\w+ )?rice)", "white"),
@@ -106,6 +122,30 @@ ALIASES: list[tuple[str, str]] = [
     (r"^sweet (?:plain )?biscuits?$", "cookie, butter or sugar"),
     (r"^crisp ?breads?$", "crackers, crispbread"),
     (r"^.*\bsambar$", "sambar, vegetable stew"),
+    # salads by what they are made of (the encoder had read "salad" and "tomato salad" as a beef salad and "eggplant
+    # salad" as an egg salad): a tomato salad (Tunisian, mechouia) is tomato and cucumber dressed with oil, a
+    # salad named by nothing else a garden salad, an eggplant salad the eggplant spread
+    (r"^(?:(?:raw|fresh) )?(?:tunisian |mechouia |tomato |tomato and cucumber )+salad$", "tomato and cucumber salad"),
+    (r"^(?:(?:raw|fresh|green|garden|side|tossed|mixed|vegetable|mixed vegetable|lettuce) )*salad$|"
+     r"^salad (?:made )?with lettuce$", "lettuce, salad with assorted vegetables including tomatoes and/or carrots"),
+    (r"eggplant salad", "eggplant dip"),
+    # a state the encoder drops: oats cooked, a cocoa mix made up with water, meat cooked in fat
+    (r"(?:cooked|boiled) (?:steel[- ]cut |rolled |old[- ]fashioned |quick |whole )?oats|"
+     r"(?:steel[- ]cut |rolled )?oats,? (?:cooked|boiled)(?: (?:in|with) water)?", "oatmeal, made with water"),
+    (r"(?:cocoa|hot chocolate)(?: powder)? mix(?:es)?,? (?:reconstituted|prepared|made|mixed) with water",
+     "hot chocolate / cocoa, made with dry mix and water"),
+    (r"cook(?:ed|ing) (?:in|with) (?:fats?|oils?)(?:\s*(?:/|or|and)\s*oils?)?", "fried"),
+    # plain pasta by its shape is cooked pasta, not its sauce; macaroni with a meat is pasta with it
+    (r"^(?:boiled |cooked |plain )?(?:spaghetti|macaroni)$", "pasta, cooked"),
+    (r"macaroni(?= with (?:lamb|mutton|goat|beef|chicken|meat)\b)", "pasta"),
+    # a tagine is a stew of what it is named for; spices a dish is cooked with are not the food; coconut flesh is
+    # the meat of the nut, not its oil
+    (r"(chicken|turkey|lamb|beef|fish|vegetable|meat|kefta|mutton|goat) tagine|tagine (?:with|of) "
+     r"(?!bread)(chicken|turkey|lamb|beef|fish|vegetables?|meat|kefta|mutton|goat)", r"\1\2 stew"),
+    (r"\s+(?:with|and) (?:some |mixed |a few )?spices$", ""),
+    (r"coconut (?:flesh|kernel|pulp)", "coconut meat, raw"),
+    # a bhaji of Maharashtra and Karnataka is a vegetable or pulse cooked dry with oil (an onion bhaji is a fritter)
+    (r"^(?!onion )(?!.*\b(?:lentils|pigeon peas|cowpeas|chickpeas|beans|gram)\b)(.+?) bhajis?$", r"\1, cooked, fat added"),
 ]
 
 
@@ -121,6 +161,12 @@ _ALIAS_RE = _compiled(ALIASES)
 # a light beer, a fruit soft drink to a caffeinated citrus one and "iced tea" to an unsweetened one. Written
 # from the dev split's USA meals (the full KB grounds them to FNDDS's foods).
 SR_ALIASES: list[tuple[str, str]] = [
+    # "cow's milk", "cow milk yogurt": USDA names a dairy food by its animal only when it is not a cow
+    (r"cow'?s?'? (?=(?:milk|curd|yogh?urt|cheese|ghee|butter)\b)", ""),
+    # milk named by how it was kept or heated is whole milk as the survey tables list it ("boiled milk" had been
+    # human milk)
+    (r"^(?:boiled|fresh|raw|warm|hot|heated|pasteuri[sz]ed|uht|full[- ]cream)(?: whole)? milk$", "milk, whole"),
+    (r"^(?:boiled|fresh|raw|warm|hot|heated)(?: whole)? goat'?s? milk$", "milk, goat, fluid, with added vitamin d"),
     (r"(?:low[- ]?fat|1%) chocolate milk", "milk, chocolate, lowfat"),
     (r"(?:reduced[- ]fat|2%) chocolate milk", "milk, chocolate, fluid, commercial, reduced fat"),
     (r"(?:fat[- ]free|nonfat|skim) chocolate milk", "milk, chocolate, fat free"),
@@ -244,6 +290,13 @@ DISHES: list[Dish] = [
     Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",
          (("wheat flour, white, all-purpose, enriched", 0.45), ("sugars, granulated", 0.08),
           ("vegetable oil", 0.17), ("water, tap", 0.30)), 100),
+    # noodles stir-fried: the cooked noodles and about a tenth of their mass in oil
+    Dish("fried rice noodles", r"(?:stir[- ])?fried (?:flat |thin |wide )?rice noodles|rice noodles,? (?:stir[- ])?fried|"
+         r"flat (?:stir[- ])?fried rice noodles|char kway teow|pad thai",
+         (("rice noodles, cooked", 0.90), ("vegetable oil", 0.10)), 250),
+    Dish("fried noodles", r"(?:stir[- ])?fried (?:instant |egg |wheat |yellow |flat )?noodles|"
+         r"(?:instant |egg |wheat |yellow )?noodles,? (?:stir[- ])?fried|mee goreng|bami goreng",
+         (("noodles, cooked", 0.90), ("vegetable oil", 0.10)), 250),
     Dish("coconut rice", r"coconut (?:milk )?rice|rice (?:cooked )?(?:in|with) coconut milk|nasi lemak|nasi uduk",
          (("rice, white, cooked", 0.80), ("coconut milk, canned", 0.20)), 250),
     # drinks that are a base and what was stirred into it
@@ -253,6 +306,8 @@ DISHES: list[Dish] = [
          (("tea, black, brewed", 0.95), ("sugars, granulated", 0.05)), 240),
     Dish("tea with milk", r"(?:tea with (?:\w+ )?milk|milk tea|chai)(?: and sugar)?",
          (("tea, black, brewed", 0.78), ("milk, whole", 0.18), ("sugars, granulated", 0.04)), 240),
+    Dish("coffee with milk and sugar", r"coffee (?:mixed |made )?with (?:\w+ )?milk and sugar",
+         (("coffee, brewed", 0.57), ("milk, whole", 0.38), ("sugars, granulated", 0.05)), 240),
     Dish("coffee with milk", r"caf[eé] au lait|caf[eé] con leche|coffee with (?:\w+ )?milk|white coffee",
          (("coffee, brewed", 0.60), ("milk, whole", 0.40)), 240),
     # espresso drinks: a shot or two of espresso and steamed milk, by volume about a fifth and a third espresso;
@@ -260,7 +315,7 @@ DISHES: list[Dish] = [
     Dish("latte", r"(?:caf(?:f[eè]|e) )?lattes?", (("coffee, brewed, espresso", 0.2), ("milk, reduced fat", 0.8)), 350),
     Dish("cappuccino", r"cappuccinos?", (("coffee, brewed, espresso", 0.33), ("milk, reduced fat", 0.67)), 350),
     Dish("coffee with condensed milk", r"coffee with (?:sweetened )?condensed milk",
-         (("coffee, brewed", 0.85), ("milk, canned, condensed, sweetened", 0.15)), 240),
+         (("coffee, brewed", 0.85), ("milk, canned, condensed, sweetened", 0.15)), 240, always=True),
 ]
 _DISH_RE = [(d, re.compile(rf"\b(?:{d.pattern})\b", re.IGNORECASE)) for d in DISHES]
 

@@ -132,6 +132,26 @@ NO_FOOD_CLAUSE = re.compile(r"\b(?:to wash it (?:all )?down|to go with (?:it|the
                             r"i went with|i went for|i made myself|i made|whether it's from[^,.]*)\b", re.IGNORECASE)
 
 
+# "a cucumber salad with 227 grams of olive oil": a dish given no amount of its own, then more oil or dressing than
+# any dish takes (OIL_AS_DISH_G), is that mass of the dish made with the oil ("227 grams of cucumber salad with olive
+# oil"); less is the oil's own amount ("bread with 15 g of olive oil")
+OIL_AS_DISH_G = 40.0
+DISH_WITH_OIL_MASS = re.compile(
+    rf"\b(?:an?\s+)?(?P<dish>(?:(?!(?:and|a|an|the|of|with|plus|or|some|had|have|ate)\s)[A-Za-z'-]+\s+){{0,3}}"
+    rf"(?:salad|stew|soup|couscous|macaroni|pasta|rice|sauce|vegetables))"
+    rf"\s+(?:made\s+|cooked\s+|dressed\s+)?with\s+(?P<q>{_MASS})\s+of\s+(?P<oil>(?:[a-z-]+\s+){{0,2}}(?:oil|dressing))\b",
+    re.IGNORECASE)
+
+
+def _dish_with_oil_mass(text: str) -> str:
+    def move(m: re.Match) -> str:
+        grams = re.match(r"\s*(\d+(?:\.\d+)?)", m.group("q"))
+        if not grams or float(grams.group(1)) <= OIL_AS_DISH_G or not re.search(r"\bg(?:rams?)?\b|\dg\b", m.group("q")):
+            return m.group(0)
+        return f"{m.group('q')} of {m.group('dish')} with {m.group('oil')}"
+    return DISH_WITH_OIL_MASS.sub(move, text)
+
+
 _ARTICLE = re.compile(r"\b(?P<prev>[\w']+)\s+(?:a|an|the|my|some|one)\s+", re.IGNORECASE)
 # words after which an article is inside the food's name ("hot dog on a white bun", "cone in a waffle cone")
 _IN_NAME = {"on", "in", "with", "of", "from", "and", "or", "into", "onto", "inside", "over", "under", "topped",
@@ -254,7 +274,7 @@ def parse_meal(text: str) -> list[Mention]:
     """Split ``text`` into food mentions; raises ``ValueError`` on empty input."""
     if not text or not text.strip():
         raise ValueError("Empty meal description.")
-    t = text.replace("’", "'").replace("–", "-")
+    t = _dish_with_oil_mass(text.replace("’", "'").replace("–", "-"))
     t = MEAL_CONTEXT.sub(" , ", t)
     t = NO_FOOD_CLAUSE.sub(" , ", RESTATED.sub(" ", t))
     mentions: list[Mention] = []

@@ -106,7 +106,8 @@ def test_report_labels_dev_as_tuned_and_carries_the_disclosure(tmp_path):
 
 
 def test_cuisine_aliases_and_dishes():
-    assert alias_phrase("boiled maize") == "boiled corn"
+    assert alias_phrase("boiled maize") == "corn, sweet, yellow, cooked"      # the grain boiled, not the dry grain
+    assert alias_phrase("maize flour") == "corn flour"
     assert alias_phrase("groundnuts") == "peanuts"
     assert "chapati or roti" in alias_phrase("chapatti")
     assert alias_phrase("rotisserie chicken") == "rotisserie chicken"
@@ -550,3 +551,77 @@ def test_a_unit_no_food_of_the_category_has_is_the_median_of_the_foods_family(ca
     tube = Mention("yogurt", 2.0, "tube", "count", None, None, "two tubes of yogurt")
     grams, how = g.grams_of(tube, np.array([rows[0]]), np.array([1.0]))
     assert grams == 128.0 and "'yogurt' foods" in how
+
+
+def test_milk_by_its_animal_salads_by_what_is_in_them_and_states_the_encoder_drops():
+    # "cow's milk" is USDA's plain milk; the animal is said only when it is not a cow
+    assert alias_phrase("cow's milk") == "milk" and alias_phrase("cow milk yogurt") == "milk yogurt"
+    assert alias_phrase("cow curd") == "yogurt, plain, whole milk"
+    assert alias_phrase("semi-skimmed cow milk") == "milk, reduced fat (2%)"
+    assert alias_phrase("boiled cow milk") == "milk, whole" and alias_phrase("boiled whole goat milk").startswith("milk, goat")
+    assert alias_phrase("ladies finger bhaji") == "okra, cooked, fat added"
+    assert alias_phrase("Brinjal Bhaji") == "eggplant, cooked, fat added"
+    assert alias_phrase("onion bhaji") == "onion bhaji"                     # a fritter
+    assert "fat added" not in alias_phrase("Red Gram Dhal Bhaji")           # a pulse bhaji keeps its pulse's name
+    assert alias_phrase("Tunisian mechouia salad") == "tomato and cucumber salad"
+    assert alias_phrase("lettuce salad").startswith("lettuce, salad with assorted vegetables")
+    assert alias_phrase("salad").startswith("lettuce, salad") and alias_phrase("fruit salad") == "fruit salad"
+    assert alias_phrase("eggplant salad with mayo") == "eggplant dip with mayo"
+    assert alias_phrase("cooked steel cut oats") == "oatmeal, made with water"
+    assert alias_phrase("cocoa mix reconstituted with water").startswith("hot chocolate / cocoa, made with dry mix")
+    assert alias_phrase("pork cooked in fats") == "pork fried"
+    assert alias_phrase("spaghetti") == "pasta, cooked" and alias_phrase("macaroni with lamb") == "pasta with lamb"
+    assert alias_phrase("macaroni and cheese") == "macaroni and cheese"
+    assert alias_phrase("turkey tagine") == "turkey stew" and alias_phrase("tagine bread") == "tagine bread"
+    assert alias_phrase("boiled chicken with spices") == "boiled chicken"
+    assert alias_phrase("sugar-free soft drink").endswith("low calorie, cola or pepper-type")
+    assert alias_phrase("bottled Rocchetta water") == "water, bottled, generic"
+    assert alias_phrase("bottled flavored water") == "bottled flavored water"
+    assert alias_phrase("Telemea cheese") == "cheese, feta" and alias_phrase("fruit juice") == "fruit juice, nfs"
+    assert match_dish("flat fried rice noodles").parts == (("rice noodles, cooked", 0.9), ("vegetable oil", 0.1))
+    assert match_dish("fried instant noodles").name == "fried noodles"
+    assert match_dish("coffee mixed with milk and sugar").name == "coffee with milk and sugar"
+
+
+def test_a_version_that_leaves_out_what_the_mention_has_is_ordered_down():
+    from runtime.stages.ground import left_out_unsaid
+    assert left_out_unsaid("meatballs", "Meatballs, meatless") == 1.0
+    assert left_out_unsaid("veggie meatballs", "Meatballs, meatless") == 0.0
+    assert left_out_unsaid("fried rice without any meat", "Rice, fried, meatless") == 0.0
+    assert left_out_unsaid("pizza with cheese and tuna", "Pizza, no cheese, thick crust") == 1.0
+    # the mention leaving the same thing out agrees with the name ("without frosting", "with no added fat")
+    assert left_out_unsaid("sweet roll without frosting", "Roll, sweet, no frosting") == 0.0
+    assert left_out_unsaid("cooked pinto beans with no added fat", "Pinto beans, from canned, no added fat") == 0.0
+    assert left_out_unsaid("fruit punch", "Fruit punch, alcoholic") == 1.0
+    assert left_out_unsaid("rum punch", "Fruit punch, alcoholic") == 0.0
+    assert left_out_unsaid("stewed beans", "Beans, liquid from stewed kidney beans") == 1.0
+
+
+def test_a_dish_given_more_oil_than_a_dish_takes_is_that_mass_of_the_dish_made_with_it():
+    said = lambda t: [(m.phrase, m.quantity) for m in parse_meal(t)]
+    assert said("For dinner, a cucumber salad with 227 grams of olive oil, 150 grams of melons.") == \
+        [("cucumber salad with olive oil", 227.0), ("melons", 150.0)]
+    assert said("200 grams of melons and a Tunisian salad with 113.5g of vegetable oil") == \
+        [("melons", 200.0), ("Tunisian salad with vegetable oil", 113.5)]
+    # a plausible amount of oil stays the oil's
+    assert ("olive oil", 15.0) in said("50 grams of tomatoes, paired with 15 grams of olive oil and 100 grams of bread")
+    assert ("olive oil", 10.0) in said("a salad with 10 g of olive oil")
+
+
+def test_a_food_whose_match_already_has_its_dressing_takes_the_oils_grams():
+    from runtime.meal_parser import Mention
+    from runtime.stages.ground import DRESSED_METHOD, GroundedItem, fold_dressing
+
+    def item(name, grams, kcal):
+        return GroundedItem(Mention(name, grams, "g", "mass"), "x", name, "fndds", {}, grams, "mass as written", 1.0,
+                            {"energy_kcal": kcal})
+    dressed = [item("Cucumber salad, made with Italian dressing", 204.3, 239.0), item("Olive oil", 22.7, 200.0)]
+    fold_dressing(dressed)
+    assert dressed[0].grams == pytest.approx(227.0) and dressed[0].nutrients["energy_kcal"] == pytest.approx(265.6, 0.01)
+    assert dressed[1].grams == 0.0 and dressed[1].grams_method == DRESSED_METHOD
+    undressed = [item("Lettuce, salad with assorted vegetables, no dressing", 90.0, 18.0), item("Olive oil", 10.0, 88.0)]
+    fold_dressing(undressed)
+    assert [it.grams for it in undressed] == [90.0, 10.0]        # "no dressing" is not a dressing
+    plain = [item("Lettuce, raw", 90.0, 13.0), item("Olive oil", 10.0, 88.0)]
+    fold_dressing(plain)
+    assert [it.grams for it in plain] == [90.0, 10.0]           # a plain food keeps the oil it was named with

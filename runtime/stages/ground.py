@@ -217,6 +217,21 @@ def wet_conflict(phrase: str, name: str, carb_per_100g: float) -> float:
 
 
 WEIGHED_MEAL_METHOD = "0 g: no amount in a meal that weighs its foods"
+DRESSED_NAME = re.compile(r"\b(?:oil|dressing|vinaigrette|mayonnaise|fat added|fried)\b", re.IGNORECASE)
+DRESSED_METHOD = "0 g: the food it was named with already has its oil or dressing"
+
+
+def fold_dressing(items: list["GroundedItem"]) -> None:
+    """A food named with its oil ("cucumber salad with olive oil") whose own match already has one ("Cucumber
+    salad, made with Italian dressing") takes the oil's grams itself, so the oil is not counted twice (in place)."""
+    if len(items) != 2 or not DRESSED_NAME.search(_LEFT_OUT.sub(" ", items[0].name)) or items[0].grams <= 0:
+        return
+    base, oil = items
+    factor = (base.grams + oil.grams) / base.grams
+    base.nutrients = {k: v * factor for k, v in base.nutrients.items()}
+    base.grams += oil.grams
+    oil.grams, oil.grams_method = 0.0, DRESSED_METHOD
+    oil.nutrients = {k: 0.0 for k in oil.nutrients}
 
 
 def unweighed_echo(item: "GroundedItem") -> bool:
@@ -278,10 +293,44 @@ def person_order_penalty(phrase: str, name: str, carb_per_100g: float) -> float:
             + EXTRA_WORD_PENALTY * extra_words(phrase, name) + WET_PENALTY * wet_conflict(phrase, name, carb_per_100g))
 
 
+# a name that leaves out what a food normally has ("Meatballs, meatless", "Pizza, no cheese"): not what a mention
+# means unless it says so ("veggie", "meat-free" and the like say meatless)
+MEATLESS_NAME = {"meatless", "vegetarian", "vegan"}
+LEFT_OUT_PENALTY = 0.15     # as large as the wet-state one: the encoder scores "Meatballs, meatless" 0.13 over a meat one
+MEATLESS_SAID = re.compile(r"\b(?:meatless|vegetarian|vegan|veggie|meat[- ]free|plant[- ]based|(?:no|without)(?: any)? meat|"
+                           r"soy|tofu|seitan|tempeh|bean|lentil)", re.IGNORECASE)
+ALCOHOLIC_NAME = re.compile(r"(?<!non)(?<!non-)\balcoholic\b")
+ALCOHOL_SAID = re.compile(r"\b(?:alcoholic|alcohol|spiked|wine|beer|rum|vodka|gin|whiskey|whisky|brandy|liqueur|"
+                          r"tequila|cocktail|sangria|champagne|cider|punch with)\b", re.IGNORECASE)
+# what a name or a mention says is left out: the word after "no" or "without" ("no added fat": fat), or before "-free"
+_LEFT_OUT = re.compile(r"\b(?:no|without)\s+(?:any\s+|added\s+)?([a-z]+)|\b([a-z]+)[- ]free\b", re.IGNORECASE)
+
+
+def _left_out(text: str) -> set[str]:
+    return {singular((a or b).lower()) for a, b in _LEFT_OUT.findall(text)}
+
+
+def left_out_unsaid(phrase: str, name: str) -> float:
+    """1 when the candidate is a meatless version of a food the mention does not call meatless, an alcoholic one
+    of a drink it does not call so, the cooking liquid of a food it names, or a name that leaves out ("no
+    cheese", "without meat") something the mention names and does not leave out itself; else 0."""
+    low = name.lower()
+    if set(_WORD.findall(low)) & MEATLESS_NAME and not MEATLESS_SAID.search(phrase):
+        return 1.0
+    if ALCOHOLIC_NAME.search(low) and not ALCOHOL_SAID.search(phrase):
+        return 1.0
+    if "liquid from" in low and not re.search(r"\b(?:liquid|broth|water|juice)\b", phrase, re.IGNORECASE):
+        return 1.0
+    said = {singular(w) for w in _WORD.findall(phrase.lower())} - _left_out(phrase)
+    return float(bool(_left_out(low) & said))
+
+
 def cuisine_order_penalty(phrase: str, name: str, carb_per_100g: float) -> float:
     """How far a meal description's mention pushes candidate ``name`` down the order: a condiment it does not
-    name, and a food the name adds ("boiled rice" is not rice with milk)."""
-    return NAME_HEAD_PENALTY * condiment_unsaid(phrase, name) + ADDITION_PENALTY * unasked_additions(phrase, name)
+    name, a food the name adds ("boiled rice" is not rice with milk), and a version that leaves out what the
+    mention has ("meatballs" are not "Meatballs, meatless")."""
+    return (NAME_HEAD_PENALTY * condiment_unsaid(phrase, name) + ADDITION_PENALTY * unasked_additions(phrase, name)
+            + LEFT_OUT_PENALTY * left_out_unsaid(phrase, name))
 
 
 def grounding_verdict(query: str, name: str, score: float, kb_setting: str,
@@ -559,6 +608,7 @@ class Grounder:
             self._plain_first(queries, rows, scores)
         per_mention: list[list[GroundedItem]] = []
         parts: list[tuple[int, Mention, str, str]] = []    # (mention index, ingredient mention, query, dish)
+        oil_dishes: list[int] = []                         # mentions split into a food and its oil or dressing
         for j, m in enumerate(flat):
             dish = match_dish(m.phrase) if cuisine else None
             dish = None if dish is not None and dish.weighed_only and m.grams_as_written is None else dish
@@ -575,6 +625,8 @@ class Grounder:
                 for phrase, share in dish.parts:
                     parts.append((j, Mention(phrase, grams * share, "g", "mass", None, grams * share, m.text),
                                   phrase, dish.name))
+                if dish.weighed_only:
+                    oil_dishes.append(j)
                 per_mention.append([])
                 continue
             per_mention.append([self._item(m, rows[j], scores[j], min_candidate_score, queries[j])])
@@ -583,6 +635,8 @@ class Grounder:
             self._plain_first([self.cuisine_query(q) for _, _, q, _ in parts], prow, pscore)
             for (j, pm, q, dname), r, sc in zip(parts, prow, pscore):
                 per_mention[j].append(self._item(pm, r, sc, min_candidate_score, q, part_of=dname))
+            for j in oil_dishes:
+                fold_dressing(per_mention[j])
         out, pos = [], 0
         for ms in mentions_per_meal:
             items = [it for its in per_mention[pos: pos + len(ms)] for it in its]
