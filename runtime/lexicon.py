@@ -924,6 +924,17 @@ MEAL_WITH = re.compile(r"^\W*(?:(?:a|an|some|the|any|quick|easy|healthy|light|si
                        + "|".join(sorted(map(re.escape, MEAL_WORDS), key=len, reverse=True))
                        + r")s?\s+(?:idea\s+|ideas\s+|options?\s+|recipes?\s+)?(?:" + WITH_WORDS + r")\b(?!\s+(?:my|our|his|her|their|friends?|family|the (?:kids|family|team)|"
                        r"kids|mom|mum|dad|colleagues|coworkers|co-workers)\b)(?!.*\b(?:was|were)\b)", re.IGNORECASE)
+# what follows a with-word up to where the clause ends, read as a list ("with chicken, rice and broccoli")
+WANTED_LIST = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?P<x>[a-z][a-z ,&'-]{2,80}?)(?=\s*(?:[?.!;]|$|"
+                         r"\bplease\b|\bpls\b|\bfor\b|\bfrom\b|\bin\b|\bat\b|\bon hand\b|\btonight\b|\btoday\b|"
+                         r"\bthat\b|\bwhich\b))",
+                         re.IGNORECASE)
+# "what can I make with ...", "something using lentils": an ask for dishes of those ingredients; "what can I make
+# with" says the person has them
+MAKE_WITH = re.compile(r"\bwhat (?:can|could|should|shall|do) (?:i|we) (?:make|cook|prepare|whip up|fix|do)(?: \w+)? "
+                       r"(?:with|using)\b", re.IGNORECASE)
+SOMETHING_WITH = re.compile(r"^\W*(?:(?:any|some)\s+)?(?:something|anything|ideas?|recipes?|a dish|dishes)\s+"
+                            r"(?:using|with|made with|featuring|based on)\b", re.IGNORECASE)
 WANTED = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
                     r"the\s+)?(?P<x>[a-z][a-z ]{2,30}?)(?=\s*(?:[?.!,;]|$|\bplease\b|\bfor\b|\band\b|\bor\b|\bfrom\b|"
                     r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)

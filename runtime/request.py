@@ -404,7 +404,8 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
     a clause asked as a question, where a meal word is the ask: "is a midnight snack ok?")."""
     meal_words = bool(_meal_words(clause))
     asks = bool(lx.ASK.search(clause)) or (not intake_clause and meal_words and (
-        question or _only_ask_words(clause) or bool(lx.MEAL_WITH.search(clause))))
+        question or _only_ask_words(clause) or bool(lx.MEAL_WITH.search(clause)))) or (
+        not intake_clause and bool(lx.MAKE_WITH.search(clause) or lx.SOMETHING_WITH.search(clause)))
     limits = _limits(clause)
     emphasis = [k for k, rx in lx._EMPHASIS_RX.items() if rx.search(clause)]
     home = bool(lx.FROM_HOME.search(clause))
@@ -418,12 +419,16 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
     if not intake_clause:      # "had a shake after the gym" is intake, "skipped dessert" no ask for one
         req.occasion = next((k for k, rx in lx.OCCASION_RX.items() for m in rx.finditer(clause)
                              if not lx.NEGATED_BEFORE.search(clause[:m.start()])), req.occasion)
-    for m in lx.WANTED.finditer(clause):
-        x = m.group("x").strip().lower()
-        if lx.MICRONUTRIENT.match(x):         # "a breakfast with iron": a nutrient the targets do not carry
-            _add(req.not_understood, [f"{x} (a nutrient the targets do not include)"])
-        elif not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
-            _add(req.wanted, [x])
+    listed = []
+    for m in lx.WANTED_LIST.finditer(clause):       # "with chicken, rice and broccoli": each of them
+        for x in _items(m.group("x")) if not lx.NOT_WANTED.match(m.group("x").strip()) else []:
+            if lx.MICRONUTRIENT.match(x):         # "a breakfast with iron": a nutrient the targets do not carry
+                _add(req.not_understood, [f"{x} (a nutrient the targets do not include)"])
+            elif not lx.NOT_WANTED.match(x) and not lx.FROM_HOME.search(x) and x not in lx.MEAL_WORDS:
+                listed.append(x)
+    _add(req.wanted, listed)
+    if listed and lx.MAKE_WITH.search(clause):      # "what can I make with chicken and rice": what the person has
+        home = True
     have = (lx.HAVE_FOODS.match(clause) or lx.HAVE_FOODS_IN.search(clause)) if home else None
     if have and not lx.CONDITION_RX["diabetes"].search(clause):
         _add(req.wanted, [x for x in _items(have.group("x")) if not lx.NOT_WANTED.match(x) and not re.search(

@@ -779,3 +779,17 @@ def test_a_hot_dog_on_a_bun_is_one_food_and_something_lighter_asks():
 ])
 def test_the_occasion_of_the_ask_is_read(text, occasion):
     assert parse_request(text).occasion == occasion
+
+
+@pytest.mark.parametrize("text,wanted,home", [
+    ("what can I make with chicken, rice and broccoli", ["chicken", "rice", "broccoli"], True),
+    ("dinner ideas with chicken and rice", ["chicken", "rice"], False),
+    ("something using lentils and spinach", ["lentils", "spinach"], False),
+    ("any recipes with tofu or tempeh?", ["tofu", "tempeh"], False),
+    ("what's a healthy breakfast I can make with the oats and bananas at home", ["oats", "bananas"], True),
+    ("lunch ideas with at least 40 grams protein, no fish", [], False),
+    ("dinner with my family tonight, ideas?", [], False),
+])
+def test_every_ingredient_the_ask_lists_is_wanted(text, wanted, home):
+    req = parse_request(text)
+    assert req.wanted == wanted and req.from_home == home
