@@ -49,7 +49,6 @@ ANCHOR_FOODS = 10
 BREAKFAST_EATEN_KCAL = 200.0
 
 
-
 # after exercise the next meal leans on protein as a high-protein ask does; the ISSN position stand on protein and
 # exercise (Jäger et al. 2017) puts a post-exercise dose at 20-40 g of protein
 POST_WORKOUT_REASON = "after exercise: protein emphasised as for a high-protein ask (20-40 g after training, ISSN 2017)"
@@ -318,8 +317,8 @@ def explain(answer: dict) -> str:
         t = m["target"]
         plan = ", ".join(dict.fromkeys([t["diet"].replace("_", "-"), *parsed.get("emphasis", []),    # "balanced,
                                         *([parsed["occasion"]] if parsed.get("occasion") == "post-workout" else [])]))
-        parts.append(f"For {t.get('course') or t['meal']} the target is about {t['energy_kcal']:.0f} kcal with {t['protein_g']:.0f} g "
-                     f"protein and {t['carb_g']:.0f} g carbohydrate ({plan}; sodium at most "
+        parts.append(f"For {t.get('course') or t['meal']} the target is about {t['energy_kcal']:.0f} kcal with "
+                     f"{t['protein_g']:.0f} g protein and {t['carb_g']:.0f} g carbohydrate ({plan}; sodium at most "
                      f"{t['sodium_mg_max']:.0f} mg).")
         if m["foods"]:
             parts.append("Good fits: " + ", ".join(f["name"] for f in m["foods"][:3]) + ".")
@@ -329,7 +328,8 @@ def explain(answer: dict) -> str:
             if m["relaxed"]:
                 parts.append(f"To find recipes, relaxed: {', '.join(m['relaxed'])} (tier {m['tier']}).")
         else:
-            parts.append(f"No recipe for {t.get('course') or t['meal']}: {m.get('reason') or 'none passed the constraints'}.")
+            parts.append(f"No recipe for {t.get('course') or t['meal']}: "
+                         f"{m.get('reason') or 'none passed the constraints'}.")
     if c["allergies"]:
         parts.append(f"Everything shown is free of {', '.join(c['allergies']).replace('_', ' ')} "
                      "(uncertain labels excluded).")

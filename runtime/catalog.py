@@ -309,8 +309,8 @@ class FoodCatalog:
         return self._serving_grams
 
     def pool_for(self, meal: str) -> np.ndarray:
-        """Stage 2's pool for ``meal`` (breakfast, lunch, dinner, snack, or the dessert course) as a row mask: the SQL filter
-        (``meal_ok``) and the meal's own policy (:func:`meal_pool_masks`), computed once per meal."""
+        """Stage 2's pool for ``meal`` (breakfast, lunch, dinner, snack, or the dessert course) as a row mask: the
+        SQL filter (``meal_ok``) and the meal's own policy (:func:`meal_pool_masks`), computed once per meal."""
         if not hasattr(self, "_meal_pools"):
             self._meal_pools = meal_pool_masks(self.names, self.categories, self.meal_ok)
         return self._meal_pools.get(meal, self._meal_pools["lunch"])
