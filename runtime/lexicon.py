@@ -910,7 +910,9 @@ OCCASIONS = {"dessert": r"\bdessert(?:s|-?y)?\b|\bsomething sweet\b|\bsweet (?:t
                              r"\bafter (?:a |my |the |this )?(?:\w+ )?(?:workout|gym|run|training|exercise|practice|game|match|"
                              r"swim|ride|hike|lifting|session)\b"}
 OCCASION_RX = {k: re.compile(v, re.IGNORECASE) for k, v in OCCASIONS.items()}
-# a negation before the occasion's words in its clause ("not hungry for dessert", "skipped dessert")
+# words that make a clause naming an occasion an ask ("dessert ideas", "post-workout snack options")
+IDEAS = re.compile(r"\b(?:ideas?|options?|suggestions?|recipes?|recs?)\b", re.IGNORECASE)
+# a negation in the three words before the occasion's words ("not hungry for dessert", "skipped dessert")
 NEGATED_BEFORE = re.compile(r"\b(?:no|not|never|without|skip(?:ped|ping)?|didn'?t|did not|don'?t|do not|won'?t|can'?t)\b",
                             re.IGNORECASE)
 # an exercise finished ("just finished a 10k run", "back from the gym"): the next meal is a post-workout one

@@ -409,6 +409,11 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
     limits = _limits(clause)
     emphasis = [k for k, rx in lx._EMPHASIS_RX.items() if rx.search(clause)]
     home = bool(lx.FROM_HOME.search(clause))
+    occasion = None if intake_clause else next(
+        (k for k, rx in lx.OCCASION_RX.items() for m in rx.finditer(clause)
+         if not lx.NEGATED_BEFORE.search(" ".join(re.split(r"[,;]", clause[:m.start()])[-1].split()[-3:]))), None)
+    # "dessert ideas", "something sweet?": an occasion asked about is an ask
+    asks = asks or bool(occasion and (question or lx.IDEAS.search(clause)))
     if not (asks or limits or emphasis or home):
         return False
     if not intake_clause:
@@ -416,9 +421,7 @@ def _ask(clause: str, req: ParsedRequest, intake_clause: bool, question: bool = 
         req.meals += [m for m in wanted if m not in req.meals]
     req.limits.update(limits)
     req.emphasis += [e for e in emphasis if e not in req.emphasis]
-    if not intake_clause:      # "had a shake after the gym" is intake, "skipped dessert" no ask for one
-        req.occasion = next((k for k, rx in lx.OCCASION_RX.items() for m in rx.finditer(clause)
-                             if not lx.NEGATED_BEFORE.search(clause[:m.start()])), req.occasion)
+    req.occasion = occasion or req.occasion   # not in intake ("had a shake after the gym") or negated ("no dessert")
     listed = []
     for m in lx.WANTED_LIST.finditer(clause):       # "with chicken, rice and broccoli": each of them
         for x in _items(m.group("x")) if not lx.NOT_WANTED.match(m.group("x").strip()) else []:

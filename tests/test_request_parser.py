@@ -769,6 +769,10 @@ def test_a_hot_dog_on_a_bun_is_one_food_and_something_lighter_asks():
     ("I ate a handful of almonds and a banana, what's a good post-workout meal", "post-workout"),
     ("what should I eat after my run?", "post-workout"),
     ("just finished a 10k run, what should I eat", "post-workout"),
+    # an occasion asked about is an ask ("dessert ideas", "something sweet?"); a negation far before it is not its own
+    ("not too heavy, dessert ideas", "dessert"),
+    ("I don't want anything heavy, something sweet?", "dessert"),
+    ("no nuts please what is a good dessert", "dessert"),
     # a negated dessert, or an occasion inside what was eaten, is not what the ask is for
     ("not hungry for dessert", None),
     ("skipped dessert, just had the tomato soup and a roll", None),
