@@ -937,9 +937,6 @@ MAKE_WITH = re.compile(r"\bwhat (?:can|could|should|shall|do) (?:i|we) (?:make|c
                        r"(?:with|using)\b", re.IGNORECASE)
 SOMETHING_WITH = re.compile(r"^\W*(?:(?:any|some)\s+)?(?:something|anything|ideas?|recipes?|a dish|dishes)\s+"
                             r"(?:using|with|made with|featuring|based on)\b", re.IGNORECASE)
-WANTED = re.compile(r"\b(?:" + WITH_WORDS + r"|that has|containing)\s+(?:some\s+|a\s+|an\s+|"
-                    r"the\s+)?(?P<x>[a-z][a-z ]{2,30}?)(?=\s*(?:[?.!,;]|$|\bplease\b|\bfor\b|\band\b|\bor\b|\bfrom\b|"
-                    r"\bin\b|\btonight\b|\btoday\b))", re.IGNORECASE)
 # "no X of any kind", "no X whatsoever": an allergen said this way is kept out like an allergy, and the words are
 # not part of a disliked item
 EMPHATIC_NONE = re.compile(r"\b(?:of any kind|of any sort|in any form|whatsoever)\b", re.IGNORECASE)
