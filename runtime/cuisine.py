@@ -23,12 +23,17 @@ from dataclasses import dataclass
 
 # (pattern, replacement): applied in order, whole words, case-insensitive
 ALIASES: list[tuple[str, str]] = [
+    # a food said to be both raw and cooked ("raw boiled egg", "raw maize flour boiled") was bought raw and eaten
+    # cooked: the cooked state is the food (the encoder had read "raw boiled egg" as a raw yolk)
+    (r"raw (?=(?:[\w'-]+ )*(?:boiled|cooked|fried|roasted|steamed|grilled|stewed|baked)\b)", ""),
     # "cow's milk", "cow milk yogurt": USDA names a dairy food by its animal only when it is not a cow
     (r"cow'?s?'? (?=(?:milk|curd|yogh?urt|cheese|ghee|butter)\b)", ""),
     # milk named by how it was kept or heated is whole milk as the survey tables list it ("boiled milk" had been
     # human milk)
-    (r"^(?:boiled|fresh|raw|warm|hot|heated|pasteuri[sz]ed|uht|full[- ]cream)(?: whole)? milk$", "milk, whole"),
-    (r"^(?:boiled|fresh|raw|warm|hot|heated)(?: whole)? goat'?s? milk$", "milk, goat, fluid, with added vitamin d"),
+    (r"^(?:boiled|not boiled|unboiled|fresh|raw|warm|hot|heated|pasteuri[sz]ed|uht|full[- ]cream)(?: whole)? milk$",
+     "milk, whole"),
+    (r"^(?:boiled|not boiled|unboiled|fresh|raw|warm|hot|heated)(?: whole)? goat'?s? milk$",
+     "milk, goat, fluid, with added vitamin d"),
     (r"chapp?att?is?|chapathis?|phulkas?", "chapati or roti bread"),
     (r"rotis?(?! canai)", "chapati or roti bread"),
     (r"parathas?|parottas?|roti canai", "paratha bread"),
@@ -46,13 +51,16 @@ ALIASES: list[tuple[str, str]] = [
     (r"prawns?", "shrimp"),
     (r"minced meat|mince", "ground beef"),
     # American shorthand the SR Legacy names spell out
-    (r"(?:diet|sugar[- ]free|zero[- ]sugar|no[- ]sugar) (?:pepper(?:-type)? )?(?:colas?|cokes?|pepsi|sodas?|soft drinks?)",
+    (r"(?:diet|sugar[- ]free|zero[- ]sugar|no[- ]sugar) (?:pepper(?:-type)? |vanilla |cherry |lemon |lime )?"
+     r"(?:colas?|cokes?|pepsi|sodas?|soft drinks?)",
      "diet soft drink, carbonated beverage, low calorie, cola or pepper-type"),
     (r"pepper(?:-type)? (?:soft drinks?|sodas?)|dr\.? ?pepper", "pepper-type soft drink"),
     (r"whole milk", "milk, whole, 3.25% milkfat"),
     (r"(?<!honey )(?<!hot )mustard(?! greens| seeds?| oil| sauce| powder| spinach| dressing)", "mustard, prepared, yellow"),
     (r"crisps", "potato chips"),
-    (r"(?<!cheese )curd", "yogurt, plain, whole milk"),          # Indian curd is set whole-milk yogurt
+    # soybean curd is tofu; Indian curd is set whole-milk yogurt (a "soybean curd" had been a yogurt)
+    (r"(?:soy ?bean|soya?|bean) curd", "soybean curd"),
+    (r"(?<!cheese )(?<!bean )curd", "yogurt, plain, whole milk"),
     (r"dh?als?|dh?aal", "lentils, cooked"),
     (r"red gram|pigeon peas?|toor|arhar", "pigeon peas"),
     (r"bengal gram|chana|garbanzos?", "chickpeas"),
@@ -71,13 +79,13 @@ ALIASES: list[tuple[str, str]] = [
     (r"white rolls?|bread rolls?|buns?(?= of bread)", "rolls, dinner, plain"),
     (r"unleavened (?:corn )?bread(?: made (?:from|with) corn)?", "tortillas, corn"),
     (r"donuts?", "doughnuts"),
-    (r"coca[ -]cola|coke|cola[- ]type drinks?|cola drinks?", "carbonated beverage, cola"),
+    (r"coca[ -]cola|coke|cola[- ]type drinks?|cola drinks?|^carbonated colas?$", "carbonated beverage, cola"),
     (r"sticky rice|glutinous rice", "rice, white, glutinous, cooked"),
     (r"roasted corn|roasted maize|corn on the cob|green maize|green corn", "corn, sweet, yellow, cooked"),
     # maize eaten as a grain, boiled or grilled, is cooked corn, not the dry grain ("boiled white maize")
     (r"(?:boiled|grilled|fresh(?: grilled)?|grilled fresh) (?:white |yellow )?corn(?: grains?)?"
      r"(?! flour| meal| porridge| bread| grits)", "corn, sweet, yellow, cooked"),
-    (r"^(?:white |yellow )?(?:corn |hominy )?grits$", "grits, cooked, corn or hominy"),
+    (r"^(?:boiled |cooked )?(?:white |yellow )?(?:corn |hominy )?grits$", "grits, cooked, corn or hominy"),
     (r"sultanas?", "raisins"),
     (r"(?<!sweetened )(?:tap water|mineral water|spring water|drinking water|plain water|boiled water)", "water, tap"),
     (r"unsweetened (?:bottled )?water|plain bottled water|still water|"
@@ -96,7 +104,8 @@ ALIASES: list[tuple[str, str]] = [
     (r"semi[- ]skim(?:med)? milk", "milk, reduced fat (2%)"),
     (r"broiled fish", "fish, baked or broiled, cooked, dry heat"),
     (r"cowpeas?(?! lea| tips?| pods?)", "cowpeas, common, mature seeds"),
-    (r"(?:cooked|boiled) lentils", "lentils, mature seeds, cooked, boiled"),
+    (r"(?:cooked|boiled)(?: fresh| dried| dry| red| green| brown| yellow| split)? lentils",
+     "lentils, mature seeds, cooked, boiled"),
     (r"coffee beans?", "coffee, brewed"),
     (r"salt(?:y|ed)? sticks|pretzel sticks", "pretzels, hard"),
     (r"corn ?bread", "bread, cornbread"),
@@ -115,6 +124,9 @@ ALIASES: list[tuple[str, str]] = [
     (r"cooking oil|vegetable oil", "vegetable oil"),
     (r"table salt|iodi[sz]ed salt", "salt, table"),
     (r"white sugar|granulated sugar|table sugar|cane sugar", "sugars, granulated"),
+    # jaggery, panela and piloncillo are unrefined cane sugar: brown sugar is USDA's nearest ("jaggery" had been a
+    # peach cobbler)
+    (r"jaggery|gur|panela|piloncillo|rapadura", "sugars, brown"),
     # sugar boiled into a dish or a drink is the sugar; "high gluten" flour's bread is white bread, not gluten-free
     (r"^(?:boiled|cooked|melted) (?:white )?sugar$", "sugars, granulated"),
     (r"\bhigh[- ]gluten(?: white)?(?= bread)", "white"),
@@ -144,6 +156,57 @@ ALIASES: list[tuple[str, str]] = [
      r"(?!bread)(chicken|turkey|lamb|beef|fish|vegetables?|meat|kefta|mutton|goat)", r"\1\2 stew"),
     (r"\s+(?:with|and) (?:some |mixed |a few )?spices$", ""),
     (r"coconut (?:flesh|kernel|pulp)", "coconut meat, raw"),
+    # names the encoder reads as another food: pig meat as pork skin, a brined cheese as brie, sucrose as
+    # saccharin, Milo as a cocktail, a drinking-chocolate powder as the made-up drink, sugarcane as raw corn,
+    # chives as chitterlings, a stock cube as fish stock
+    (r"pig meat|pig'?s meat|swine meat", "pork"),
+    # raw rice is white rice, not wild rice; caffeinated cola is cola; grains, dry peas and plain breads by
+    # their USDA names (the encoder had read "wheat grain" as rye, "dry garden peas" as boiled snow peas,
+    # "refined white bread" as whole-grain white and "sandwich bread" as an egg sandwich)
+    (r"^(?:raw|uncooked)(?: white| polished)? rice$|^rice,? raw$", "rice, white, long-grain, regular, raw, enriched"),
+    (r"caffeinated colas?", "carbonated beverage, cola"),
+    (r"(?<!whole )(?<!whole-)(?:raw )?(?:common )?wheat grains?(?! bread| flour| cereal| pasta| crackers?)",
+     "wheat, hard red winter"),
+    (r"dry (?:garden |green |yellow |split )?peas", "peas, split, mature seeds, raw"),
+    (r"refined white bread|white sandwich bread|sandwich bread|sliced (?:white )?bread", "bread, white"),
+    (r"broad beans?|fava beans?|faba beans?", "broadbeans (fava beans)"),
+    (r"(?:[\w-]+ )*formula powder|powdered (?:infant |follow[- ]on )?formula", "infant formula, powder"),
+    # a plain omelet is the egg dish (not an omelet's meat filling); shrimp crackers are the puffed snack; instant
+    # rice vermicelli is eaten made up; regular water is water; sheep meat is lamb
+    (r"^(?:plain |egg |chicken egg )?omel(?:et|ette)s?$", "egg, whole, cooked, omelet"),
+    (r"(?:shrimp|prawn|fish) (?:crackers?|chips)|krupuk|kerupuk|keropok", "snacks, shrimp cracker"),
+    (r"(?:instant )?rice vermicelli", "rice noodles, cooked"),
+    (r"^(?:regular|plain|normal|ordinary|still) water$", "water, tap"),
+    (r"sheep(?:'?s)? meat|sheep", "lamb"),
+    # a butter cookie is a butter cookie, not a peanut-butter one; a coffee "3 in 1" is the sweetened instant mix;
+    # a clear soup is a broth; meat cooked in coconut milk or curry is that meat's curry (not coconut milk)
+    (r"(?<!peanut )butter cookies?|butter biscuits?", "cookie, butter or sugar"),
+    (r"nescaf[eé] 3[- ]in(?:[- ]1)?|3[- ]in[- ]1(?: coffee)?(?: mix)?|coffee mix(?: powder)?",
+     "beverages, coffee, instant, mocha, sweetened"),
+    (r"^clear soup$|^clear broth$", "soup, broth"),
+    (r"^(chicken|beef|pork|fish|lamb|mutton|goat|duck|shrimp|prawns?)(?: [\w-]+)? (?:cooked|simmered|stewed|braised) "
+     r"(?:in|with) (?:[\w-]+ )?(?:coconut milk|curry(?: sauce)?)$", r"\1 curry"),
+    # pork sautéed in a pan is cooked pork, not salt pork (cured fatback, the encoder's pick)
+    (r"(?:saut[ée]ed|stir[- ]fried|pan[- ]fried) pork(?! (?:liver|ham|loin|chop|belly|skin|plate|ribs?|sausage))",
+     "pork, ns as to cut, cooked, ns as to fat eaten"),
+    (r"briny(?: white)?(?: cheese)?|brine cheese", "cheese, feta"),
+    (r"^(?:white )?sucrose$", "sugars, granulated"),
+    (r"^hot ?dogs?$", "hot dog"),
+    (r"(?:reconstituted |prepared )milo(?: malt)?(?: beverage| drink)?|milo (?:malt )?(?:beverage|drink)|"
+     r"milo,? (?:ready[- ]to[- ]drink|rtd|packet drink|in a (?:can|packet|carton))",
+     "malted drink mix, chocolate, powder, prepared with whole milk"),
+    (r"milo(?: powder)?", "malted drink mix, chocolate, powder"),
+    # Caribbean macaroni pie is baked macaroni and cheese, not a fruit pie; plain or boiled dumplings are flour
+    # dumplings, not the vegetable-filled kind
+    (r"macaroni pie", "macaroni or noodles with cheese"),
+    (r"^(?:boiled |fried |plain |flour )?dumplings?$", "dumpling, plain"),
+    (r"(?:hot chocolate|drinking chocolate|chocolate drink|cocoa drink)(?: mix)? powder|"
+     r"(?:hot chocolate|cocoa) (?:drink )?mix powder", "cocoa mix, powder"),
+    (r"(?:raw |fresh )?(?:sugar ?canes?|sorghum canes?|sweet sorghum(?: canes?| stalks?)?)", "sugar cane beverage"),
+    (r"(?:steamed |boiled |fresh |raw )?chives", "chives, raw"),
+    (r"(?:beef |chicken |vegetable |meat )?(?:stock|bouillon) (?:cubes?|granules?|granulate|powder)|"
+     r"royco(?: seasoning)?|maggi cubes?", "soup, beef broth or bouillon, powder, dry"),
+    (r"(?:liquid |potassium |liquid potassium )+salt", "salt, table"),
     # a bhaji of Maharashtra and Karnataka is a vegetable or pulse cooked dry with oil (an onion bhaji is a fritter)
     (r"^(?!onion )(?!.*\b(?:lentils|pigeon peas|cowpeas|chickpeas|beans|gram)\b)(.+?) bhajis?$", r"\1, cooked, fat added"),
 ]
@@ -165,8 +228,10 @@ SR_ALIASES: list[tuple[str, str]] = [
     (r"cow'?s?'? (?=(?:milk|curd|yogh?urt|cheese|ghee|butter)\b)", ""),
     # milk named by how it was kept or heated is whole milk as the survey tables list it ("boiled milk" had been
     # human milk)
-    (r"^(?:boiled|fresh|raw|warm|hot|heated|pasteuri[sz]ed|uht|full[- ]cream)(?: whole)? milk$", "milk, whole"),
-    (r"^(?:boiled|fresh|raw|warm|hot|heated)(?: whole)? goat'?s? milk$", "milk, goat, fluid, with added vitamin d"),
+    (r"^(?:boiled|not boiled|unboiled|fresh|raw|warm|hot|heated|pasteuri[sz]ed|uht|full[- ]cream)(?: whole)? milk$",
+     "milk, whole"),
+    (r"^(?:boiled|not boiled|unboiled|fresh|raw|warm|hot|heated)(?: whole)? goat'?s? milk$",
+     "milk, goat, fluid, with added vitamin d"),
     (r"(?:low[- ]?fat|1%) chocolate milk", "milk, chocolate, lowfat"),
     (r"(?:reduced[- ]fat|2%) chocolate milk", "milk, chocolate, fluid, commercial, reduced fat"),
     (r"(?:fat[- ]free|nonfat|skim) chocolate milk", "milk, chocolate, fat free"),
@@ -265,7 +330,7 @@ DISHES: list[Dish] = [
          (("corn flour, whole-grain, white", 0.37), ("water, tap", 0.63)), 400),
     Dish("stiff maize porridge", r"nshima|sadza|pap|banku|kenkey|stiff (?:corn|maize)(?: grain)? porridge",
          (("corn flour, whole-grain, white", 0.30), ("water, tap", 0.70)), 400),
-    Dish("soft maize porridge", r"soft (?:corn|maize)(?: grain)? porridge|uji|maize gruel|corn gruel|atole",
+    Dish("soft maize porridge", r"soft (?:corn|maize)(?: grain)? porridge|uji|maize gruel|corn gruel|atole|pinol",
          (("corn flour, whole-grain, white", 0.12), ("water, tap", 0.88)), 300),
     Dish("maize porridge", r"(?:corn|maize)(?: grain)?(?: meal| flour)? porridge|porridge (?:of|made (?:from|with)) (?:hard )?(?:corn|maize)",
          (("corn flour, whole-grain, white", 0.37), ("water, tap", 0.63)), 350),
@@ -287,6 +352,14 @@ DISHES: list[Dish] = [
          r"khao niew|khao niao",
          (("rice, white, glutinous, uncooked", 0.60), ("water, tap", 0.40)), 150, always=True),
     Dish("injera", r"injera|enjera", (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 150),
+    # a maize bread of East Africa (Ethiopia's kita and ye'bokolo dabo) is flour and water baked, about half
+    # water like injera; USDA's "Cornbread, made from home recipe" is the American quick bread with sugar, egg,
+    # milk and fat, a third richer. Written "corn bread" (two words; American meals write "cornbread")
+    Dish("maize bread", r"(?:(?:un)?leavened )?(?:sorghum and )?corn(?: and (?:wheat|sorghum|millet))?(?: flour)? bread",
+         (("corn flour, whole-grain, white", 0.50), ("water, tap", 0.50)), 100, always=True),
+    # pelau (the Eastern Caribbean's one-pot rice): rice, pigeon peas and stewed chicken, about 3 : 1 : 1
+    Dish("pelau", r"(?:meat |chicken )?pelau",
+         (("rice, white, cooked", 0.60), ("pigeon peas, cooked", 0.20), ("chicken, stewed", 0.20)), 300, always=True),
     Dish("fritters", r"fritters?|mandazi|puff[- ]puff|beignets?|mahamri|vitumbua",
          (("wheat flour, white, all-purpose, enriched", 0.45), ("sugars, granulated", 0.08),
           ("vegetable oil", 0.17), ("water, tap", 0.30)), 100),
@@ -306,6 +379,9 @@ DISHES: list[Dish] = [
          (("tea, black, brewed", 0.95), ("sugars, granulated", 0.05)), 240),
     Dish("tea with milk", r"(?:tea with (?:\w+ )?milk|milk tea|chai)(?: and sugar)?",
          (("tea, black, brewed", 0.78), ("milk, whole", 0.18), ("sugars, granulated", 0.04)), 240),
+    # before the general "coffee with … milk" below, which would otherwise take it
+    Dish("coffee with condensed milk", r"coffee with (?:sweetened )?condensed milk",
+         (("coffee, brewed", 0.85), ("milk, canned, condensed, sweetened", 0.15)), 240, always=True),
     Dish("coffee with milk and sugar", r"coffee (?:mixed |made )?with (?:\w+ )?milk and sugar",
          (("coffee, brewed", 0.57), ("milk, whole", 0.38), ("sugars, granulated", 0.05)), 240),
     Dish("coffee with milk", r"caf[eé] au lait|caf[eé] con leche|coffee with (?:\w+ )?milk|white coffee",
@@ -314,8 +390,6 @@ DISHES: list[Dish] = [
     # 12 fl oz when no size is said
     Dish("latte", r"(?:caf(?:f[eè]|e) )?lattes?", (("coffee, brewed, espresso", 0.2), ("milk, reduced fat", 0.8)), 350),
     Dish("cappuccino", r"cappuccinos?", (("coffee, brewed, espresso", 0.33), ("milk, reduced fat", 0.67)), 350),
-    Dish("coffee with condensed milk", r"coffee with (?:sweetened )?condensed milk",
-         (("coffee, brewed", 0.85), ("milk, canned, condensed, sweetened", 0.15)), 240, always=True),
 ]
 _DISH_RE = [(d, re.compile(rf"\b(?:{d.pattern})\b", re.IGNORECASE)) for d in DISHES]
 
@@ -351,11 +425,24 @@ def _bun_dish(phrase: str) -> Dish | None:
     return Dish("sandwich", "sandwich", ((m.group("bread"), 0.45), (f"{filling} {rest}".strip(), 0.55)), 120)
 
 
+# "bread with ham", "a baguette with salami": the bread named first and a savoury filling after, a sandwich too
+# (the encoder had read "bread with ham" as ham alone); a sweet roll with frosting or bread with a spread is not
+BREAD_WITH = re.compile(r"^(?:an?\s+|some\s+)?(?P<bread>(?:[\w%-]+\s+){0,2}(?:bread|baguette|roll|bun)s?)\s+"
+                        r"(?:with|filled with|topped with)\s+(?P<filling>[a-z][\w' -]+)$", re.IGNORECASE)
+_FILLING = re.compile(r"^(?:(?:[\w-]+\s+){0,2})(?:ham|salami(?:-type sausage)?|sausages?|mortadell?a|bologna|chorizo|"
+                      r"cheese|tuna|sardines?|eggs?|omelet(?:te)?|chicken|turkey|beef|meat|pork|bacon|pat[eé]|"
+                      r"salmon|fish|avocado)$", re.IGNORECASE)
+_SWEET_BREAD = re.compile(r"\b(?:cinnamon|sweet|raisin|banana|brioche|honey)\b", re.IGNORECASE)
+
+
 def sandwich_dish(phrase: str) -> Dish | None:
     """A sandwich as its filling and its bread (white bread when none is named), or ``None``."""
     bun = _bun_dish(phrase)
     if bun is not None:
         return bun
+    bw = BREAD_WITH.match(phrase.strip())
+    if bw and _FILLING.match(bw.group("filling").strip()) and not _SWEET_BREAD.search(bw.group("bread")):
+        return Dish("sandwich", "sandwich", ((bw.group("bread"), 0.5), (bw.group("filling").strip(), 0.5)), 150)
     m = SANDWICH.match(phrase.strip())
     if not m or not re.search(r"[a-z]{3,}", m.group("filling"), re.IGNORECASE) or \
             re.search(r"ice cream|cookie|wafer|cracker|cake", m.group("filling"), re.IGNORECASE):

@@ -625,3 +625,90 @@ def test_a_food_whose_match_already_has_its_dressing_takes_the_oils_grams():
     plain = [item("Lettuce, raw", 90.0, 13.0), item("Olive oil", 10.0, 88.0)]
     fold_dressing(plain)
     assert [it.grams for it in plain] == [90.0, 10.0]           # a plain food keeps the oil it was named with
+
+
+def test_an_animals_part_or_a_dish_with_meat_the_mention_does_not_name_is_ordered_down():
+    from runtime.stages.ground import part_unsaid
+    assert part_unsaid("fried beef", "Beef liver, fried") == 1.0
+    assert part_unsaid("boiled beef", "Beef, cow head, cooked") == 1.0
+    assert part_unsaid("boiled pork", "Pork skin, boiled") == 1.0
+    assert part_unsaid("boiled pork", "Pork, pig's feet, cooked") == 1.0
+    assert part_unsaid("cooked black beans", "Black beans with meat") == 1.0
+    # the part or the meat said, and the words that only qualify a cut, are no part
+    assert part_unsaid("fried chicken liver", "Chicken liver, fried") == 0.0
+    assert part_unsaid("fried pork skin", "Pork skin, boiled") == 0.0
+    assert part_unsaid("black beans with beef", "Black beans with meat") == 0.0
+    assert part_unsaid("boiled kidney beans", "Beans, kidney, all types, mature seeds, cooked, boiled") == 0.0
+    assert part_unsaid("stewed chicken", "Chicken, NS as to part, stewed, skin eaten") == 0.0
+    # a part said by another word, or any part said
+    assert part_unsaid("pig trotters in pinaksiw", "Pork, pig's feet, pickled") == 0.0
+    assert part_unsaid("pig slaughtering products", "Pork, pig's hocks, cooked") == 0.0
+    assert part_unsaid("dried Jew's mallow leaves", "Jew's ear, (pepeao), raw") == 0.0   # a fungus, no animal
+    assert part_unsaid("beef", "Tongue") == 1.0
+    assert part_unsaid("calabrese pizza", "Pizza, with meat, whole wheat thin crust") == 0.0
+
+
+def test_a_name_that_adds_what_the_mention_leaves_out_is_ordered_down():
+    from runtime.stages.ground import left_out_unsaid
+    assert left_out_unsaid("plain black tea without sugar", "Tea, iced, brewed, black, pre-sweetened with sugar") == 1.0
+    assert left_out_unsaid("boiled okra without added salt", "Okra, cooked, boiled, drained, with salt") == 1.0
+    assert left_out_unsaid("boiled okra without added salt", "Okra, cooked, boiled, drained, without salt") == 0.0
+    assert left_out_unsaid("black tea", "Tea, iced, brewed, black, pre-sweetened with sugar") == 0.0
+
+
+def test_aliases_for_foods_the_encoder_read_as_another():
+    assert alias_phrase("raw boiled egg") == "boiled egg"            # bought raw, eaten boiled: not a raw yolk
+    assert alias_phrase("raw maize flour boiled") == "corn flour boiled"
+    assert alias_phrase("raw chicken egg") == "egg, whole, raw"      # raw alone stays raw
+    assert alias_phrase("stir-fried soybean curd") == "stir-fried soybean curd"
+    assert alias_phrase("cow curd") == "yogurt, plain, whole milk"
+    assert alias_phrase("boiled pig meat") == "boiled pork"
+    assert alias_phrase("sautéed pork") == "pork, ns as to cut, cooked, ns as to fat eaten" and alias_phrase("sautéed pork liver") == "sautéed pork liver"
+    assert alias_phrase("boiled white corn grits") == "grits, cooked, corn or hominy"
+    assert alias_phrase("briny cow cheese") == "cheese, feta"
+    assert alias_phrase("Milo powder") == alias_phrase("Milo") == "malted drink mix, chocolate, powder"
+    assert "prepared" in alias_phrase("Milo ready-to-drink") and "prepared" in alias_phrase("reconstituted Milo malt beverage")
+    assert alias_phrase("hot chocolate powder") == "cocoa mix, powder"
+    assert alias_phrase("raw sorghum cane") == alias_phrase("raw sugarcane") == "sugar cane beverage"
+    assert alias_phrase("steamed chives") == "chives, raw"
+    assert alias_phrase("beef stock cube") == alias_phrase("Royco") == "soup, beef broth or bouillon, powder, dry"
+    assert alias_phrase("liquid potassium salt") == "salt, table"
+    assert "low calorie" in alias_phrase("diet vanilla coke")
+    assert alias_phrase("carbonated cola") == "carbonated beverage, cola"
+    # the condensed-milk coffee is its own dish, not the general coffee with milk
+    assert match_dish("coffee with condensed milk").name == "coffee with condensed milk"
+    assert match_dish("coffee with sweetened condensed milk").name == "coffee with condensed milk"
+    assert match_dish("coffee with whole milk").name == "coffee with milk"
+    assert alias_phrase("raw rice") == "rice, white, long-grain, regular, raw, enriched"   # not wild rice
+    assert alias_phrase("caffeinated cola") == "carbonated beverage, cola"
+    assert alias_phrase("decaffeinated cola") == "decaffeinated cola"
+    assert alias_phrase("wheat grain") == "wheat, hard red winter"
+    assert alias_phrase("whole wheat grain bread") == "whole wheat grain bread"
+    assert alias_phrase("sandwich bread") == alias_phrase("refined white bread") == "bread, white"
+    assert alias_phrase("follow-on formula powder") == "infant formula, powder"
+
+
+def test_a_fried_form_of_a_boiled_food_and_the_fat_of_a_meat_are_ordered_down():
+    from runtime.stages.ground import fried_unsaid, part_unsaid
+    assert fried_unsaid("boiled carp", "Carp, coated, fried") == 1.0
+    assert fried_unsaid("boiled carp", "Carp, steamed or poached") == 0.0
+    assert fried_unsaid("stir-fried common carp", "Carp, coated, fried") == 0.0
+    assert fried_unsaid("carp", "Carp, coated, fried") == 0.0
+    assert part_unsaid("fresh boiled lamb", "Lamb, Australian, imported, fresh, separable fat, cooked") == 1.0
+    assert part_unsaid("raw high-fat beef", "Beef, carcass, separable lean and fat, choice, raw") == 0.0
+    assert alias_phrase("omelet") == "egg, whole, cooked, omelet"
+    assert alias_phrase("shrimp crackers") == "snacks, shrimp cracker"
+    assert alias_phrase("boiled fresh lentils") == "lentils, mature seeds, cooked, boiled"
+
+
+def test_bread_named_before_its_filling_is_a_sandwich_and_more_cuisine_words():
+    assert match_dish("bread with ham").parts == (("bread", 0.5), ("ham", 0.5))
+    assert match_dish("white bread with butter") is None and match_dish("toast with peanut butter") is None
+    assert alias_phrase("butter cookie") == "cookie, butter or sugar"
+    assert alias_phrase("jaggery") == alias_phrase("panela") == "sugars, brown"
+    assert alias_phrase("peanut butter cookie") == "peanut butter cookie"
+    assert alias_phrase("Nescafe 3 in") == alias_phrase("3-in-1 coffee") == "beverages, coffee, instant, mocha, sweetened"
+    assert alias_phrase("chicken cooked in coconut milk") == "chicken curry"
+    assert match_dish("pinol beverage").name == "soft maize porridge"
+    assert match_dish("cinnamon roll with frosting") is None and match_dish("bread with sesame seeds") is None
+    assert match_dish("bread with salami-type sausage").name == "sandwich"

@@ -306,6 +306,61 @@ ALCOHOL_SAID = re.compile(r"\b(?:alcoholic|alcohol|spiked|wine|beer|rum|vodka|gi
 _LEFT_OUT = re.compile(r"\b(?:no|without)\s+(?:any\s+|added\s+)?([a-z]+)|\b([a-z]+)[- ]free\b", re.IGNORECASE)
 
 
+# the organs and other parts of an animal sold as foods of their own ("Beef liver, fried", "Beef, cow head",
+# "Pork skin, boiled", "Pork, pig's feet"): not what a mention that names the meat plainly means ("fried beef",
+# "boiled pig meat"); and a dish of beans "with meat" is not boiled beans
+VARIETY_MEAT = re.compile(r"\b(?:liver|livers|heart|hearts|tongue|kidney(?!\s+beans?)|kidneys|tripe|gizzards?|"
+                          r"chitterlings|brains?|giblets|head|feet|foot|hocks?|ears?|tail|oxtail|sweetbreads?|lungs?|"
+                          r"spleen|blood|intestines?|stomach|cracklings?|rinds?)\b|\bskin(?= only\b)|"
+                          r"^(?:pork|chicken|turkey) (skin)\b|\bseparable (fat)\b", re.IGNORECASE)
+# a part counts only in an animal's food (not "Jew's ear", a fungus), or as the name's own family ("Tongue")
+ANIMAL = re.compile(r"\b(?:beef|pork|pig'?s?|chicken|turkey|lamb|veal|goat|mutton|duck|goose|calf|cow|ox|sheep|hog|"
+                    r"game|venison|poultry)\b", re.IGNORECASE)
+# the mention's words that name the same part, or any part
+PART_SAID = {"feet": {"trotter", "foot", "feet", "hock"}, "foot": {"trotter", "foot", "feet"},
+             "hock": {"hock", "trotter", "knuckle"}, "skin": {"skin", "rind", "crackling", "chicharron"},
+             "rind": {"skin", "rind", "crackling", "chicharron"}, "tripe": {"tripe", "stomach"}}
+ANY_PART_SAID = re.compile(r"\b(?:offal|organs?|variety meats?|innards|slaughter(?:ing)?|by-?products?|entrails)\b",
+                           re.IGNORECASE)
+BEANS_WITH_MEAT = re.compile(r"\bbeans?\b.*\bwith meat\b", re.IGNORECASE)
+MEAT_SAID = re.compile(r"\b(?:meat|beef|pork|chicken|lamb|mutton|goat|turkey|sausage|ham|bacon|chorizo|fish)\b",
+                       re.IGNORECASE)
+
+
+# a food boiled, steamed or stewed is not its fried, coated or breaded form ("boiled carp" had been "Carp,
+# coated, fried")
+MOIST_COOKED = {"boiled", "steamed", "stewed", "poached", "simmered", "braised"}
+FRIED_NAME = {"fried", "coated", "breaded", "battered", "floured"}
+
+
+def fried_unsaid(phrase: str, name: str) -> float:
+    """1 when the mention says the food was cooked in water or steam and names no frying, and ``name`` is a fried,
+    coated or breaded form; else 0."""
+    pw = {w.lower() for w in _WORD.findall(phrase.lower())}
+    if not pw & MOIST_COOKED or pw & (FRIED_NAME | {"stir-fried", "deep-fried", "pan-fried", "fry"}):
+        return 0.0
+    return float(bool({w.lower() for w in _WORD.findall(name.lower())} & FRIED_NAME))
+
+
+def part_unsaid(phrase: str, name: str) -> float:
+    """1 when ``name`` is an organ or other part of an animal the mention does not name ("Beef liver, fried" for
+    "fried beef"), or beans "with meat" where the mention names no meat ("Black beans with meat" for "cooked black
+    beans"); else 0."""
+    if BEANS_WITH_MEAT.search(name) and not MEAT_SAID.search(phrase):
+        return 1.0
+    if ANY_PART_SAID.search(phrase):
+        return 0.0
+    said = {singular(w) for w in _WORD.findall(phrase.lower())}
+    family = name.split(",")[0].strip().lower()
+    for m in VARIETY_MEAT.finditer(name):
+        part = singular(next((g for g in m.groups() if g), m.group(0)).lower())
+        if not (ANIMAL.search(name) or singular(family) == part):
+            continue
+        if not (PART_SAID.get(part, {part}) & said):
+            return 1.0
+    return 0.0
+
+
 def _left_out(text: str) -> set[str]:
     return {singular((a or b).lower()) for a, b in _LEFT_OUT.findall(text)}
 
@@ -322,15 +377,22 @@ def left_out_unsaid(phrase: str, name: str) -> float:
     if "liquid from" in low and not re.search(r"\b(?:liquid|broth|water|juice)\b", phrase, re.IGNORECASE):
         return 1.0
     said = {singular(w) for w in _WORD.findall(phrase.lower())} - _left_out(phrase)
-    return float(bool(_left_out(low) & said))
+    if _left_out(low) & said:
+        return 1.0
+    # and the other way: the mention leaves out what the name adds ("black tea without sugar" is not "Tea, …,
+    # pre-sweetened with sugar"; "okra without added salt" is not "Okra, …, with salt")
+    dropped = _left_out(phrase) - _left_out(low)
+    return float(any(re.search(rf"\b(?:with|sweetened with)\s+(?:added\s+)?{re.escape(w)}s?\b", low) for w in dropped))
 
 
 def cuisine_order_penalty(phrase: str, name: str, carb_per_100g: float) -> float:
     """How far a meal description's mention pushes candidate ``name`` down the order: a condiment it does not
     name, a food the name adds ("boiled rice" is not rice with milk), and a version that leaves out what the
-    mention has ("meatballs" are not "Meatballs, meatless")."""
+    mention has ("meatballs" are not "Meatballs, meatless") or the other way, and an animal's part the mention
+    does not name ("fried beef" is not beef liver), and a fried form of a boiled food."""
     return (NAME_HEAD_PENALTY * condiment_unsaid(phrase, name) + ADDITION_PENALTY * unasked_additions(phrase, name)
-            + LEFT_OUT_PENALTY * left_out_unsaid(phrase, name))
+            + LEFT_OUT_PENALTY * (left_out_unsaid(phrase, name) + part_unsaid(phrase, name))
+            + STATE_PENALTY * fried_unsaid(phrase, name))
 
 
 def grounding_verdict(query: str, name: str, score: float, kb_setting: str,
