@@ -14,6 +14,7 @@ import numpy as np
 
 from runtime.allergens import ALIASES
 from runtime.catalog import ALLERGEN_KEYS, contains_any
+from runtime.meal_parser import singular
 
 FOOD_LOW_SODIUM_MG_100G = 400.0     # FDA "low sodium" is 140 mg/serving; per 100 g the pool keeps ≤ 400 mg
 FOOD_LOW_SODIUM_MG_SERVING = 480.0  # and per household serving (FDA's "healthy" ceiling for one food): 1 cup of
@@ -77,8 +78,12 @@ def within_limits(per_serving: dict[str, np.ndarray], limits: dict[str, float]) 
 
 
 def words_rx(words: set[str]) -> re.Pattern | None:
-    """A word-boundary pattern matching any of ``words`` (plural-tolerant); ``None`` for no words."""
-    return re.compile(r"\b(?:" + "|".join(re.escape(w) for w in sorted(words)) + r")s?\b", re.IGNORECASE) if words else None
+    """A word-boundary pattern matching any of ``words`` (plural-tolerant both ways: "eggs" matches "Bread, egg",
+    "egg" matches "Eggs, scrambled"); ``None`` for no words."""
+    if not words:
+        return None
+    forms = sorted({f for w in words for f in (w.lower().strip(), singular(w)) if f}, key=lambda f: (-len(f), f))
+    return re.compile(r"\b(?:" + "|".join(re.escape(f) for f in forms) + r")(?:s|es)?\b", re.IGNORECASE)
 
 
 # words of a wanted phrase that say how a food is kept, not which food ("frozen peas", "canned tomatoes")
@@ -139,6 +144,19 @@ def _names_meat_class(texts: list[str], word: str) -> np.ndarray:
     if word == "poultry":
         return np.array([bool(rx.search(t)) for t in texts])
     return np.array([bool(rx.search(_OTHER_VERSION.sub(" ", t))) and not _MEATLESS.search(t) for t in texts])
+
+
+def wanted_rows(texts: list[str], phrase: str, allergen: np.ndarray | None = None) -> np.ndarray:
+    """Rows that are what a wanted ``phrase`` names: a class word ("fish", "seafood", "nuts") by the rows' allergen
+    labels (a salmon fillet is fish, fish-shaped crackers are not), a meat class ("poultry", "red meat") by its
+    members' names, anything else by every word of the phrase (:func:`names_all_words`)."""
+    w = phrase.lower().strip()
+    keys = sorted(ALIASES.get(w, ())) if w in DISLIKE_CLASS_WORDS else []
+    if keys and allergen is not None:
+        return contains_any(allergen, keys)
+    if w in MEAT_CLASS_DISLIKES:
+        return _names_meat_class(texts, w)
+    return names_all_words(texts, phrase)
 
 
 def disliked_allergens(dislikes: set[str]) -> set[str]:

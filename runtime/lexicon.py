@@ -910,6 +910,11 @@ OCCASIONS = {"dessert": r"\bdessert(?:s|-?y)?\b|\bsomething sweet\b|\bsweet (?:t
                              r"\bafter (?:a |my |the |this )?(?:\w+ )?(?:workout|gym|run|training|exercise|practice|game|match|"
                              r"swim|ride|hike|lifting|session)\b"}
 OCCASION_RX = {k: re.compile(v, re.IGNORECASE) for k, v in OCCASIONS.items()}
+# hungry again after a meal: what is asked is for now, a snack, not the next meal of the day ("had a salad for
+# lunch and I'm still hungry, something filling" had planned a dinner)
+STILL_HUNGRY = re.compile(r"\b(?:still|again) (?:hungry|starving|peckish|famished)\b|\bhungry again\b|"
+                          r"\bnot (?:full|satisfied)(?: yet)?\b|\bdidn'?t fill me(?: up)?\b|\bwasn'?t (?:enough|filling)\b",
+                          re.IGNORECASE)
 # words that make a clause naming an occasion an ask ("dessert ideas", "post-workout snack options")
 IDEAS = re.compile(r"\b(?:ideas?|options?|suggestions?|recipes?|recs?)\b", re.IGNORECASE)
 # a negation in the three words before the occasion's words ("not hungry for dessert", "skipped dessert")

@@ -703,6 +703,9 @@ def parse_request(text: str) -> ParsedRequest:
         req.clauses.append(Clause(clause, _classify(clause, req, question)))
     if mixed:      # the other language's allergies and conditions, read over the whole text as typed (no respelling)
         _foreign_facts(text.replace("’", "'"), req, keys=("allergies", "conditions", "diets"))
+    if not req.meals and lx.STILL_HUNGRY.search(clean) and any(c.kind == "ask" for c in req.clauses):
+        req.meals.append("snack")        # "… and I'm still hungry, something filling": a snack now
+        req.notes.append("read 'still hungry' as a snack now")
     if all(c.kind in ("filler", "not_understood") for c in req.clauses) and not req.not_understood:
         req.not_understood.append(clean)      # nothing in it to act on: say so rather than guess a meal
     return req

@@ -108,6 +108,19 @@ def test_meat_class_dislikes_name_their_members(dislike, gone, kept):
     assert not ok[:len(gone)].any() and ok[len(gone):].all()
 
 
+@pytest.mark.parametrize("dislike,gone,kept", [
+    # a dislike said in the plural reaches the singular name ("no eggs please" had kept "Bread, egg") and back
+    ("eggs", ["Bread, egg", "Egg, cheese, and steak on bagel", "Eggs, scrambled"], ["Eggplant, raw", "Milk, whole"]),
+    ("egg", ["Eggs, scrambled", "Bread, egg"], ["Eggplant, raw"]),
+    ("cheeses", ["Cheese, cheddar"], ["Yogurt, plain"]),
+    ("blueberries", ["Blueberries, raw", "Muffin, blueberry"], ["Strawberries, raw"]),
+])
+def test_a_dislike_matches_the_singular_and_the_plural(dislike, gone, kept):
+    texts = gone + kept
+    ok = without_dislikes(texts, np.zeros((len(texts), 11), np.int8), {dislike})
+    assert not ok[:len(gone)].any() and ok[len(gone):].all()
+
+
 def test_no_meat_uses_the_meat_flag():
     texts = ["Beans and franks", "Rice, white, cooked"]
     ok = without_dislikes(texts, np.zeros((2, 11), np.int8), {"meat"}, meat=np.array([True, False]))
@@ -161,6 +174,18 @@ def test_vegan_reads_milk_and_egg_labels_and_categories():
 def test_each_wanted_ingredient_counts():
     texts = ["Baked salmon | salmon, potatoes, dill", "Chicken curry | chicken, potatoes", "Tofu stir fry | tofu"]
     assert wanted_share(texts, ["salmon", "potatoes"]).tolist() == [1.0, 0.5, 0.0]
+
+
+def test_a_wanted_class_word_is_met_by_the_allergen_labels_not_the_name():
+    # "a healthy dinner with fish": a salmon dish has fish though its text never says the word, and fish-shaped
+    # crackers do not, though theirs does
+    texts = ["Baked salmon | salmon, dill", "Goldfish snack | crackers, fish-shaped", "Chicken curry | chicken"]
+    allergen = np.zeros((3, len(ALLERGEN_KEYS)), np.int8)
+    allergen[0, ALLERGEN_KEYS.index("fish")] = 2
+    assert wanted_share(texts, ["fish"], allergen).tolist() == [1.0, 0.0, 0.0]
+    assert wanted_share(texts, ["fish", "dill"], allergen).tolist() == [1.0, 0.0, 0.0]
+    assert wanted_share(texts, ["poultry"], allergen).tolist() == [0.0, 0.0, 1.0]
+    assert wanted_share(texts, ["fish"]).tolist() == [0.0, 1.0, 0.0]   # without labels, the words
 
 
 @pytest.mark.parametrize("title,pets,loaf", [

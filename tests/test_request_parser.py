@@ -797,3 +797,13 @@ def test_the_occasion_of_the_ask_is_read(text, occasion):
 def test_every_ingredient_the_ask_lists_is_wanted(text, wanted, home):
     req = parse_request(text)
     assert req.wanted == wanted and req.from_home == home
+
+
+def test_still_hungry_after_a_meal_asks_for_a_snack_now():
+    p = parse_request("had a salad for lunch and I'm still hungry, something filling but under 400 calories")
+    assert p.meals == ["snack"] and p.limits == {"energy_kcal_max": 400.0}
+    assert [i.meal for i in p.intake] == ["lunch"]
+    assert parse_request("I'm still hungry, what should I eat").meals == ["snack"]
+    # a meal named is the meal asked, hungry or not
+    assert parse_request("still hungry after lunch, suggest a dinner").meals == ["dinner"]
+    assert parse_request("I had a salad for lunch, suggest something").meals == []

@@ -174,6 +174,25 @@ def test_a_relaxed_tier_relaxes_as_little_as_it_can(assistant):
     assert all(v == sorted(v) for v in per_tier.values()), per_tier
 
 
+def test_a_high_fiber_ask_counts_fiber_in_recipes_and_foods(assistant):
+    from runtime.stages.foods import HIGH_FIBER_G
+    t = meal_target(Profile(daily_energy_kcal=2000), meal="lunch")
+    ctx = _ctx(assistant)
+    plain = macro_misses(ctx, t)
+    ctx.emphasis = ["high-fiber"]
+    fiber = macro_misses(ctx, t)
+    low = assistant.recipes.nut["fiber_g"] < HIGH_FIBER_G
+    assert (fiber[low] == plain[low] + 1).all() and (fiber[~low] == plain[~low]).all()
+    ans = assistant.recommend("what should I have for lunch to get more fiber?", record=False)
+    c = assistant.foods.col
+    top = [assistant.foods.pos[f["food_id"]] for f in ans["foods"][:3]]
+    per_serving = assistant.foods.per100[top, c["fiber_g"]] * assistant.foods.serving_grams[top] / 100
+    base = assistant.recommend("what should I have for lunch?", record=False)
+    base_top = [assistant.foods.pos[f["food_id"]] for f in base["foods"][:3]]
+    base_fiber = assistant.foods.per100[base_top, c["fiber_g"]] * assistant.foods.serving_grams[base_top] / 100
+    assert "high-fiber" in ans["parsed"]["emphasis"] and per_serving.mean() >= base_fiber.mean()
+
+
 def test_diet_words_of_names_that_do_not_say_meat_or_dairy():
     from runtime.catalog import ANIMAL_NAME, MEAT_NAME, NOT_MEAT_NAME
     for meat in ["Sirloin Steaks with Potatoes", "T.G.I. FRIDAY'S, classic sirloin steak (10 oz)", "2 bratwursts",

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from runtime.context import RequestContext
-from runtime.filters import names_all_words, words_rx
+from runtime.filters import wanted_rows, words_rx
 from runtime.food_groups import GROUPS, group_need
 from runtime.retrieval import dithered_order, hybrid_scores, request_seed
 from runtime.targets import MEAL_SHARES, MealTarget
@@ -40,6 +40,11 @@ LOW_CARB_TARGET_SHARE = 0.26   # a target whose carbohydrate share is inside the
 LOW_CARB_FOOD_SHARE = 0.30     # ... draws on foods with at most this carbohydrate share of energy
 LOW_CARB_VEG_G_100G = 10.0     # or vegetables with at most this much carbohydrate per 100 g
 DAILY_VALUES = {"energy_kcal": 2000.0, "protein_g": 50.0, "fat_g": 78.0, "carb_g": 275.0, "fiber_g": 28.0}  # FDA DVs
+# a high-fiber ask: a food scores W_FIBER × its fibre per serving over HIGH_FIBER_G (capped at 1), FDA's "high in
+# fiber" claim (20 % of the 28 g daily value per serving, 21 CFR 101.54); the text query's "high in fiber" alone had
+# ranked lactose-free milk and yellow rice first
+HIGH_FIBER_G = 5.6
+W_FIBER = 0.30
 
 
 def macro_match(p: np.ndarray, f: np.ndarray, c: np.ndarray, target: tuple[float, float, float]) -> np.ndarray:
@@ -139,7 +144,11 @@ def rank_foods(ctx: RequestContext, target: MealTarget, k: int = 5, plain_out: l
     like = _name_bonus(f.names, pool, ctx.cons.likes, LIKE_BONUS)
     if ctx.wanted:           # a food the ask names, every word of it ("chicken thighs": "Chicken, thigh, …")
         names = [f.names[i] for i in pool]
-        like = like + WANTED_BONUS * np.clip(sum(names_all_words(names, w).astype(float) for w in ctx.wanted), 0, 1)
+        like = like + WANTED_BONUS * np.clip(sum(wanted_rows(names, w, f.allergen[pool]).astype(float)
+                                                 for w in ctx.wanted), 0, 1)
+    if "high-fiber" in ctx.emphasis:
+        fiber = f.per100[pool, c["fiber_g"]] * f.serving_grams[pool] / 100.0
+        like = like + W_FIBER * np.clip(fiber / HIGH_FIBER_G, 0.0, 1.0)
     prior = 0.0
     if ctx.recipes is not None:
         prior = (W_MEAL * np.clip(ctx.recipes.food_meal_lift[target.meal][pool], -1.0, 1.0)

@@ -13,9 +13,9 @@ import numpy as np
 
 from runtime.catalog import ALLERGEN_KEYS
 from runtime.context import RequestContext
-from runtime.filters import names_all_words, without_dislikes
+from runtime.filters import wanted_rows, without_dislikes
 from runtime.retrieval import dithered_order, hybrid_scores, request_seed
-from runtime.stages.foods import macro_match, target_prose
+from runtime.stages.foods import HIGH_FIBER_G, macro_match, target_prose
 from runtime.targets import MealTarget
 
 W_OVERLAP, W_PANTRY, W_MISSING, W_MACRO, W_ENERGY = 0.30, 0.15, 0.10, 0.20, 0.60
@@ -45,18 +45,19 @@ NO_RECIPE = {"recipes": [], "tier": None, "relaxed": [], "reason": "no recipe sa
 
 
 def macro_misses(ctx: RequestContext, target: MealTarget) -> np.ndarray:
-    """How many of the meal's nutrition conditions each recipe misses (0 to 4): per-serving energy within
-    ±``ENERGY_WINDOW`` of the target, carbohydrate inside the diet's band, sodium within the limit, and, when the
-    ask is high-protein, at least ``PROTEIN_FLOOR`` of the target's protein (a "high-protein snack" of 4 g protein
-    is not one)."""
+    """How many of the meal's nutrition conditions each recipe misses (0 to 5): per-serving energy within
+    ±``ENERGY_WINDOW`` of the target, carbohydrate inside the diet's band, sodium within the limit, when the ask is
+    high-protein at least ``PROTEIN_FLOOR`` of the target's protein (a "high-protein snack" of 4 g protein is not
+    one), and when it is high-fiber at least ``HIGH_FIBER_G`` of fibre per serving (FDA's "high in fiber")."""
     nut = ctx.recipes.nut
     e = nut["energy_kcal"]
     carb_pct = np.where(e > 0, 4 * nut["carb_g"] / np.maximum(e, 1e-9), 0)
     lo, hi = target.carb_pct_range
     energy = (e >= (1 - ENERGY_WINDOW) * target.energy_kcal) & (e <= (1 + ENERGY_WINDOW) * target.energy_kcal)
     protein = nut["protein_g"] >= (PROTEIN_FLOOR * target.protein_g if "high-protein" in ctx.emphasis else 0.0)
+    fiber = nut["fiber_g"] >= (HIGH_FIBER_G if "high-fiber" in ctx.emphasis else 0.0)
     return (~energy).astype(np.int8) + ~((carb_pct >= lo) & (carb_pct <= hi)) + ~(nut["sodium_mg"] <= target.sodium_mg_max) \
-        + ~protein
+        + ~protein + ~fiber
 
 
 def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> tuple[np.ndarray, np.ndarray | None]:
@@ -75,7 +76,7 @@ def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> tuple[np
     pool = np.flatnonzero(hard & meal if (hard & meal).any() else hard)
     if not ctx.wanted:
         return pool, None
-    share = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+    share = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted, r.allergen[pool])
     if ctx.from_home:
         for level in sorted(set(share[share > 0].tolist()), reverse=True):
             if (share >= level).sum() >= k:
@@ -136,17 +137,18 @@ def rescore(ctx: RequestContext, pool: np.ndarray, rows: np.ndarray, target: Mea
     wanted = 0.0
     if ctx.wanted:
         if shares is None:
-            shares = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted)
+            shares = wanted_share([r.ingredient_text[i] for i in pool], ctx.wanted, r.allergen[pool])
         wanted = (W_WANTED_HOME if ctx.from_home else W_WANTED) * shares
     score = (s + W_OVERLAP * shown / max(len(rows), 1) + W_PANTRY * pantry - W_MISSING * missing + W_MACRO * mm
              + W_ENERGY * energy_fit + cuisine - W_REPEAT * repeat + wanted)
     return {"score": score, "overlap": overlap, "shown": shown, "loose_overlap": loose_overlap, "pantry": pantry}
 
 
-def wanted_share(texts: list[str], wanted: list[str]) -> np.ndarray:
+def wanted_share(texts: list[str], wanted: list[str], allergen: np.ndarray | None = None) -> np.ndarray:
     """The share of the wanted ingredients each recipe text names: with salmon and potatoes at home, a salmon
-    and potato dish (1.0) comes before a chicken curry with potatoes (0.5)."""
-    return sum(names_all_words(texts, w).astype(float) for w in wanted) / max(len(wanted), 1)
+    and potato dish (1.0) comes before a chicken curry with potatoes (0.5). A class word ("a dinner with fish")
+    is met by the recipes' allergen labels, so a salmon dish has fish (:func:`runtime.filters.wanted_rows`)."""
+    return sum(wanted_rows(texts, w, allergen).astype(float) for w in wanted) / max(len(wanted), 1)
 
 
 def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, k: int = 3,
