@@ -174,6 +174,35 @@ def test_a_relaxed_tier_relaxes_as_little_as_it_can(assistant):
     assert all(v == sorted(v) for v in per_tier.values()), per_tier
 
 
+def test_a_wanted_ingredient_keeps_the_dishes_that_have_it(assistant):
+    foods, recipes = assistant.foods, assistant.recipes
+    t = meal_target(Profile(daily_energy_kcal=2000), meal="lunch")
+    rows = [foods.pos["sr:20037"]]                      # rice shown, carrots wanted (four lunches have them)
+    has = lambda rid: "carrot" in recipes.ingredient_text[recipes.pos[rid]].lower()
+    plain = [x["recipe_id"] for x in rank_recipes(_ctx(assistant), rows, t, k=3)["recipes"]]
+    ctx = _ctx(assistant)
+    ctx.wanted = ["carrots"]
+    wanted = [x["recipe_id"] for x in rank_recipes(ctx, rows, t, k=3)["recipes"]]
+    assert len(wanted) == 3 and all(has(r) for r in wanted)
+    assert not all(has(r) for r in plain)               # without the ask, some of them had none
+
+
+def test_one_recipe_per_title_in_an_answer(assistant):
+    foods, recipes = assistant.foods, assistant.recipes
+    chicken = foods.pos["sr:05064"]
+    t = meal_target(Profile(daily_energy_kcal=2000), meal="lunch")
+    first = rank_recipes(_ctx(assistant), [chicken], t, k=4)["recipes"]
+    assert len(first) >= 2
+    a, b = (recipes.pos[x["recipe_id"]] for x in first[:2])
+    saved = recipes.titles[b]
+    recipes.titles[b] = recipes.titles[a].upper() + "  "      # the same dish under the same name twice
+    try:
+        again = [x["recipe_id"] for x in rank_recipes(_ctx(assistant), [chicken], t, k=4)["recipes"]]
+    finally:
+        recipes.titles[b] = saved
+    assert first[0]["recipe_id"] in again and first[1]["recipe_id"] not in again
+
+
 def test_a_high_fiber_ask_counts_fiber_in_recipes_and_foods(assistant):
     from runtime.stages.foods import HIGH_FIBER_G
     t = meal_target(Profile(daily_energy_kcal=2000), meal="lunch")

@@ -64,7 +64,8 @@ def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> tuple[np
     """Hard-compliant dishes of the meal type (any meal type when none of that type passes): never a sauce or a
     dressing, desserts and plain loaves or rolls only for a snack, only desserts for the dessert course. When the
     ask says what the home has ("we have salmon and potatoes"), the dishes that use the most of it, as long as ``k``
-    of them pass. Returns the pool and, when the ask wants ingredients, each pool recipe's :func:`wanted_share`
+    of them pass; when it only wants ingredients ("a dinner with fish"), the dishes that have any of them, as long
+    as ``k`` pass. Returns the pool and, when the ask wants ingredients, each pool recipe's :func:`wanted_share`
     (``None`` otherwise)."""
     r = ctx.recipes
     hard = r.allowed(ctx.cons, target.sodium_mg_max, target.sugars_g_max) & ~r.not_a_dish
@@ -81,6 +82,10 @@ def recipe_pool(ctx: RequestContext, target: MealTarget, k: int = 3) -> tuple[np
         for level in sorted(set(share[share > 0].tolist()), reverse=True):
             if (share >= level).sum() >= k:
                 return pool[share >= level], share[share >= level]
+    elif (share > 0).sum() >= k:
+        # "a dinner with fish": the dishes that have some of what is wanted, as long as k of them pass (a score
+        # bonus alone had left the answer to dishes without it, which met the cascade's stricter tiers)
+        return pool[share > 0], share[share > 0]
     return pool, share
 
 
@@ -182,6 +187,7 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     # cascade goes only as far as it must to reach k (the last tier holds every hard-compliant recipe); inside a
     # tier the near-ties are drawn with the request's seed
     chosen: list[tuple[int, str]] = []
+    titles: set[str] = set()      # one recipe per title: the corpus has one dish under one name several times
     seed = None if ctx.variety_seed is None else request_seed(ctx.variety_seed, target.meal, "recipes")
     for name in TIERS:
         cand = np.flatnonzero(masks[name])
@@ -197,7 +203,14 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
             # a relaxed tier relaxes as little as it can: recipes missing fewer of the nutrition conditions
             # (energy, carbohydrate band, sodium, protein) come first, each group in its score order
             order = order[np.argsort(misses[order], kind="stable")]
-        chosen += [(int(j), name) for j in order if j not in taken][: k - len(chosen)]
+        for j in order:
+            if len(chosen) >= k:
+                break
+            title = " ".join(r.titles[pool[j]].lower().split())
+            if int(j) not in taken and title not in titles:
+                chosen.append((int(j), name))
+                taken.add(int(j))
+                titles.add(title)
         if len(chosen) >= k:
             break
     last = chosen[-1][1] if chosen else TIERS[-1]
