@@ -160,6 +160,24 @@ ALIASES: list[tuple[str, str]] = [
     # saccharin, Milo as a cocktail, a drinking-chocolate powder as the made-up drink, sugarcane as raw corn,
     # chives as chitterlings, a stock cube as fish stock
     (r"pig meat|pig'?s meat|swine meat", "pork"),
+    (r"briny(?: white)?(?: cheese)?|brine cheese", "cheese, feta"),
+    (r"^(?:white )?sucrose$", "sugars, granulated"),
+    (r"^hot ?dogs?$", "hot dog"),
+    (r"(?:reconstituted |prepared )milo(?: malt)?(?: beverage| drink)?|milo (?:malt )?(?:beverage|drink)|"
+     r"milo,? (?:ready[- ]to[- ]drink|rtd|packet drink|in a (?:can|packet|carton))",
+     "malted drink mix, chocolate, powder, prepared with whole milk"),
+    (r"milo(?: powder)?", "malted drink mix, chocolate, powder"),
+    # Caribbean macaroni pie is baked macaroni and cheese, not a fruit pie; plain or boiled dumplings are flour
+    # dumplings, not the vegetable-filled kind
+    (r"macaroni pie", "macaroni or noodles with cheese"),
+    (r"^(?:boiled |fried |plain |flour )?dumplings?$", "dumpling, plain"),
+    (r"(?:hot chocolate|drinking chocolate|chocolate drink|cocoa drink)(?: mix)? powder|"
+     r"(?:hot chocolate|cocoa) (?:drink )?mix powder", "cocoa mix, powder"),
+    (r"(?:raw |fresh )?(?:sugar ?canes?|sorghum canes?|sweet sorghum(?: canes?| stalks?)?)", "sugar cane beverage"),
+    (r"(?:steamed |boiled |fresh |raw )?chives", "chives, raw"),
+    (r"(?:beef |chicken |vegetable |meat )?(?:stock|bouillon) (?:cubes?|granules?|granulate|powder)|"
+     r"royco(?: seasoning)?|maggi cubes?", "soup, beef broth or bouillon, powder, dry"),
+    (r"(?:liquid |potassium |liquid potassium )+salt", "salt, table"),
     # raw rice is white rice, not wild rice; caffeinated cola is cola; grains, dry peas and plain breads by
     # their USDA names (the encoder had read "wheat grain" as rye, "dry garden peas" as boiled snow peas,
     # "refined white bread" as whole-grain white and "sandwich bread" as an egg sandwich)
@@ -189,24 +207,6 @@ ALIASES: list[tuple[str, str]] = [
     # pork sautéed in a pan is cooked pork, not salt pork (cured fatback, the encoder's pick)
     (r"(?:saut[ée]ed|stir[- ]fried|pan[- ]fried) pork(?! (?:liver|ham|loin|chop|belly|skin|plate|ribs?|sausage))",
      "pork, ns as to cut, cooked, ns as to fat eaten"),
-    (r"briny(?: white)?(?: cheese)?|brine cheese", "cheese, feta"),
-    (r"^(?:white )?sucrose$", "sugars, granulated"),
-    (r"^hot ?dogs?$", "hot dog"),
-    (r"(?:reconstituted |prepared )milo(?: malt)?(?: beverage| drink)?|milo (?:malt )?(?:beverage|drink)|"
-     r"milo,? (?:ready[- ]to[- ]drink|rtd|packet drink|in a (?:can|packet|carton))",
-     "malted drink mix, chocolate, powder, prepared with whole milk"),
-    (r"milo(?: powder)?", "malted drink mix, chocolate, powder"),
-    # Caribbean macaroni pie is baked macaroni and cheese, not a fruit pie; plain or boiled dumplings are flour
-    # dumplings, not the vegetable-filled kind
-    (r"macaroni pie", "macaroni or noodles with cheese"),
-    (r"^(?:boiled |fried |plain |flour )?dumplings?$", "dumpling, plain"),
-    (r"(?:hot chocolate|drinking chocolate|chocolate drink|cocoa drink)(?: mix)? powder|"
-     r"(?:hot chocolate|cocoa) (?:drink )?mix powder", "cocoa mix, powder"),
-    (r"(?:raw |fresh )?(?:sugar ?canes?|sorghum canes?|sweet sorghum(?: canes?| stalks?)?)", "sugar cane beverage"),
-    (r"(?:steamed |boiled |fresh |raw )?chives", "chives, raw"),
-    (r"(?:beef |chicken |vegetable |meat )?(?:stock|bouillon) (?:cubes?|granules?|granulate|powder)|"
-     r"royco(?: seasoning)?|maggi cubes?", "soup, beef broth or bouillon, powder, dry"),
-    (r"(?:liquid |potassium |liquid potassium )+salt", "salt, table"),
     # a bhaji of Maharashtra and Karnataka is a vegetable or pulse cooked dry with oil (an onion bhaji is a fritter)
     (r"^(?!onion )(?!.*\b(?:lentils|pigeon peas|cowpeas|chickpeas|beans|gram)\b)(.+?) bhajis?$", r"\1, cooked, fat added"),
 ]

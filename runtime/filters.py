@@ -151,9 +151,9 @@ def wanted_rows(texts: list[str], phrase: str, allergen: np.ndarray | None = Non
     labels (a salmon fillet is fish, fish-shaped crackers are not), a meat class ("poultry", "red meat") by its
     members' names, anything else by every word of the phrase (:func:`names_all_words`)."""
     w = phrase.lower().strip()
-    keys = sorted(ALIASES.get(w, ())) if w in DISLIKE_CLASS_WORDS else []
+    keys = disliked_allergens({w})           # the class words' allergen keys, as for a dislike of the class
     if keys and allergen is not None:
-        return contains_any(allergen, keys)
+        return contains_any(allergen, sorted(keys))
     if w in MEAT_CLASS_DISLIKES:
         return _names_meat_class(texts, w)
     return names_all_words(texts, phrase)

@@ -331,15 +331,16 @@ MEAT_SAID = re.compile(r"\b(?:meat|beef|pork|chicken|lamb|mutton|goat|turkey|sau
 # coated, fried")
 MOIST_COOKED = {"boiled", "steamed", "stewed", "poached", "simmered", "braised"}
 FRIED_NAME = {"fried", "coated", "breaded", "battered", "floured"}
+FRIED_SAID = FRIED_NAME | {"stir-fried", "deep-fried", "pan-fried", "fry"}
 
 
 def fried_unsaid(phrase: str, name: str) -> float:
     """1 when the mention says the food was cooked in water or steam and names no frying, and ``name`` is a fried,
     coated or breaded form; else 0."""
-    pw = {w.lower() for w in _WORD.findall(phrase.lower())}
-    if not pw & MOIST_COOKED or pw & (FRIED_NAME | {"stir-fried", "deep-fried", "pan-fried", "fry"}):
+    pw = set(_WORD.findall(phrase.lower()))
+    if not pw & MOIST_COOKED or pw & FRIED_SAID:
         return 0.0
-    return float(bool({w.lower() for w in _WORD.findall(name.lower())} & FRIED_NAME))
+    return float(bool(set(_WORD.findall(name.lower())) & FRIED_NAME))
 
 
 def part_unsaid(phrase: str, name: str) -> float:
@@ -351,12 +352,11 @@ def part_unsaid(phrase: str, name: str) -> float:
     if ANY_PART_SAID.search(phrase):
         return 0.0
     said = {singular(w) for w in _WORD.findall(phrase.lower())}
-    family = name.split(",")[0].strip().lower()
+    animal = bool(ANIMAL.search(name))
+    family = singular(name.split(",")[0].strip().lower())
     for m in VARIETY_MEAT.finditer(name):
         part = singular(next((g for g in m.groups() if g), m.group(0)).lower())
-        if not (ANIMAL.search(name) or singular(family) == part):
-            continue
-        if not (PART_SAID.get(part, {part}) & said):
+        if (animal or family == part) and not (PART_SAID.get(part, {part}) & said):
             return 1.0
     return 0.0
 
@@ -376,13 +376,14 @@ def left_out_unsaid(phrase: str, name: str) -> float:
         return 1.0
     if "liquid from" in low and not re.search(r"\b(?:liquid|broth|water|juice)\b", phrase, re.IGNORECASE):
         return 1.0
-    said = {singular(w) for w in _WORD.findall(phrase.lower())} - _left_out(phrase)
-    if _left_out(low) & said:
+    phrase_out, name_out = _left_out(phrase), _left_out(low)
+    said = {singular(w) for w in _WORD.findall(phrase.lower())} - phrase_out
+    if name_out & said:
         return 1.0
     # and the other way: the mention leaves out what the name adds ("black tea without sugar" is not "Tea, …,
     # pre-sweetened with sugar"; "okra without added salt" is not "Okra, …, with salt")
-    dropped = _left_out(phrase) - _left_out(low)
-    return float(any(re.search(rf"\b(?:with|sweetened with)\s+(?:added\s+)?{re.escape(w)}s?\b", low) for w in dropped))
+    return float(any(re.search(rf"\b(?:with|sweetened with)\s+(?:added\s+)?{re.escape(w)}s?\b", low)
+                     for w in phrase_out - name_out))
 
 
 def cuisine_order_penalty(phrase: str, name: str, carb_per_100g: float) -> float:

@@ -5,7 +5,7 @@ filter, hybrid-ranked, and re-scored with ingredient overlap, pantry share, miss
 fit and liked cuisine. The cascade (strict → drop_macros → loosen_overlap → drop_overlap → drop_dislikes) fills the
 k places tier by tier, so a stricter tier's recipes always come first and a looser tier is used only for places
 the stricter ones could not fill; inside a relaxed tier, recipes that miss fewer of the nutrition conditions
-(energy, carbohydrate band, sodium, protein) come first. Allergies and restrictions are never in it.
+(energy, carbohydrate band, sodium, protein, fibre) come first. Allergies and restrictions are never in it.
 """
 from __future__ import annotations
 
@@ -187,11 +187,11 @@ def rank_recipes(ctx: RequestContext, food_rows: list[int], target: MealTarget, 
     # cascade goes only as far as it must to reach k (the last tier holds every hard-compliant recipe); inside a
     # tier the near-ties are drawn with the request's seed
     chosen: list[tuple[int, str]] = []
+    taken: set[int] = set()
     titles: set[str] = set()      # one recipe per title: the corpus has one dish under one name several times
     seed = None if ctx.variety_seed is None else request_seed(ctx.variety_seed, target.meal, "recipes")
     for name in TIERS:
         cand = np.flatnonzero(masks[name])
-        taken = {j for j, _ in chosen}
         # the wide draw only where every candidate meets the meal's constraints; a relaxed tier keeps close to
         # its best, which is most often the one nearest the target
         margin, temp = (RECIPE_DITHER_MARGIN, RECIPE_DITHER_TEMPERATURE) if name == "strict" else RELAXED_DITHER
